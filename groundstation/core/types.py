@@ -105,3 +105,11 @@ class VehicleCommand:
     climb_rate_m_s: float | None = None
     thrust: float | None = None
     u_normalized: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+class NonFiniteInputError(ValueError):
+    """An input to the control core holds NaN or infinity; the message names the field.
+
+    Example: ``"vehicles[0].pos_m is not finite"``. The core never turns such an input into a
+    command: the caller must hold the last safe command or fail over.
+    """

@@ -1,0 +1,180 @@
+"""Vehicle-pair configuration files (``configs/*.yaml``) and controller presets.
+
+A pair config says what the ground station knows of its vehicles (the identified model, limits,
+autopilot kind, MAVLink ids), the payload geometry, the control loop, the flight plan around a
+mission, and, for ``groundstation sim``, the simulated truth (physics, measurement and link
+models). Controller gains live in ``configs/controllers.yaml`` as named presets.
+
+Every file is checked with :func:`groundstation.schema.build`: a typo, a wrong type or a value
+out of range is an :class:`~groundstation.errors.InputError` naming the file and the line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from groundstation import schema
+from groundstation.core.estimator import VelocityEstimatorParams
+from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
+from groundstation.errors import InputError
+from groundstation.flightplan import FlightPlanParams
+from sitl.params import WorldParams
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+"""The repository's ``configs/`` folder (the project is installed from a checkout)."""
+DEFAULT_PAIR_CONFIG = CONFIG_DIR / "bebop2-pair.yaml"
+DEFAULT_CONTROLLERS = CONFIG_DIR / "controllers.yaml"
+CONTROLLER_NAMES = ("paper", "adaptive", "pid")
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """One vehicle as the ground station knows it.
+
+    Attributes:
+        name: for people and logs.
+        sysid: MAVLink system id (PX4's MAV_SYS_ID); ids must differ within a pair.
+        model: identified model, limits and autopilot kind (:class:`VehicleModel`).
+    """
+
+    name: str
+    sysid: int = 1
+    model: VehicleModel = field(default_factory=VehicleModel)
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.sysid <= 255:
+            raise ValueError(f"sysid: must be in 1..255, got {self.sysid}")
+
+
+@dataclass(frozen=True)
+class MocapSimParams:
+    """Simulated motion capture (OptiTrack-like).
+
+    Attributes:
+        rate_hz: frame rate [Hz].
+        latency_s: capture-to-ground-station latency [s].
+        pos_noise_m: position noise, standard deviation per axis [m].
+        att_noise_rad: attitude noise, standard deviation per axis [rad].
+    """
+
+    rate_hz: float = 120.0
+    latency_s: float = 0.01
+    pos_noise_m: float = 0.0005
+    att_noise_rad: float = 0.002
+
+    def __post_init__(self) -> None:
+        if not self.rate_hz > 0.0:
+            raise ValueError(f"rate_hz: must be > 0, got {self.rate_hz}")
+        for name in ("latency_s", "pos_noise_m", "att_noise_rad"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """The simulated world used by ``groundstation sim``.
+
+    Attributes:
+        command_latency_s: ground station -> autopilot delay of each setpoint [s] (the paper's
+            Bebops were commanded over Wi-Fi through ROS).
+        command_jitter_s: uniform extra delay in [0, jitter] [s] (order is kept).
+        mocap: the motion-capture model.
+        physics: the physical truth (vehicles, bar, cables, environment, integration rate).
+    """
+
+    command_latency_s: float = 0.03
+    command_jitter_s: float = 0.01
+    mocap: MocapSimParams = field(default_factory=MocapSimParams)
+    physics: WorldParams = field(default_factory=WorldParams)
+
+    def __post_init__(self) -> None:
+        for name in ("command_latency_s", "command_jitter_s"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class PairConfig:
+    """A vehicle-pair configuration file.
+
+    Attributes:
+        name: for people.
+        description: free text.
+        vehicles: vehicle 0 (the paper's vehicle 1, the formation origin) and vehicle 1.
+        payload: bar and cables as the controller knows them (a mission may override).
+        control_rate_hz: rate of the control loop [Hz] (the paper ran at 30 Hz).
+        estimator: velocity estimation from motion capture.
+        flight_plan: take-off / lift / set-down / landing durations.
+        simulation: the simulated truth.
+    """
+
+    name: str = "Parrot Bebop 2 pair"
+    description: str = ""
+    vehicles: tuple[VehicleConfig, VehicleConfig] = (
+        VehicleConfig("uav1", 1),
+        VehicleConfig("uav2", 2),
+    )
+    payload: PayloadGeometry = field(default_factory=PayloadGeometry)
+    control_rate_hz: float = 30.0
+    estimator: VelocityEstimatorParams = field(default_factory=VelocityEstimatorParams)
+    flight_plan: FlightPlanParams = field(default_factory=FlightPlanParams)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+
+    def __post_init__(self) -> None:
+        if len(self.vehicles) != 2:
+            raise ValueError("vehicles: exactly two vehicles")
+        if self.vehicles[0].sysid == self.vehicles[1].sysid:
+            raise ValueError(f"vehicles: both have sysid {self.vehicles[0].sysid}; MAVLink needs distinct ids")
+        if not 1.0 <= self.control_rate_hz <= 1000.0:
+            raise ValueError(f"control_rate_hz: must be in [1, 1000], got {self.control_rate_hz}")
+        for i, (v, truth) in enumerate(zip(self.vehicles, self.simulation.physics.vehicles)):
+            if v.model.autopilot.value != truth.autopilot.value:
+                raise ValueError(
+                    f"simulation.physics.vehicles[{i}].autopilot: {truth.autopilot.value!r} differs from "
+                    f"vehicles[{i}].model.autopilot {v.model.autopilot.value!r}"
+                )
+
+    @property
+    def vehicle_models(self) -> tuple[VehicleModel, VehicleModel]:
+        return (self.vehicles[0].model, self.vehicles[1].model)
+
+
+def load_pair_config(path: str | Path | None = None) -> PairConfig:
+    """Load a pair config (default: ``configs/bebop2-pair.yaml``, the paper's setup)."""
+    p = Path(path) if path is not None else DEFAULT_PAIR_CONFIG
+    if path is None and not p.exists():
+        return PairConfig()
+    root = schema.load_yaml_file(p)
+    return schema.build(PairConfig, root, str(p))
+
+
+def load_controller_presets(path: str | Path | None = None) -> tuple[dict[str, ControllerParams], str]:
+    """All presets of a controllers file and the name of its default preset."""
+    p = Path(path) if path is not None else DEFAULT_CONTROLLERS
+    root = schema.load_yaml_file(p)
+    schema.check_mapping_keys(root, ("default", "presets"), str(p))
+    presets_node = schema.find_node(root, "presets")
+    if presets_node is None:
+        raise InputError("presets: missing (a mapping of preset name -> gains)", str(p), schema.node_line(root))
+    raw = schema.build(dict[str, ControllerParams], presets_node, str(p), "presets")
+    presets = {}
+    for key, params in raw.items():
+        if params.name != key:
+            params = replace(params, name=key)
+        presets[key] = params
+    default_node = schema.find_node(root, "default")
+    default = schema.build(str, default_node, str(p), "default") if default_node is not None else "adaptive"
+    if default not in presets:
+        raise InputError(f"default: {default!r} is not one of the presets {sorted(presets)}", str(p), schema.node_line(default_node))
+    return presets, default
+
+
+def load_controller(name: str | None = None, path: str | Path | None = None) -> ControllerParams:
+    """One preset by name (default: the file's default, ``adaptive``)."""
+    presets, default = load_controller_presets(path)
+    key = name or default
+    if key not in presets:
+        raise InputError(f"controller {key!r} is not a preset; choose one of {', '.join(sorted(presets))}",
+                         str(path or DEFAULT_CONTROLLERS))
+    return presets[key]

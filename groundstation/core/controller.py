@@ -1,0 +1,395 @@
+"""The formation controller: one pure, deterministic control step for the pair.
+
+Data flow of :meth:`FormationController.step` (design.md section 1):
+
+1. measured positions -> ``q`` (eq. (4));
+2. payload reference -> formation reference ``q_des, q_des_dot, q_des_ddot``: eq. (2) inverted
+   (paper Section VI) or, with ``shaping: cable_flatness``, through the cable directions that
+   accelerate the bar ends (``shaping.py``);
+3. kinematic law eq. (3) -> ``q_ref_dot`` -> ``x_ref_dot = J^{-1}(q) q_ref_dot`` (eq. (5)) and
+   ``x_ddot_ref`` (analytic, or filtered difference);
+4. per vehicle, ``v = x_ref_dot - x_dot`` (eq. (13)) -> world command ``w`` from the adaptive
+   compensator (eqs. (16)-(19)) or the PID baseline -> ``u = R_psi^{-1} w``;
+5. ``u`` -> attitude + climb rate / thrust (``command_mapping.py``).
+
+The clock is ``vehicles[0].t_s`` (measurement time). Integration steps use the difference of
+successive measurement times; a repeated or older timestamp integrates nothing, and a gap
+longer than ``params.max_dt_s`` is not integrated either.
+
+Yaw used for ``R_psi^{-1}``: for THRUST (PX4) autopilots the commanded heading, because the
+attitude setpoint's roll/pitch are defined in the frame of the setpoint's yaw; for CLIMB_RATE
+(Bebop-like) autopilots the measured ``VehicleState.yaw_rad``, because their roll/pitch
+commands act in the current body heading.
+
+Cost: about 0.1-0.2 ms per step on this machine (see tests/test_core_controller.py and the
+benchmark note in the module's report).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from groundstation.core.adaptive import adapt, initial_theta, regressor, virtual_command, world_to_body
+from groundstation.core.command_mapping import map_command
+from groundstation.core.formation import (
+    FormationReference,
+    formation_from_positions,
+    formation_reference,
+    payload_from_formation,
+)
+from groundstation.core.kinematic import DifferenceFilterState, filtered_difference, kinematic_reference
+from groundstation.core.params import (
+    AccelerationReference,
+    CompensatorKind,
+    ControllerParams,
+    ParameterBounds,
+    PayloadGeometry,
+    ReferenceShaping,
+    THETA_NAMES,
+    VehicleModel,
+)
+from groundstation.core.pid import PidState, pid_command
+from groundstation.core.shaping import shaped_formation_reference
+from groundstation.core.types import (
+    AutopilotKind,
+    NonFiniteInputError,
+    PayloadReference,
+    VehicleCommand,
+    VehicleState,
+)
+
+PID_INTEGRAL_NAMES = ("int_x", "int_y", "int_z")
+HOVER_THRUST_NAME = "hover_thrust"
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleControllerState:
+    """What the core remembers of one vehicle between cycles (arrays are never mutated).
+
+    Attributes:
+        theta: adapted parameters (adaptive) or the fixed nominal ones (PID), eq. (18) order.
+        theta_nominal: the initial estimate (sigma-modification target).
+        hover_thrust: hover-thrust estimate (thrust autopilots; the initial value otherwise).
+        pid: PID baseline memory.
+        saturated_axes: whether last cycle's command saturated, per world axis x, y, z.
+        thrust_saturation: last cycle's thrust saturation (+1 high, -1 low, 0 none).
+        last_w: last cycle's world-frame command.
+    """
+
+    theta: np.ndarray
+    theta_nominal: np.ndarray
+    hover_thrust: float
+    pid: PidState
+    saturated_axes: tuple[bool, bool, bool] = (False, False, False)
+    thrust_saturation: int = 0
+    last_w: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerState:
+    """Everything the core remembers between cycles.
+
+    Attributes:
+        t_s: measurement time of the last step [s], None before the first.
+        cycle: number of steps taken.
+        vehicles: per-vehicle memory (index 0 = the paper's vehicle 1).
+        accel_filter: memory of the filtered-difference ``x_ddot_ref`` (when selected).
+    """
+
+    t_s: float | None
+    cycle: int
+    vehicles: tuple[VehicleControllerState, VehicleControllerState]
+    accel_filter: DifferenceFilterState
+
+
+@dataclass(frozen=True, eq=False)
+class ControlTelemetry:
+    """One cycle, for logs and the dashboard (the first block is the architecture contract).
+
+    Attributes:
+        t_s: measurement time [s].
+        q, q_des, q_des_dot, q_ref_dot: formation variables (6,) (eqs. (1), (3)).
+        x_ref_dot: velocity references (6,) [m/s] (eq. (5)).
+        x_ddot_ref: acceleration references (6,) [m/s^2].
+        velocity_error: ``v`` of eq. (13) (6,) [m/s].
+        theta: per vehicle, the adapted parameters (names in ``theta_names``); for the PID
+            baseline the fixed nominal A, B and the integral contributions; followed by the
+            hover-thrust estimate when a vehicle uses a THRUST autopilot (NaN for a
+            climb-rate vehicle of a mixed pair).
+        theta_names: names of the ``theta`` entries.
+        u: normalized commands per vehicle as sent (after clipping and tilt limiting).
+        payload_estimate_pos_m: eq. (2) from the measured ``q`` (open-loop estimate) [m].
+        q_tilde: formation error (angles on the circle).
+        q_des_ddot: second derivative of ``q_des``.
+        payload_reference_pos_m: the payload reference position [m].
+        w: world-frame virtual commands per vehicle (before ``R_psi^{-1}`` and clipping).
+        saturated: per vehicle, whether any command axis hit a limit.
+        hover_thrust: per vehicle hover-thrust estimate, None for climb-rate autopilots.
+        dt_s: integration step used this cycle [s].
+    """
+
+    t_s: float
+    q: np.ndarray
+    q_des: np.ndarray
+    q_des_dot: np.ndarray
+    q_ref_dot: np.ndarray
+    x_ref_dot: np.ndarray
+    x_ddot_ref: np.ndarray
+    velocity_error: np.ndarray
+    theta: tuple[np.ndarray, np.ndarray]
+    theta_names: tuple[str, ...]
+    u: tuple[np.ndarray, np.ndarray]
+    payload_estimate_pos_m: np.ndarray
+    q_tilde: np.ndarray | None = None
+    q_des_ddot: np.ndarray | None = None
+    payload_reference_pos_m: np.ndarray | None = None
+    w: tuple[np.ndarray, np.ndarray] | None = None
+    saturated: tuple[bool, bool] = (False, False)
+    hover_thrust: tuple[float | None, float | None] = (None, None)
+    dt_s: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class ControlOutput:
+    """Result of one step: the commands, the new state and the telemetry."""
+
+    commands: tuple[VehicleCommand, VehicleCommand]
+    state: ControllerState
+    telemetry: ControlTelemetry
+
+
+def _as_vector(name: str, value: object) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,):
+        raise NonFiniteInputError(f"{name} must have shape (3,), got {arr.shape}")
+    return arr
+
+
+def _check_vector(name: str, value: object) -> np.ndarray:
+    arr = _as_vector(name, value)
+    if not np.isfinite(arr).all():
+        raise NonFiniteInputError(f"{name} is not finite")
+    return arr
+
+
+def _check_scalar(name: str, value: object) -> float:
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise NonFiniteInputError(f"{name} is not a number") from None
+    if not math.isfinite(x):
+        raise NonFiniteInputError(f"{name} is not finite")
+    return x
+
+
+def _check_vectors(items: list[tuple[str, object]]) -> list[np.ndarray]:
+    """Convert and check several 3-vectors at once (one isfinite call; names on failure)."""
+    arrs = [_as_vector(name, value) for name, value in items]
+    if not np.isfinite(np.concatenate(arrs)).all():
+        for (name, _), arr in zip(items, arrs):
+            if not np.isfinite(arr).all():
+                raise NonFiniteInputError(f"{name} is not finite")
+    return arrs
+
+
+_REF_VECTORS = ("pos_m", "vel_m_s", "acc_m_s2", "jerk_m_s3", "snap_m_s4")
+_REF_SCALARS = ("t_s", "yaw_rad", "yaw_rate_rad_s", "yaw_acc_rad_s2", "pitch_rad", "pitch_rate_rad_s",
+                "pitch_acc_rad_s2")
+
+
+def check_reference(reference: PayloadReference) -> None:
+    """Raise :class:`NonFiniteInputError` naming the first non-finite field of ``reference``."""
+    for name in _REF_SCALARS:
+        _check_scalar(f"reference.{name}", getattr(reference, name))
+    _check_vectors([(f"reference.{name}", getattr(reference, name)) for name in _REF_VECTORS])
+
+
+class FormationController:
+    """Virtual-structure formation control of two vehicles carrying a bar (paper Sections II-V).
+
+    Deterministic and pure: :meth:`step` depends only on its arguments and returns a new state.
+    """
+
+    def __init__(
+        self,
+        params: ControllerParams,
+        vehicles: tuple[VehicleModel, VehicleModel],
+        payload: PayloadGeometry,
+    ) -> None:
+        if not isinstance(params, ControllerParams):
+            raise TypeError("params: must be ControllerParams")
+        if len(vehicles) != 2 or not all(isinstance(v, VehicleModel) for v in vehicles):
+            raise TypeError("vehicles: must be two VehicleModel")
+        if not isinstance(payload, PayloadGeometry):
+            raise TypeError("payload: must be PayloadGeometry")
+        self.params = params
+        self.vehicles = (vehicles[0], vehicles[1])
+        self.payload = payload
+        self._k1 = np.array(params.kappa_1, dtype=float)
+        self._k2 = np.array(params.kappa_2, dtype=float)
+        self._kd = np.array(params.kappa_d, dtype=float)
+        self._a_nom = tuple(np.array(v.identified_a, dtype=float) for v in self.vehicles)
+        self._b_nom = tuple(np.array(v.identified_b, dtype=float) for v in self.vehicles)
+        self._adaptive = params.compensator is CompensatorKind.ADAPTIVE
+        self._thrust_any = any(v.autopilot is AutopilotKind.THRUST for v in self.vehicles)
+        if params.parameter_bounds is ParameterBounds.PROJECTION and self._adaptive:
+            lo, hi = np.array(params.theta_min), np.array(params.theta_max)
+            for i, v in enumerate(self.vehicles):
+                th = initial_theta(v, params)
+                bad = np.nonzero((th < lo) | (th > hi))[0]
+                if bad.size:
+                    k = int(bad[0])
+                    raise ValueError(
+                        f"theta_min/theta_max: vehicle {i} initial {params.theta_names[k]}={th[k]} "
+                        f"is outside [{lo[k]}, {hi[k]}]"
+                    )
+        names = params.theta_names if self._adaptive else THETA_NAMES + PID_INTEGRAL_NAMES
+        self.theta_names: tuple[str, ...] = names + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
+
+    def initial_state(self) -> ControllerState:
+        """State before the first measurement: identified parameters, empty filters."""
+        vs = []
+        for v in self.vehicles:
+            th = initial_theta(v, self.params) if self._adaptive else np.array(
+                [v.identified_a[0], v.identified_b[0], v.identified_a[1], v.identified_b[1],
+                 v.identified_a[2], v.identified_b[2]])
+            vs.append(VehicleControllerState(theta=th, theta_nominal=th.copy(), hover_thrust=float(v.hover_thrust),
+                                             pid=PidState.initial()))
+        return ControllerState(t_s=None, cycle=0, vehicles=(vs[0], vs[1]),
+                               accel_filter=DifferenceFilterState.initial(6))
+
+    def formation_reference(
+        self, reference: PayloadReference, lift_offset_m: float = 0.0, lift_offset_rate_m_s: float = 0.0
+    ) -> FormationReference:
+        """The formation reference this controller tracks for a payload reference."""
+        if self.params.shaping is ReferenceShaping.CABLE_FLATNESS:
+            return shaped_formation_reference(reference, self.payload, lift_offset_m, lift_offset_rate_m_s)
+        return formation_reference(reference, self.payload, lift_offset_m, lift_offset_rate_m_s)
+
+    def step(
+        self,
+        vehicles: tuple[VehicleState, VehicleState],
+        reference: PayloadReference,
+        state: ControllerState,
+        *,
+        lift_offset_m: float = 0.0,
+        lift_offset_rate_m_s: float = 0.0,
+    ) -> ControlOutput:
+        """One control cycle.
+
+        Args:
+            vehicles: measured states (index 0 = the paper's vehicle 1, the formation origin).
+            reference: payload reference at the measurement time.
+            state: the state returned by the previous step (or :meth:`initial_state`).
+            lift_offset_m: vertical offset of the vehicles above the taut-cable position [m].
+            lift_offset_rate_m_s: its rate [m/s] (velocity feed-forward; optional).
+
+        Raises:
+            NonFiniteInputError: a measurement, the reference or an offset is not finite.
+        """
+        p = self.params
+        if len(vehicles) != 2:
+            raise ValueError("vehicles: need exactly two vehicle states")
+        yaws = []
+        for i, vs in enumerate(vehicles):
+            _check_scalar(f"vehicles[{i}].t_s", vs.t_s)
+            yaws.append(_check_scalar(f"vehicles[{i}].yaw_rad", vs.yaw_rad))
+        p0, v0, p1, v1 = _check_vectors([
+            ("vehicles[0].pos_m", vehicles[0].pos_m), ("vehicles[0].vel_m_s", vehicles[0].vel_m_s),
+            ("vehicles[1].pos_m", vehicles[1].pos_m), ("vehicles[1].vel_m_s", vehicles[1].vel_m_s),
+        ])
+        pos, vel = (p0, p1), (v0, v1)
+        check_reference(reference)
+        lift = _check_scalar("lift_offset_m", lift_offset_m)
+        lift_rate = _check_scalar("lift_offset_rate_m_s", lift_offset_rate_m_s)
+
+        t = float(vehicles[0].t_s)
+        dt = 0.0 if state.t_s is None else t - state.t_s
+        dt_int = dt if 0.0 < dt <= p.max_dt_s else 0.0
+
+        x_dot = np.concatenate((vel[0], vel[1]))
+        q = formation_from_positions(pos[0], pos[1])  # eq. (4)
+        fref = self.formation_reference(reference, lift, lift_rate)
+        kin = kinematic_reference(q, x_dot, fref, self._k1, self._k2)  # eqs. (3), (5)
+        accel_state = state.accel_filter
+        if p.acceleration_reference is AccelerationReference.FILTERED_DIFFERENCE:
+            x_ddot_ref, accel_state = filtered_difference(
+                state.accel_filter, kin.x_ref_dot, t, p.acceleration_filter_tau_s, p.max_dt_s
+            )
+        else:
+            x_ddot_ref = kin.x_ddot_ref
+        v_all = kin.x_ref_dot - x_dot  # eq. (13)
+
+        commands = []
+        new_vs = []
+        thetas = []
+        us = []
+        ws = []
+        sats = []
+        hovers: list[float | None] = []
+        for i in range(2):
+            model = self.vehicles[i]
+            vs = state.vehicles[i]
+            sl = slice(3 * i, 3 * i + 3)
+            xdd, xd, v = x_ddot_ref[sl], x_dot[sl], v_all[sl]
+            if self._adaptive:
+                g = regressor(xdd, xd, p.bias_terms)  # eq. (18)
+                frozen = vs.saturated_axes if p.freeze_adaptation_when_saturated else (False, False, False)
+                theta = adapt(vs.theta, g, v, dt_int, p, vs.theta_nominal, frozen)  # eq. (19)
+                w = virtual_command(theta, g, v, self._kd)  # eq. (17)
+                pid_state = vs.pid
+                theta_tel = theta
+            else:
+                w, pid_state = pid_command(
+                    vs.pid, v, xdd, xd, t, dt_int, self._a_nom[i], self._b_nom[i], p.pid,
+                    vs.saturated_axes, vs.last_w, p.max_dt_s,
+                )
+                theta = vs.theta
+                theta_tel = np.concatenate((theta, np.asarray(p.pid.ki) * pid_state.integral))
+            thrust_kind = model.autopilot is AutopilotKind.THRUST
+            yaw_tilt = model.yaw_rad if thrust_kind else yaws[i]
+            u_raw = world_to_body(w, yaw_tilt)  # eq. (16): R_psi^{-1}
+            mapped = map_command(
+                u_raw, model, p.thrust, t_s=t, yaw_cmd_rad=model.yaw_rad, z_dot_m_s=float(xd[2]),
+                hover_thrust=vs.hover_thrust, dt_s=dt_int, previous_thrust_saturation=vs.thrust_saturation,
+            )
+            if self._thrust_any:
+                theta_tel = np.concatenate((theta_tel, [mapped.hover_thrust if thrust_kind else math.nan]))
+            commands.append(mapped.command)
+            new_vs.append(VehicleControllerState(
+                theta=theta, theta_nominal=vs.theta_nominal, hover_thrust=mapped.hover_thrust, pid=pid_state,
+                saturated_axes=mapped.saturated_axes, thrust_saturation=mapped.thrust_saturation, last_w=w,
+            ))
+            thetas.append(theta_tel)
+            us.append(mapped.command.u_normalized)
+            ws.append(w)
+            sats.append(any(mapped.saturated_axes))
+            hovers.append(mapped.hover_thrust if thrust_kind else None)
+
+        new_state = ControllerState(t_s=t, cycle=state.cycle + 1, vehicles=(new_vs[0], new_vs[1]),
+                                    accel_filter=accel_state)
+        telemetry = ControlTelemetry(
+            t_s=t,
+            q=q,
+            q_des=fref.q_des,
+            q_des_dot=fref.q_des_dot,
+            q_ref_dot=kin.q_ref_dot,
+            x_ref_dot=kin.x_ref_dot,
+            x_ddot_ref=x_ddot_ref,
+            velocity_error=v_all,
+            theta=(thetas[0], thetas[1]),
+            theta_names=self.theta_names,
+            u=(us[0], us[1]),
+            payload_estimate_pos_m=payload_from_formation(q, self.payload.cable_length_m),  # eq. (2)
+            q_tilde=kin.q_tilde,
+            q_des_ddot=fref.q_des_ddot,
+            payload_reference_pos_m=np.asarray(reference.pos_m, dtype=float),
+            w=(ws[0], ws[1]),
+            saturated=(sats[0], sats[1]),
+            hover_thrust=(hovers[0], hovers[1]),
+            dt_s=dt_int,
+        )
+        return ControlOutput(commands=(commands[0], commands[1]), state=new_state, telemetry=telemetry)

@@ -1,0 +1,175 @@
+"""Velocity from timestamped positions (motion capture measures no velocity).
+
+Two methods, both pure (state in, state out) and driven by the samples' own timestamps:
+
+* ``linear_fit`` (default): least-squares slope of position over time for the samples of the
+  last ``window_s`` (at most ``max_samples``). Irregular spacing is handled by the fit itself.
+  For constant acceleration the slope is the velocity at the window's mean time, i.e. the
+  estimate lags by about half the window (25 ms for the default 50 ms).
+* ``alpha_beta``: predict ``p + v dt``, correct with gains ``alpha`` (position) and
+  ``beta / dt`` (velocity).
+
+Timestamps: a sample with the same timestamp as the last one replaces it in the linear fit
+(the newer frame wins) and is ignored by the alpha-beta filter; an older sample is ignored; after a gap longer than ``max_gap_s`` the history restarts
+and the estimate is invalid (zero) until two samples are available again.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from groundstation.core.types import NonFiniteInputError
+
+_MIN_DT_S = 1e-6
+
+
+class VelocityMethod(str, Enum):
+    """Velocity estimation method."""
+
+    LINEAR_FIT = "linear_fit"
+    ALPHA_BETA = "alpha_beta"
+
+
+@dataclass(frozen=True)
+class VelocityEstimatorParams:
+    """Settings of the velocity estimator.
+
+    Attributes:
+        method: ``linear_fit`` or ``alpha_beta``.
+        window_s: fit window [s] (linear fit).
+        max_samples: most samples in the fit (linear fit).
+        alpha, beta: alpha-beta filter gains, ``0 < alpha <= 1``, ``0 <= beta < 2``.
+        max_gap_s: a longer gap between samples restarts the estimator [s].
+    """
+
+    method: VelocityMethod = VelocityMethod.LINEAR_FIT
+    window_s: float = 0.05
+    max_samples: int = 12
+    alpha: float = 0.5
+    beta: float = 0.15
+    max_gap_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.method, VelocityMethod):
+            raise ValueError(f"method: must be one of {[m.value for m in VelocityMethod]}")
+        if not (math.isfinite(self.window_s) and self.window_s > 0.0):
+            raise ValueError("window_s: must be > 0")
+        if not isinstance(self.max_samples, int) or self.max_samples < 2:
+            raise ValueError("max_samples: must be an integer >= 2")
+        if not (0.0 < self.alpha <= 1.0):
+            raise ValueError("alpha: must be in (0, 1]")
+        if not (0.0 <= self.beta < 2.0):
+            raise ValueError("beta: must be in [0, 2)")
+        if not (math.isfinite(self.max_gap_s) and self.max_gap_s > 0.0):
+            raise ValueError("max_gap_s: must be > 0")
+
+
+@dataclass(frozen=True, eq=False)
+class VelocityEstimatorState:
+    """Memory of the estimator.
+
+    Attributes:
+        times_s: timestamps of the kept samples (linear fit), oldest first [s].
+        positions_m: the kept positions, shape (n, 3) [m].
+        pos_m: filtered position (alpha-beta) or latest position [m].
+        vel_m_s: current velocity estimate [m/s].
+        valid: whether ``vel_m_s`` is based on at least two samples.
+    """
+
+    times_s: tuple[float, ...] = ()
+    positions_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    pos_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    vel_m_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    valid: bool = False
+
+    @property
+    def t_s(self) -> float | None:
+        """Time of the latest accepted sample, or None."""
+        return self.times_s[-1] if self.times_s else None
+
+
+def _linear_fit(times: tuple[float, ...], positions: np.ndarray) -> np.ndarray:
+    t = np.asarray(times)
+    tc = t - t.mean()
+    den = float(tc @ tc)
+    if den <= 0.0:
+        return np.zeros(3)
+    return (tc @ (positions - positions.mean(axis=0))) / den
+
+
+def update_velocity(
+    params: VelocityEstimatorParams, state: VelocityEstimatorState, t_s: float, pos_m: np.ndarray
+) -> tuple[np.ndarray, VelocityEstimatorState]:
+    """Add one timestamped position sample; return ``(velocity [m/s], new state)``."""
+    p = np.array(pos_m, dtype=float).reshape(3)
+    if not math.isfinite(t_s):
+        raise NonFiniteInputError("t_s is not finite")
+    if not np.all(np.isfinite(p)):
+        raise NonFiniteInputError("pos_m is not finite")
+    times = state.times_s
+    positions = state.positions_m
+    last = state.t_s
+    if last is not None:
+        if t_s < last:
+            return state.vel_m_s, state  # out of order: ignore
+        if t_s - last > params.max_gap_s:
+            times, positions, last = (), np.zeros((0, 3)), None  # restart after a gap
+    if last is not None and t_s - last < _MIN_DT_S:
+        if params.method is VelocityMethod.ALPHA_BETA:
+            return state.vel_m_s, state  # duplicate: the filter already used this instant
+        # Duplicate timestamp: the newer frame replaces the previous one.
+        times = times[:-1]
+        positions = positions[:-1]
+
+    if params.method is VelocityMethod.LINEAR_FIT:
+        times = times + (float(t_s),)
+        positions = np.vstack((positions, p))
+        t0 = float(t_s) - params.window_s
+        first = 0
+        while first < len(times) - 2 and (times[first] < t0 - 1e-12 or len(times) - first > params.max_samples):
+            first += 1
+        times = times[first:]
+        positions = positions[first:]
+        if len(times) >= 2:
+            vel, valid = _linear_fit(times, positions), True
+        else:
+            vel, valid = np.zeros(3), False
+        new = VelocityEstimatorState(times, positions, p, vel, valid)
+        return vel, new
+
+    # alpha-beta filter (keeps only the latest timestamp)
+    if not times:
+        new = VelocityEstimatorState((float(t_s),), p.reshape(1, 3), p, np.zeros(3), False)
+        return new.vel_m_s, new
+    dt = float(t_s) - times[-1]
+    pred = state.pos_m + state.vel_m_s * dt
+    resid = p - pred
+    pos = pred + params.alpha * resid
+    vel = state.vel_m_s + (params.beta / dt) * resid
+    if not state.valid:
+        vel = (p - state.pos_m) / dt  # second sample: plain difference
+        pos = p
+    new = VelocityEstimatorState((float(t_s),), p.reshape(1, 3), pos, vel, True)
+    return vel, new
+
+
+class VelocityEstimator:
+    """Small stateful wrapper of :func:`update_velocity` for glue code (one per vehicle)."""
+
+    def __init__(self, params: VelocityEstimatorParams | None = None) -> None:
+        self.params = params or VelocityEstimatorParams()
+        self.state = VelocityEstimatorState()
+
+    def update(self, t_s: float, pos_m: np.ndarray) -> np.ndarray:
+        """Add a sample, return the velocity estimate [m/s]."""
+        vel, self.state = update_velocity(self.params, self.state, t_s, pos_m)
+        return vel
+
+    @property
+    def valid(self) -> bool:
+        """Whether the estimate is based on at least two samples."""
+        return self.state.valid

@@ -1,0 +1,266 @@
+"""Virtual-structure formation of two vehicles (paper Section II, eqs. (1)-(6)).
+
+Formation variables, eq. (1): ``q = [x_F, y_F, z_F, alpha_F, beta_F, rho_F]`` where
+``q_p = (x_F, y_F, z_F)`` is the position of vehicle 1 (index 0) [m], ``alpha_F`` the angle of
+the projection of the line vehicle 1 -> vehicle 2 on the xy plane from world x [rad],
+``beta_F`` the elevation of that line above the xy plane [rad] (positive: vehicle 2 higher),
+``rho_F`` the distance between the two vehicles [m].
+
+Robot-space vectors are stacked ``x = [x_1, y_1, z_1, x_2, y_2, z_2]`` (index 0 first).
+
+The unit vector along the structure is ``u(alpha, beta) = [c_a c_b, s_a c_b, s_b]``; with
+``e_alpha = [-s_a, c_a, 0]`` and ``e_beta = [-c_a s_b, -s_a s_b, c_b]`` the three vectors
+``(e_alpha, e_beta, u)`` are orthonormal, so ``J_c^{-1} = [rho c_b e_alpha, rho e_beta, u]``
+(eq. (6)) inverts in closed form: ``J_c = diag(1/(rho c_b), 1/rho, 1) [e_alpha e_beta u]^T``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from groundstation.core.types import PayloadReference
+
+if TYPE_CHECKING:  # pragma: no cover
+    from groundstation.core.params import PayloadGeometry
+
+MIN_RHO_M = 1e-3
+"""Floor on ``rho`` [m] and on ``rho cos(beta)`` [m] in :func:`jacobian` (keeps it finite when
+the vehicles coincide or are vertically above each other; eq. (4) is singular there)."""
+
+
+@dataclass(frozen=True)
+class FormationReference:
+    """Desired formation state and its time derivatives (input of the kinematic law eq. (3)).
+
+    Attributes:
+        q_des: ``[x_F, y_F, z_F, alpha_F, beta_F, rho_F]`` [m, m, m, rad, rad, m], shape (6,).
+        q_des_dot: time derivative [per s], shape (6,).
+        q_des_ddot: second time derivative [per s^2], shape (6,).
+    """
+
+    q_des: np.ndarray
+    q_des_dot: np.ndarray
+    q_des_ddot: np.ndarray
+
+
+def bar_direction(alpha_rad: float, beta_rad: float) -> np.ndarray:
+    """Unit vector ``u = [c_a c_b, s_a c_b, s_b]`` from vehicle 1 towards vehicle 2."""
+    ca, sa = math.cos(alpha_rad), math.sin(alpha_rad)
+    cb, sb = math.cos(beta_rad), math.sin(beta_rad)
+    return np.array([ca * cb, sa * cb, sb])
+
+
+def formation_from_positions(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """Forward map eq. (4): vehicle positions [m] -> formation variables ``q`` (6,).
+
+    Uses the two-argument ``atan2`` (the paper's ``atan2(a / b)`` is a typo, design.md).
+    ``alpha`` is in ``[-pi, pi]``, ``beta`` in ``[-pi/2, pi/2]``.
+    """
+    x1 = np.asarray(x1, dtype=float)
+    x2 = np.asarray(x2, dtype=float)
+    dx = float(x2[0] - x1[0])
+    dy = float(x2[1] - x1[1])
+    dz = float(x2[2] - x1[2])
+    horiz = math.hypot(dx, dy)
+    return np.array(
+        [
+            float(x1[0]),
+            float(x1[1]),
+            float(x1[2]),
+            math.atan2(dy, dx),  # eq. (4)
+            math.atan2(dz, horiz),  # eq. (4)
+            math.sqrt(horiz * horiz + dz * dz),  # eq. (4)
+        ]
+    )
+
+
+def positions_from_formation(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of eq. (4): ``x_1 = q_p``, ``x_2 = q_p + rho u(alpha, beta)`` [m]."""
+    q = np.asarray(q, dtype=float)
+    x1 = q[0:3].copy()
+    x2 = x1 + float(q[5]) * bar_direction(float(q[3]), float(q[4]))
+    return x1, x2
+
+
+def inverse_jacobian_c(q: np.ndarray) -> np.ndarray:
+    """``J_c^{-1}(q)`` of eq. (6) (3x3): ``d(x_2 - x_1) / d(alpha, beta, rho)``."""
+    a, b, r = float(q[3]), float(q[4]), float(q[5])
+    ca, sa = math.cos(a), math.sin(a)
+    cb, sb = math.cos(b), math.sin(b)
+    return np.array(
+        [  # eq. (6)
+            [-r * sa * cb, -r * ca * sb, ca * cb],
+            [r * ca * cb, -r * sa * sb, sa * cb],
+            [0.0, r * cb, sb],
+        ]
+    )
+
+
+def inverse_jacobian(q: np.ndarray) -> np.ndarray:
+    """``J^{-1}(q)`` of eq. (5) (6x6): ``x_dot = J^{-1}(q) q_dot``."""
+    jinv = np.zeros((6, 6))
+    jinv[0:3, 0:3] = np.eye(3)  # eq. (5)
+    jinv[3:6, 0:3] = np.eye(3)
+    jinv[3:6, 3:6] = inverse_jacobian_c(q)  # eq. (6)
+    return jinv
+
+
+def jacobian_c(q: np.ndarray) -> np.ndarray:
+    """``J_c(q) = (J_c^{-1})^{-1}`` in closed form (3x3): ``d(alpha, beta, rho) / d(x_2 - x_1)``.
+
+    Near the singularities (``rho -> 0`` or ``|beta| -> pi/2``) ``rho`` and ``rho cos(beta)``
+    are floored at :data:`MIN_RHO_M` so that the result stays finite (the formation is then
+    ill defined anyway).
+    """
+    a, b, r = float(q[3]), float(q[4]), float(q[5])
+    ca, sa = math.cos(a), math.sin(a)
+    cb, sb = math.cos(b), math.sin(b)
+    r = max(r, MIN_RHO_M)
+    rcb = r * cb
+    if abs(rcb) < MIN_RHO_M:
+        rcb = MIN_RHO_M if rcb >= 0.0 else -MIN_RHO_M
+    return np.array(
+        [
+            [-sa / rcb, ca / rcb, 0.0],
+            [-ca * sb / r, -sa * sb / r, cb / r],
+            [ca * cb, sa * cb, sb],
+        ]
+    )
+
+
+def jacobian(q: np.ndarray) -> np.ndarray:
+    """Analytic Jacobian of eq. (4) (6x6): ``q_dot = J(q) x_dot``; ``J = [[I, 0], [-J_c, J_c]]``."""
+    jc = jacobian_c(q)
+    jac = np.zeros((6, 6))
+    jac[0:3, 0:3] = np.eye(3)
+    jac[3:6, 0:3] = -jc
+    jac[3:6, 3:6] = jc
+    return jac
+
+
+def inverse_jacobian_c_dot(q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
+    """Time derivative of ``J_c^{-1}(q)`` (eq. (6)) along ``q_dot`` (3x3)."""
+    a, b, r = float(q[3]), float(q[4]), float(q[5])
+    ad, bd, rd = float(q_dot[3]), float(q_dot[4]), float(q_dot[5])
+    ca, sa = math.cos(a), math.sin(a)
+    cb, sb = math.cos(b), math.sin(b)
+    # column 1: r cb [-sa, ca, 0]
+    k1 = rd * cb - r * sb * bd
+    c1 = (-k1 * sa - r * cb * ad * ca, k1 * ca - r * cb * ad * sa, 0.0)
+    # column 2: r [-ca sb, -sa sb, cb]
+    c2 = (
+        -rd * ca * sb + r * (ad * sa * sb - bd * ca * cb),
+        -rd * sa * sb + r * (-ad * ca * sb - bd * sa * cb),
+        rd * cb - r * bd * sb,
+    )
+    # column 3: [ca cb, sa cb, sb]
+    c3 = (-ad * sa * cb - bd * ca * sb, ad * ca * cb - bd * sa * sb, bd * cb)
+    return np.array([[c1[0], c2[0], c3[0]], [c1[1], c2[1], c3[1]], [c1[2], c2[2], c3[2]]])
+
+
+def inverse_jacobian_dot(q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
+    """``d/dt J^{-1}(q)`` along ``q_dot`` (6x6): only the ``J_c^{-1}`` block moves."""
+    out = np.zeros((6, 6))
+    out[3:6, 3:6] = inverse_jacobian_c_dot(q, q_dot)
+    return out
+
+
+def formation_rates(
+    x: np.ndarray, x_dot: np.ndarray, x_ddot: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Formation variables and derivatives of a robot-space trajectory (all (6,)).
+
+    ``q = f(x)`` (eq. (4)), ``q_dot = J(q) x_dot``, and from
+    ``x_ddot = J^{-1} q_ddot + (d/dt J^{-1}) q_dot``:
+    ``q_c_ddot = J_c (d_ddot - (d/dt J_c^{-1}) q_c_dot)`` with ``d = x_2 - x_1``.
+    """
+    x = np.asarray(x, dtype=float)
+    x_dot = np.asarray(x_dot, dtype=float)
+    x_ddot = np.asarray(x_ddot, dtype=float)
+    q = formation_from_positions(x[0:3], x[3:6])
+    jc = jacobian_c(q)
+    d_dot = x_dot[3:6] - x_dot[0:3]
+    d_ddot = x_ddot[3:6] - x_ddot[0:3]
+    qc_dot = jc @ d_dot
+    q_dot = np.concatenate((x_dot[0:3], qc_dot))
+    qc_ddot = jc @ (d_ddot - inverse_jacobian_c_dot(q, q_dot) @ qc_dot)
+    q_ddot = np.concatenate((x_ddot[0:3], qc_ddot))
+    return q, q_dot, q_ddot
+
+
+def payload_offset(alpha_rad: float, beta_rad: float, rho_m: float, cable_length_m: float) -> np.ndarray:
+    """``x_bar/q`` of eq. (2) [m]: from vehicle 1 to the payload centre, cables vertical."""
+    ca, sa = math.cos(alpha_rad), math.sin(alpha_rad)
+    cb, sb = math.cos(beta_rad), math.sin(beta_rad)
+    h = 0.5 * rho_m
+    return np.array([h * ca * cb, h * sa * cb, h * sb - cable_length_m])  # eq. (2)
+
+
+def payload_from_formation(q: np.ndarray, cable_length_m: float) -> np.ndarray:
+    """Payload centre eq. (2) [m]: ``x_bar = q_p + x_bar/q`` (internal equilibrium assumed)."""
+    q = np.asarray(q, dtype=float)
+    return q[0:3] + payload_offset(float(q[3]), float(q[4]), float(q[5]), cable_length_m)
+
+
+def payload_pose_from_formation(q: np.ndarray, cable_length_m: float) -> tuple[np.ndarray, float, float]:
+    """``(pos_m, yaw_rad, pitch_rad)`` of the payload implied by ``q`` (eq. (2), Section VI)."""
+    q = np.asarray(q, dtype=float)
+    return payload_from_formation(q, cable_length_m), float(q[3]), float(q[4])
+
+
+def formation_reference(
+    ref: PayloadReference,
+    geometry: PayloadGeometry,
+    lift_offset_m: float = 0.0,
+    lift_offset_rate_m_s: float = 0.0,
+) -> FormationReference:
+    """Desired formation from a payload reference (paper Section VI, inverse of eq. (2)).
+
+    ``q_c,des = [yaw, pitch, bar_length]`` and ``q_p,des = x_bar,des - x_bar/q(q_c,des)
+    + lift_offset e_z``. Derivatives are analytic: with ``d(q_c) = rho u(alpha, beta)``,
+    ``x_bar/q = d/2 - l e_z``, so ``d/dt x_bar/q = J_c^{-1} q_c_dot / 2`` and
+    ``d2/dt2 x_bar/q = (J_c^{-1} q_c_ddot + (d/dt J_c^{-1}) q_c_dot) / 2``.
+
+    Args:
+        ref: payload pose and derivatives (position, velocity, acceleration; yaw, pitch and
+            their rates and accelerations).
+        geometry: bar length (``rho_des``) and cable length ``l``.
+        lift_offset_m: vertical offset [m] of the vehicles above the taut-cable position.
+        lift_offset_rate_m_s: its time derivative [m/s] (feed-forward; 0 if constant).
+    """
+    rho = float(geometry.bar_length_m)
+    ell = float(geometry.cable_length_m)
+    a, b = float(ref.yaw_rad), float(ref.pitch_rad)
+    ad, bd = float(ref.yaw_rate_rad_s), float(ref.pitch_rate_rad_s)
+    add, bdd = float(ref.yaw_acc_rad_s2), float(ref.pitch_acc_rad_s2)
+    ca, sa = math.cos(a), math.sin(a)
+    cb, sb = math.cos(b), math.sin(b)
+    h = 0.5 * rho
+    # x_bar/q = (rho/2) u(alpha, beta) - l e_z (eq. (2)) and its first two derivatives
+    off = np.array([h * ca * cb, h * sa * cb, h * sb - ell])
+    off_dot = h * np.array([-sa * cb * ad - ca * sb * bd, ca * cb * ad - sa * sb * bd, cb * bd])
+    ad2, bd2, abd = ad * ad, bd * bd, 2.0 * ad * bd
+    off_ddot = h * np.array(
+        [
+            -sa * cb * add - ca * sb * bdd - ca * cb * (ad2 + bd2) + sa * sb * abd,
+            ca * cb * add - sa * sb * bdd - sa * cb * (ad2 + bd2) - ca * sb * abd,
+            cb * bdd - sb * bd2,
+        ]
+    )
+    qc = np.array([a, b, rho])
+    qc_dot = np.array([ad, bd, 0.0])
+    qc_ddot = np.array([add, bdd, 0.0])
+    qp = np.asarray(ref.pos_m, dtype=float) - off  # eq. (2) inverted
+    qp[2] += lift_offset_m
+    qp_dot = np.asarray(ref.vel_m_s, dtype=float) - off_dot
+    qp_dot[2] += lift_offset_rate_m_s
+    qp_ddot = np.asarray(ref.acc_m_s2, dtype=float) - off_ddot
+    return FormationReference(
+        q_des=np.concatenate((qp, qc)),
+        q_des_dot=np.concatenate((qp_dot, qc_dot)),
+        q_des_ddot=np.concatenate((qp_ddot, qc_ddot)),
+    )

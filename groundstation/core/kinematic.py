@@ -1,0 +1,176 @@
+"""Formation kinematic controller, eq. (3), and the robot-space references eq. (5).
+
+``q_ref_dot = q_des_dot + kappa_1 tanh(kappa_2 q_tilde)`` (eq. (3)) with
+``q_tilde = q_des - q`` where the angle components (alpha, beta) are taken on the circle.
+
+Its time derivative is analytic:
+``q_ref_ddot = q_des_ddot + kappa_1 kappa_2 sech^2(kappa_2 q_tilde) q_tilde_dot`` with
+``q_tilde_dot = q_des_dot - q_dot`` and ``q_dot = J(q) x_dot`` from the measured velocities.
+Then ``x_ref_dot = J^{-1}(q) q_ref_dot`` (eq. (5)) and
+``x_ddot_ref = (d/dt J^{-1}(q)) q_ref_dot + J^{-1}(q) q_ref_ddot``, where ``d/dt J^{-1}`` is
+taken along the measured ``q_dot``. No measured signal is differentiated numerically: noise
+enters ``x_ddot_ref`` only through the measured velocities, multiplied by gains.
+
+The filtered finite difference (:func:`filtered_difference`) is the fallback the paper
+describes ("obtained by differentiating"): a first-order low-pass on the difference quotient of
+``x_ref_dot`` over measurement time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from groundstation.core.formation import (
+    FormationReference,
+    inverse_jacobian_c,
+    inverse_jacobian_c_dot,
+    jacobian_c,
+)
+from groundstation.core.geometry import angle_diff
+
+ANGLE_INDICES = (3, 4)
+"""Components of ``q`` that are angles (alpha_F, beta_F): errors are wrapped to [-pi, pi)."""
+
+
+@dataclass(frozen=True)
+class KinematicOutput:
+    """One evaluation of the kinematic layer (all shape (6,)).
+
+    Attributes:
+        q_tilde: formation error ``q_des - q`` [m, m, m, rad, rad, m] (angles on the circle).
+        q_dot: measured formation rate ``J(q) x_dot``.
+        q_ref_dot: eq. (3).
+        q_ref_ddot: time derivative of eq. (3).
+        x_ref_dot: vehicle velocity references ``J^{-1}(q) q_ref_dot`` [m/s] (eq. (5)).
+        x_ddot_ref: vehicle acceleration references [m/s^2] (analytic).
+    """
+
+    q_tilde: np.ndarray
+    q_dot: np.ndarray
+    q_ref_dot: np.ndarray
+    q_ref_ddot: np.ndarray
+    x_ref_dot: np.ndarray
+    x_ddot_ref: np.ndarray
+
+
+def formation_error(q_des: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``q_tilde = q_des - q`` (6,) with alpha and beta differences wrapped to [-pi, pi)."""
+    e = np.asarray(q_des, dtype=float) - np.asarray(q, dtype=float)
+    for i in ANGLE_INDICES:
+        e[i] = angle_diff(float(q_des[i]), float(q[i]))
+    return e
+
+
+def kinematic_law(
+    q_tilde: np.ndarray, q_des_dot: np.ndarray, kappa_1: np.ndarray, kappa_2: np.ndarray
+) -> np.ndarray:
+    """Eq. (3): ``q_ref_dot = q_des_dot + kappa_1 tanh(kappa_2 q_tilde)``; kappas are diagonals (6,)."""
+    return np.asarray(q_des_dot, dtype=float) + kappa_1 * np.tanh(kappa_2 * q_tilde)  # eq. (3)
+
+
+def kinematic_law_dot(
+    q_tilde: np.ndarray,
+    q_tilde_dot: np.ndarray,
+    q_des_ddot: np.ndarray,
+    kappa_1: np.ndarray,
+    kappa_2: np.ndarray,
+) -> np.ndarray:
+    """Time derivative of eq. (3): ``q_des_ddot + kappa_1 kappa_2 sech^2(kappa_2 q_tilde) q_tilde_dot``."""
+    t = np.tanh(kappa_2 * q_tilde)
+    return np.asarray(q_des_ddot, dtype=float) + kappa_1 * kappa_2 * (1.0 - t * t) * q_tilde_dot
+
+
+def kinematic_reference(
+    q: np.ndarray,
+    x_dot: np.ndarray,
+    reference: FormationReference,
+    kappa_1: np.ndarray,
+    kappa_2: np.ndarray,
+) -> KinematicOutput:
+    """Evaluate eq. (3), its derivative and the robot-space references eq. (5).
+
+    Args:
+        q: measured formation variables (6,), eq. (4) of the measured positions.
+        x_dot: measured vehicle velocities stacked (6,) [m/s].
+        reference: ``q_des`` and its first two derivatives.
+        kappa_1, kappa_2: diagonals (6,) of the positive-definite gains of eq. (3).
+    """
+    x_dot = np.asarray(x_dot, dtype=float)
+    jc = jacobian_c(q)
+    jc_inv = inverse_jacobian_c(q)
+    q_dot = np.empty(6)
+    q_dot[0:3] = x_dot[0:3]
+    q_dot[3:6] = jc @ (x_dot[3:6] - x_dot[0:3])  # q_dot = J(q) x_dot
+    q_tilde = formation_error(reference.q_des, q)
+    q_ref_dot = kinematic_law(q_tilde, reference.q_des_dot, kappa_1, kappa_2)  # eq. (3)
+    q_tilde_dot = reference.q_des_dot - q_dot
+    q_ref_ddot = kinematic_law_dot(q_tilde, q_tilde_dot, reference.q_des_ddot, kappa_1, kappa_2)
+    x_ref_dot = np.empty(6)
+    x_ref_dot[0:3] = q_ref_dot[0:3]  # eq. (5)
+    x_ref_dot[3:6] = q_ref_dot[0:3] + jc_inv @ q_ref_dot[3:6]  # eqs. (5), (6)
+    jc_inv_dot = inverse_jacobian_c_dot(q, q_dot)
+    x_ddot_ref = np.empty(6)
+    x_ddot_ref[0:3] = q_ref_ddot[0:3]
+    x_ddot_ref[3:6] = q_ref_ddot[0:3] + jc_inv @ q_ref_ddot[3:6] + jc_inv_dot @ q_ref_dot[3:6]
+    return KinematicOutput(
+        q_tilde=q_tilde,
+        q_dot=q_dot,
+        q_ref_dot=q_ref_dot,
+        q_ref_ddot=q_ref_ddot,
+        x_ref_dot=x_ref_dot,
+        x_ddot_ref=x_ddot_ref,
+    )
+
+
+@dataclass(frozen=True)
+class DifferenceFilterState:
+    """Memory of :func:`filtered_difference`.
+
+    Attributes:
+        t_s: time of the last accepted sample [s], or None before the first one.
+        previous: last accepted signal value, or None.
+        value: current filtered derivative [signal unit / s].
+    """
+
+    t_s: float | None
+    previous: np.ndarray | None
+    value: np.ndarray
+
+    @staticmethod
+    def initial(size: int) -> DifferenceFilterState:
+        """Empty state for a signal of ``size`` components (derivative starts at 0)."""
+        return DifferenceFilterState(t_s=None, previous=None, value=np.zeros(size))
+
+
+def filtered_difference(
+    state: DifferenceFilterState,
+    signal: np.ndarray,
+    t_s: float,
+    tau_s: float,
+    max_dt_s: float = math.inf,
+) -> tuple[np.ndarray, DifferenceFilterState]:
+    """First-order low-pass of the difference quotient of ``signal`` over measurement time.
+
+    ``raw = (signal - previous) / dt``; ``value += dt / (tau + dt) (raw - value)``.
+    A sample with ``dt <= 0`` (duplicate or out-of-order timestamp) changes nothing and returns
+    the held value. After a gap longer than ``max_dt_s`` the filter is re-seeded (the held value
+    is kept, the difference across the gap is discarded).
+
+    Returns:
+        ``(derivative, new_state)``.
+    """
+    sig = np.array(signal, dtype=float)
+    if state.t_s is None or state.previous is None:
+        return state.value, DifferenceFilterState(t_s=float(t_s), previous=sig, value=state.value)
+    dt = float(t_s) - state.t_s
+    if dt <= 0.0:
+        return state.value, state
+    if dt > max_dt_s:
+        return state.value, DifferenceFilterState(t_s=float(t_s), previous=sig, value=state.value)
+    raw = (sig - state.previous) / dt
+    k = dt / (tau_s + dt) if tau_s > 0.0 else 1.0
+    value = state.value + k * (raw - state.value)
+    return value, DifferenceFilterState(t_s=float(t_s), previous=sig, value=value)

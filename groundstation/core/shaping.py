@@ -1,0 +1,196 @@
+"""Reference shaping for the cable pendulum (``shaping: cable_flatness``).
+
+Eq. (2) puts the vehicles straight above the bar ends, which holds only in equilibrium: while
+a bar end accelerates at ``a`` its cable must lean along ``a + g e_z``, so an unshaped
+reference makes the bar trail the vehicles by about ``l a / g`` (design.md section 7).
+
+With shaping, each bar end is treated as a point mass hanging from its cable (differential
+flatness of the point-mass pendulum). Vehicle ``i`` is placed at
+
+    x_i = e_i + l n_i,   n_i = f_i / |f_i|,   f_i = e_i_ddot + g e_z,
+
+where ``e_i = p -/+ (L/2) u(yaw, pitch)`` is the reference attachment point (vehicle 1, index
+0, at the minus end, consistent with eq. (2)), ``p`` the payload-centre reference and ``l`` the
+cable length. Velocities and accelerations of ``x_i`` follow from the end's jerk and snap:
+
+    n' = (f' - r' n) / r,   n'' = (f'' - 2 r' n' - r'' n) / r,
+    r = |f|, r' = n.f', r'' = n'.f' + n.f''.
+
+Then ``q_des = f(x)`` (eq. (4)), ``q_des_dot = J x_dot``, ``q_des_ddot`` from
+``formation.formation_rates``.
+
+Exact / approximate:
+* Exact for a bar translating without rotation (each end then carries half the weight along
+  its own cable, both tensions parallel).
+* Approximation 1: during yaw/pitch rotation the two ends are treated as independent point
+  masses of half the bar each; the bar's rotational inertia and the internal force along the
+  bar are neglected (both are small for a slender bar at the paper's rates).
+* Approximation 2: the third and fourth derivatives of yaw and pitch (not in
+  :class:`PayloadReference`) are taken as zero when the end's jerk and snap are computed. The
+  position and velocity of the shaped reference are unaffected by this; its acceleration is.
+* The derivatives of ``u(yaw(t), pitch(t))`` up to order 4 are computed with truncated Taylor
+  series ("jets"), which is exact under approximation 2.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from groundstation.core.formation import FormationReference, formation_rates
+from groundstation.core.types import GRAVITY_M_S2, PayloadReference
+
+if TYPE_CHECKING:  # pragma: no cover
+    from groundstation.core.params import PayloadGeometry
+
+ORDER = 4
+_FACT = (1.0, 1.0, 2.0, 6.0, 24.0)
+MIN_SPECIFIC_FORCE_FRACTION = 0.1
+"""``|a_end + g e_z|`` is floored at this fraction of g (a reference in free fall has no cable direction)."""
+
+
+def _jet_sin_cos(a: list[float]) -> tuple[list[float], list[float]]:
+    """Taylor coefficients of ``sin(a(t))`` and ``cos(a(t))`` from those of ``a(t)``."""
+    s = [math.sin(a[0])] + [0.0] * ORDER
+    c = [math.cos(a[0])] + [0.0] * ORDER
+    for k in range(1, ORDER + 1):
+        ss = 0.0
+        cc = 0.0
+        for j in range(1, k + 1):
+            ja = j * a[j]
+            if ja != 0.0:
+                ss += ja * c[k - j]
+                cc += ja * s[k - j]
+        s[k] = ss / k
+        c[k] = -cc / k
+    return s, c
+
+
+def _jet_mul(f: list[float], g: list[float]) -> list[float]:
+    """Cauchy product of two truncated Taylor series (order 4)."""
+    f0, f1, f2, f3, f4 = f
+    g0, g1, g2, g3, g4 = g
+    return [
+        f0 * g0,
+        f0 * g1 + f1 * g0,
+        f0 * g2 + f1 * g1 + f2 * g0,
+        f0 * g3 + f1 * g2 + f2 * g1 + f3 * g0,
+        f0 * g4 + f1 * g3 + f2 * g2 + f3 * g1 + f4 * g0,
+    ]
+
+
+def bar_direction_derivatives(
+    yaw: float, yaw_rate: float, yaw_acc: float, pitch: float, pitch_rate: float, pitch_acc: float
+) -> np.ndarray:
+    """``u(t) = [c_a c_b, s_a c_b, s_b]`` and its derivatives of order 0..4, shape (5, 3).
+
+    Third and higher derivatives of yaw and pitch are taken as zero.
+    """
+    a = [yaw, yaw_rate, 0.5 * yaw_acc, 0.0, 0.0]
+    b = [pitch, pitch_rate, 0.5 * pitch_acc, 0.0, 0.0]
+    sa, ca = _jet_sin_cos(a)
+    sb, cb = _jet_sin_cos(b)
+    ux = _jet_mul(ca, cb)
+    uy = _jet_mul(sa, cb)
+    out = np.empty((ORDER + 1, 3))
+    for k in range(ORDER + 1):
+        out[k, 0] = ux[k] * _FACT[k]
+        out[k, 1] = uy[k] * _FACT[k]
+        out[k, 2] = sb[k] * _FACT[k]
+    return out
+
+
+def _cable_direction_f(
+    f: tuple[float, float, float], f1: tuple[float, float, float], f2: tuple[float, float, float], r_min: float
+) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
+    """``n = f/|f|``, ``n'``, ``n''`` from ``f, f', f''`` (plain floats, for speed)."""
+    fx, fy, fz = f
+    r = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if r < r_min:
+        if r > 0.0:
+            fx, fy, fz = fx * r_min / r, fy * r_min / r, fz * r_min / r
+        else:
+            fx, fy, fz = 0.0, 0.0, r_min
+        r = r_min
+    nx, ny, nz = fx / r, fy / r, fz / r
+    ax, ay, az = f1
+    bx, by, bz = f2
+    r1 = nx * ax + ny * ay + nz * az
+    mx, my, mz = (ax - r1 * nx) / r, (ay - r1 * ny) / r, (az - r1 * nz) / r
+    r2 = mx * ax + my * ay + mz * az + nx * bx + ny * by + nz * bz
+    kx = (bx - 2.0 * r1 * mx - r2 * nx) / r
+    ky = (by - 2.0 * r1 * my - r2 * ny) / r
+    kz = (bz - 2.0 * r1 * mz - r2 * nz) / r
+    return (nx, ny, nz), (mx, my, mz), (kx, ky, kz)
+
+
+def cable_direction(
+    acc: np.ndarray, jerk: np.ndarray, snap: np.ndarray, gravity_m_s2: float = GRAVITY_M_S2
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit cable direction ``n`` (bar end -> vehicle) and its first two time derivatives.
+
+    ``n = f/|f|`` with ``f = acc + g e_z``, ``f' = jerk``, ``f'' = snap`` (point-mass pendulum);
+    ``|f|`` is floored at ``MIN_SPECIFIC_FORCE_FRACTION g``.
+    """
+    f = (float(acc[0]), float(acc[1]), float(acc[2]) + gravity_m_s2)
+    n, n1, n2 = _cable_direction_f(
+        f, (float(jerk[0]), float(jerk[1]), float(jerk[2])), (float(snap[0]), float(snap[1]), float(snap[2])),
+        MIN_SPECIFIC_FORCE_FRACTION * gravity_m_s2,
+    )
+    return np.array(n), np.array(n1), np.array(n2)
+
+
+def shaped_vehicle_references(
+    ref: PayloadReference,
+    geometry: PayloadGeometry,
+    lift_offset_m: float = 0.0,
+    lift_offset_rate_m_s: float = 0.0,
+    gravity_m_s2: float = GRAVITY_M_S2,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Shaped vehicle positions, velocities, accelerations stacked (6,) each [m, m/s, m/s^2]."""
+    half = 0.5 * float(geometry.bar_length_m)
+    ell = float(geometry.cable_length_m)
+    du = bar_direction_derivatives(
+        float(ref.yaw_rad), float(ref.yaw_rate_rad_s), float(ref.yaw_acc_rad_s2),
+        float(ref.pitch_rad), float(ref.pitch_rate_rad_s), float(ref.pitch_acc_rad_s2),
+    ).tolist()
+    p = [
+        np.asarray(ref.pos_m, dtype=float).tolist(),
+        np.asarray(ref.vel_m_s, dtype=float).tolist(),
+        np.asarray(ref.acc_m_s2, dtype=float).tolist(),
+        np.asarray(ref.jerk_m_s3, dtype=float).tolist(),
+        np.asarray(ref.snap_m_s4, dtype=float).tolist(),
+    ]
+    r_min = MIN_SPECIFIC_FORCE_FRACTION * gravity_m_s2
+    x: list[float] = []
+    x_dot: list[float] = []
+    x_ddot: list[float] = []
+    for sign in (-1.0, 1.0):  # vehicle 1 (index 0) at the minus end, eq. (2)
+        sh = sign * half
+        # attachment point e and its derivatives 0..4
+        e = [[p[k][j] + sh * du[k][j] for j in range(3)] for k in range(5)]
+        f = (e[2][0], e[2][1], e[2][2] + gravity_m_s2)
+        n, n1, n2 = _cable_direction_f(f, tuple(e[3]), tuple(e[4]), r_min)  # type: ignore[arg-type]
+        x.extend(e[0][j] + ell * n[j] for j in range(3))
+        x_dot.extend(e[1][j] + ell * n1[j] for j in range(3))
+        x_ddot.extend(e[2][j] + ell * n2[j] for j in range(3))
+    x[2] += lift_offset_m
+    x[5] += lift_offset_m
+    x_dot[2] += lift_offset_rate_m_s
+    x_dot[5] += lift_offset_rate_m_s
+    return np.array(x), np.array(x_dot), np.array(x_ddot)
+
+
+def shaped_formation_reference(
+    ref: PayloadReference,
+    geometry: PayloadGeometry,
+    lift_offset_m: float = 0.0,
+    lift_offset_rate_m_s: float = 0.0,
+    gravity_m_s2: float = GRAVITY_M_S2,
+) -> FormationReference:
+    """Formation reference from the shaped vehicle references: ``q_des = f(x)`` (eq. (4)) etc."""
+    x, x_dot, x_ddot = shaped_vehicle_references(ref, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
+    q, q_dot, q_ddot = formation_rates(x, x_dot, x_ddot)
+    return FormationReference(q_des=q, q_des_dot=q_dot, q_des_ddot=q_ddot)

@@ -1,0 +1,175 @@
+"""The whole flight around a mission: take-off, lift, mission, hold, set-down, landing.
+
+Every paper task starts with both vehicles and the bar on the floor (issue 2). The plan gives,
+at any time of the plan clock, the payload reference and the ``lift_offset_m`` of the formation
+(how far the vehicles are above the height at which the cables are just taut):
+
+=========  ===========================================================================
+phase      what happens
+=========  ===========================================================================
+take-off   payload reference resting on the floor; ``lift_offset_m`` rises smoothly from
+           ``-(l + bar rest height)`` (vehicles on the floor, cables slack) to 0 (cables just
+           taut): the paper's lifting mode begins
+lift       the payload reference goes smoothly from the floor to the mission's first pose
+           (pitch from 0 to the mission's pitch): cables take the load
+mission    the mission's own trajectory (mission clock = plan clock - ``mission_start_s``)
+hold       at the mission's last pose
+set-down   smoothly down to the floor below the last pose, pitch back to 0
+landing    ``lift_offset_m`` back to ``-(l + bar rest height)``: the vehicles descend beside
+           the bar and touch down; then the motors are stopped
+=========  ===========================================================================
+
+The same plan is flown by ``groundstation sim`` and by the live ground station.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from enum import Enum
+
+from groundstation.core.types import PayloadReference
+from groundstation.mission.trajectories import Pose, Segment, Trajectory, goto, hold
+
+
+class Phase(str, Enum):
+    TAKEOFF = "takeoff"
+    LIFT = "lift"
+    MISSION = "mission"
+    HOLD = "hold"
+    SETDOWN = "setdown"
+    LAND = "land"
+    LANDED = "landed"
+
+
+PHASE_CODES = {p: i for i, p in enumerate(Phase)}
+"""Numeric code of each phase, for logs (``phase_1`` column)."""
+
+
+@dataclass(frozen=True)
+class FlightPlanParams:
+    """Durations [s] of the phases around the mission.
+
+    Attributes:
+        takeoff_s: vehicles climb from the floor until the cables are just taut.
+        settle_s: pause with the cables taut and the bar still on the floor.
+        lift_s: payload from the floor to the mission's first pose.
+        hold_s: hold at the mission's last pose.
+        setdown_s: payload from the last pose down to the floor.
+        land_s: vehicles descend to the floor beside the bar.
+        bar_rest_height_m: height of the bar's centre when it rests on the floor.
+    """
+
+    takeoff_s: float = 4.0
+    settle_s: float = 1.0
+    lift_s: float = 4.0
+    hold_s: float = 2.0
+    setdown_s: float = 4.0
+    land_s: float = 4.0
+    bar_rest_height_m: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name in ("takeoff_s", "lift_s", "setdown_s", "land_s"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
+        for name in ("settle_s", "hold_s", "bar_rest_height_m"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class PlanSample:
+    """The plan at one instant.
+
+    Attributes:
+        t_s: plan clock [s] (0 = start of take-off).
+        mission_t_s: the mission clock [s] (negative before the mission starts).
+        phase: the flight phase.
+        reference: the payload reference (its ``t_s`` is the plan clock).
+        lift_offset_m: vertical offset of the formation [m] (see the module docstring).
+        lift_offset_rate_m_s: its time derivative [m/s].
+    """
+
+    t_s: float
+    mission_t_s: float
+    phase: Phase
+    reference: PayloadReference
+    lift_offset_m: float
+    lift_offset_rate_m_s: float
+
+
+def _smoothstep5(tau: float) -> tuple[float, float]:
+    """Quintic rest-to-rest profile on [0, 1]: value and d/dtau (zero velocity and acceleration at the ends)."""
+    x = min(max(tau, 0.0), 1.0)
+    return x * x * x * (10.0 + x * (-15.0 + 6.0 * x)), 30.0 * x * x * (1.0 - x) ** 2
+
+
+class FlightPlan:
+    """A mission wrapped in take-off, lift, hold, set-down and landing (see module docstring)."""
+
+    def __init__(self, mission_trajectory: Trajectory, cable_length_m: float, params: FlightPlanParams | None = None) -> None:
+        self.params = params or FlightPlanParams()
+        p = self.params
+        if not cable_length_m > 0.0:
+            raise ValueError(f"cable_length_m: must be > 0, got {cable_length_m!r}")
+        self.trajectory = mission_trajectory
+        self.cable_length_m = float(cable_length_m)
+        start = Pose.of(mission_trajectory.sample(0.0))
+        end = Pose.of(mission_trajectory.sample(mission_trajectory.duration_s))
+        self.floor_start = Pose((start.position_m[0], start.position_m[1], p.bar_rest_height_m), start.yaw_rad, 0.0)
+        self.floor_end = Pose((end.position_m[0], end.position_m[1], p.bar_rest_height_m), end.yaw_rad, 0.0)
+        self._ground_offset_m = -(self.cable_length_m + p.bar_rest_height_m)
+
+        self._takeoff = hold(p.takeoff_s + p.settle_s, position_m=self.floor_start.position_m, previous=self.floor_start)
+        self._lift = goto(
+            start.position_m, previous=self.floor_start, duration_s=p.lift_s, yaw_rad=start.yaw_rad, pitch_rad=start.pitch_rad
+        )
+        self._hold: Segment | None = hold(p.hold_s, previous=end) if p.hold_s > 0.0 else None
+        self._setdown = goto(
+            self.floor_end.position_m, previous=end, duration_s=p.setdown_s, yaw_rad=end.yaw_rad, pitch_rad=0.0
+        )
+        self._land = hold(p.land_s, previous=self.floor_end)
+
+        self.lift_start_s = p.takeoff_s + p.settle_s
+        self.mission_start_s = self.lift_start_s + p.lift_s
+        self.mission_end_s = self.mission_start_s + mission_trajectory.duration_s
+        self.setdown_start_s = self.mission_end_s + p.hold_s
+        self.land_start_s = self.setdown_start_s + p.setdown_s
+        self.duration_s = self.land_start_s + p.land_s
+
+    @property
+    def start_pose(self) -> Pose:
+        """Where the bar rests on the floor before take-off."""
+        return self.floor_start
+
+    def sample(self, t_s: float) -> PlanSample:
+        """The plan at plan time ``t_s`` (clamped to the plan)."""
+        p = self.params
+        t = min(max(float(t_s), 0.0), self.duration_s)
+        offset, offset_rate = 0.0, 0.0
+        if t < self.lift_start_s:
+            phase = Phase.TAKEOFF
+            ref = self._takeoff.sample(t)
+            s, ds = _smoothstep5(t / p.takeoff_s)
+            offset = self._ground_offset_m * (1.0 - s)
+            offset_rate = -self._ground_offset_m * ds / p.takeoff_s
+        elif t < self.mission_start_s:
+            phase, ref = Phase.LIFT, self._lift.sample(t - self.lift_start_s)
+        elif t < self.mission_end_s:
+            phase, ref = Phase.MISSION, self.trajectory.sample(t - self.mission_start_s)
+        elif t < self.setdown_start_s and self._hold is not None:
+            phase, ref = Phase.HOLD, self._hold.sample(t - self.mission_end_s)
+        elif t < self.land_start_s:
+            phase, ref = Phase.SETDOWN, self._setdown.sample(t - self.setdown_start_s)
+        else:
+            tl = t - self.land_start_s
+            phase = Phase.LAND if t < self.duration_s else Phase.LANDED
+            ref = self._land.sample(tl)
+            s, ds = _smoothstep5(tl / p.land_s)
+            offset = self._ground_offset_m * s
+            offset_rate = self._ground_offset_m * ds / p.land_s
+        ref = _retime(ref, t)
+        return PlanSample(t, t - self.mission_start_s, phase, ref, offset, offset_rate)
+
+
+def _retime(ref: PayloadReference, t_s: float) -> PayloadReference:
+    return ref if ref.t_s == t_s else replace(ref, t_s=t_s)

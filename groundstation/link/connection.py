@@ -1,0 +1,209 @@
+"""One MAVLink connection: a transport, pymavlink's generated MAVLink 2 codec, routing, our heartbeat.
+
+A :class:`MavConnection` may carry several vehicles (two PX4s behind one port or a router): it
+decodes every packet, remembers which peer address each system id was last heard from, and
+hands each message to the subscribers of its source system id. Vehicle ids come from config,
+never from the first heartbeat.
+
+Messages are parsed with ``pymavlink.dialects.v20.common.MAVLink.parse_buffer`` (robust mode,
+one parser per UDP peer so that datagrams from two senders never mix); malformed bytes, bad CRCs
+and unknown message ids are counted in :attr:`MavConnection.stats` and skipped. The receive loop
+never raises: a subscriber that raises is logged and counted.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from .transport import ConnectionSpec, Datagram, Peer, Transport, open_transport
+from .errors import TransportClosed
+
+log = logging.getLogger("groundstation.link")
+
+Message = mavlink.MAVLink_message
+Subscriber = Callable[[Message, float], None]
+"""Called with each decoded message and its receive time [s, the connection's clock]."""
+
+MAV_TYPE_GCS = 6
+MAV_AUTOPILOT_INVALID = 8
+MAV_STATE_ACTIVE = 4
+
+
+@dataclass
+class ConnectionStats:
+    rx_messages: int = 0
+    rx_bad: int = 0          # bad prefix, CRC, length, signature: skipped
+    rx_unknown: int = 0      # well-formed packets with a message id this dialect does not know
+    tx_messages: int = 0
+    callback_errors: int = 0
+
+
+class MavConnection:
+    """A transport plus codec. Create with :meth:`open`; close with :meth:`close` or ``async with``.
+
+    Args:
+        transport: an open :class:`~groundstation.link.transport.Transport`.
+        system_id, component_id: our identity (GCS 255/190 by default; MAVSDK uses 245/190).
+        heartbeat_rate_hz: our GCS HEARTBEAT rate (0 to send none).
+        clock: monotonic time source [s] for receive stamps; the transport's stamps are used when
+            it shares this clock.
+    """
+
+    def __init__(
+        self,
+        transport: Transport,
+        *,
+        system_id: int = 255,
+        component_id: int = 190,
+        heartbeat_rate_hz: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not 1 <= system_id <= 255 or not 0 <= component_id <= 255:
+            raise ValueError(f"system_id/component_id out of range: {system_id}/{component_id}")
+        self.transport = transport
+        self.system_id = system_id
+        self.component_id = component_id
+        self.heartbeat_rate_hz = heartbeat_rate_hz
+        self.clock = clock
+        self.stats = ConnectionStats()
+        self._encoder = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self._parsers: dict[Peer | None, mavlink.MAVLink] = {}
+        self._routes: dict[int, Peer] = {}
+        self._last_heard: dict[int, float] = {}
+        self._subscribers: dict[int | None, list[Subscriber]] = {}
+        self._tasks: list[asyncio.Task] = []
+        self._closed = False
+
+    @classmethod
+    async def open(cls, url: str | ConnectionSpec, *, transport_options: dict | None = None, **kw) -> MavConnection:
+        """Open ``url`` (see :mod:`groundstation.link.transport`) and start receiving and heartbeating."""
+        clock = kw.get("clock", time.monotonic)
+        transport = await open_transport(url, clock=clock, **(transport_options or {}))
+        conn = cls(transport, **kw)
+        conn.start()
+        return conn
+
+    def start(self) -> None:
+        """Start the receive and heartbeat tasks (done by :meth:`open`)."""
+        if self._tasks:
+            return
+        loop = asyncio.get_running_loop()
+        self._tasks.append(loop.create_task(self._receive_loop(), name=f"mavlink rx {self.transport.spec}"))
+        if self.heartbeat_rate_hz > 0:
+            self._tasks.append(loop.create_task(self._heartbeat_loop(), name=f"mavlink hb {self.transport.spec}"))
+
+    async def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for t in self._tasks:
+            t.cancel()
+        for t in self._tasks:
+            try:
+                await t
+            except (asyncio.CancelledError, Exception):  # noqa: BLE001 - shutting down
+                pass
+        self._tasks.clear()
+        await self.transport.close()
+
+    async def __aenter__(self) -> MavConnection:
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self.close()
+
+    # -- sending -----------------------------------------------------------------------------
+
+    def send(self, msg: Message, *, target_system: int | None = None) -> bool:
+        """Encode ``msg`` as MAVLink 2 from our ids and send it.
+
+        With ``target_system`` the packet goes to the peer that system was last heard from (if
+        known), otherwise to every peer. Returns False if the transport dropped it.
+        """
+        buf = msg.pack(self._encoder)
+        self._encoder.seq = (self._encoder.seq + 1) % 256
+        self.stats.tx_messages += 1
+        peer = self._routes.get(target_system) if target_system else None
+        return self.transport.send(buf, peer)
+
+    def heard_from(self) -> dict[int, float]:
+        """System ids heard on this connection and when [s] (for diagnosing a wrong MAV_SYS_ID)."""
+        return dict(self._last_heard)
+
+    def peer_of(self, system_id: int) -> Peer | None:
+        """The address ``system_id`` was last heard from (UDP), if any."""
+        return self._routes.get(system_id)
+
+    # -- receiving ---------------------------------------------------------------------------
+
+    def subscribe(self, system_id: int | None, callback: Subscriber) -> Callable[[], None]:
+        """Call ``callback(msg, t_rx_s)`` for every message from ``system_id`` (None: from anyone).
+
+        Callbacks run in the receive task and must not block. Returns an unsubscribe function.
+        """
+        self._subscribers.setdefault(system_id, []).append(callback)
+
+        def unsubscribe() -> None:
+            subs = self._subscribers.get(system_id, [])
+            if callback in subs:
+                subs.remove(callback)
+
+        return unsubscribe
+
+    def feed(self, datagram: Datagram) -> None:
+        """Decode one datagram/chunk and dispatch its messages (the receive loop calls this)."""
+        parser = self._parsers.get(datagram.peer)
+        if parser is None:
+            parser = mavlink.MAVLink(None)
+            parser.robust_parsing = True
+            self._parsers[datagram.peer] = parser
+        try:
+            msgs = parser.parse_buffer(datagram.data) or []
+        except Exception as exc:  # noqa: BLE001 - robust mode should not raise; never let it escape
+            self.stats.rx_bad += 1
+            log.debug("%s: parser error %s; parser reset", self.transport.spec, exc)
+            self._parsers.pop(datagram.peer, None)
+            return
+        for msg in msgs:
+            if isinstance(msg, mavlink.MAVLink_bad_data):
+                self.stats.rx_bad += 1
+                continue
+            if isinstance(msg, mavlink.MAVLink_unknown):
+                self.stats.rx_unknown += 1
+                continue
+            self.stats.rx_messages += 1
+            sysid = msg.get_srcSystem()
+            self._last_heard[sysid] = datagram.t_rx_s
+            if datagram.peer is not None:
+                self._routes[sysid] = datagram.peer
+            for key in (sysid, None):
+                for cb in tuple(self._subscribers.get(key, ())):
+                    try:
+                        cb(msg, datagram.t_rx_s)
+                    except Exception:  # noqa: BLE001 - a bad subscriber must not stop reception
+                        self.stats.callback_errors += 1
+                        log.exception("%s: subscriber failed on %s", self.transport.spec, msg.get_type())
+
+    async def _receive_loop(self) -> None:
+        while True:
+            try:
+                datagram = await self.transport.recv()
+            except TransportClosed:
+                return
+            self.feed(datagram)
+
+    async def _heartbeat_loop(self) -> None:
+        period = 1.0 / self.heartbeat_rate_hz
+        hb = mavlink.MAVLink_heartbeat_message(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE, 3)
+        while True:
+            self.send(hb)
+            await asyncio.sleep(period)
+
+    def __repr__(self) -> str:
+        return f"<MavConnection {self.transport.spec} as {self.system_id}/{self.component_id}>"

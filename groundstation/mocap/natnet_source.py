@@ -1,0 +1,312 @@
+"""OptiTrack NatNet client: asyncio sockets, the ``natnet`` package's packet parser.
+
+Why not ``natnet.NatNetClient`` itself (natnet 0.3.0)? Its ``connect()`` blocks (sleep loop up to
+its timeout), it runs two threads, prints warnings, and an exception while parsing one packet
+(a truncated or unexpected packet) ends its receive thread silently: the stream just stops. The
+protocol part a client needs is small (a 6-byte ``NAT_CONNECT`` "Ping", keep-alives, two message
+ids), so this module speaks it on asyncio datagram endpoints and hands every packet to the
+package's well-tested parsers (``natnet.ServerInfo``, ``natnet.DataFrame``,
+``natnet.DataDescriptions``). A bad packet is counted and skipped; the stream goes on.
+
+Unicast (Motive "Transmission Type: Unicast"): frames arrive on the socket that sent the connect
+request; keep-alives go out every ``keepalive_s``. Multicast: frames arrive on ``data_port`` of the
+multicast group, joined on ``local_address``.
+
+Timestamps (:class:`MocapTimestamps`): ``RECEIVE`` (default) gives ``t_s`` = local receive time
+minus the server-reported latency (``stamp_transmit - stamp_camera_mid_exposure``, NatNet >= 3, in
+ticks of the server's high-resolution clock); ``SERVER`` gives the frame's own timestamp [s]
+(Motive's clock, or simulation time from ``sitl/natnet_server.py``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import math
+import socket
+import struct
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from natnet import DataDescriptions, DataFrame, ServerInfo, Version
+from natnet.packet_buffer import PacketBuffer
+
+from .transform import MocapFrameConfig, MocapTransform, RigidBodyConfig
+from .types import BodyPose, MocapFrame, QueuedSource
+
+log = logging.getLogger("groundstation.mocap")
+
+NAT_CONNECT = 0
+NAT_SERVERINFO = 1
+NAT_REQUEST = 2
+NAT_RESPONSE = 3
+NAT_REQUEST_MODELDEF = 4
+NAT_MODELDEF = 5
+NAT_FRAMEOFDATA = 7
+NAT_KEEPALIVE = 10
+
+
+class MocapConnectError(ConnectionError):
+    """The NatNet server did not answer the connect request."""
+
+
+class MocapTimestamps(str, Enum):
+    RECEIVE = "receive"
+    SERVER = "server"
+
+
+@dataclass(frozen=True)
+class NatNetConfig:
+    """Where the NatNet server is and how to listen.
+
+    Attributes:
+        server_address: Motive's IP address.
+        command_port, data_port: Motive's ports (defaults 1510 / 1511).
+        local_address: our interface: bound for unicast, used to join the group for multicast.
+        multicast: Motive's transmission type (multicast is Motive's default).
+        multicast_address: Motive's multicast group.
+        connect_timeout_s: how long ``connect`` waits for the server info.
+        keepalive_s: unicast keep-alive period.
+        timestamps: see :class:`MocapTimestamps`.
+        request_model_definitions: ask for rigid-body names (logged and checked against config).
+    """
+
+    server_address: str = "127.0.0.1"
+    command_port: int = 1510
+    data_port: int = 1511
+    local_address: str = "0.0.0.0"
+    multicast: bool = False
+    multicast_address: str = "239.255.42.99"
+    connect_timeout_s: float = 3.0
+    keepalive_s: float = 1.0
+    timestamps: MocapTimestamps = MocapTimestamps.RECEIVE
+    request_model_definitions: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("command_port", "data_port"):
+            if not 0 < getattr(self, name) < 65536:
+                raise ValueError(f"{name}: must be 1..65535, got {getattr(self, name)}")
+        if not self.connect_timeout_s > 0 or not self.keepalive_s > 0:
+            raise ValueError("connect_timeout_s/keepalive_s: must be > 0")
+
+
+def request_packet(message_id: int, text: str = "") -> bytes:
+    """A NatNet request: uint16 id, uint16 size, NUL-terminated text (``"Ping"`` for NAT_CONNECT)."""
+    if message_id == NAT_CONNECT:
+        text = "Ping"
+    payload = text.encode("utf-8") + b"\0"
+    return struct.pack("<HH", message_id, len(payload)) + payload
+
+
+@dataclass(frozen=True)
+class ServerDetails:
+    """NAT_SERVERINFO as parsed: natnet's ServerInfo plus the NatNet 3+ connection block when present."""
+
+    application_name: str
+    server_version: Version
+    nat_net_version: Version
+    clock_frequency_hz: int | None
+    data_port: int | None
+    multicast: bool | None
+
+
+def parse_server_info(payload: bytes) -> ServerDetails:
+    info = ServerInfo.read_from_buffer(PacketBuffer(payload), None)
+    freq = port = mc = None
+    if len(payload) >= 264 + 8 + 2 + 1:
+        freq, port, mc_byte = struct.unpack_from("<QHB", payload, 264)
+        mc = bool(mc_byte)
+    return ServerDetails(info.application_name, info.server_version, info.nat_net_protocol_version,
+                         freq or None, port, mc)
+
+
+class _Proto(asyncio.DatagramProtocol):
+    def __init__(self, owner: NatNetSource) -> None:
+        self.owner = owner
+
+    def datagram_received(self, data: bytes, addr) -> None:  # noqa: ANN001
+        self.owner._on_packet(data)
+
+    def error_received(self, exc: Exception) -> None:
+        log.debug("NatNet socket error (server not listening yet?): %s", exc)
+
+
+class NatNetSource(QueuedSource):
+    """A :class:`~groundstation.mocap.types.MocapSource` reading OptiTrack NatNet (2.x-4.1).
+
+    Use ``source = await NatNetSource.connect(config, frame, bodies)``; ``await source.close()``.
+
+    Args:
+        config: server and sockets.
+        frame: the mocap -> ENU mapping (config or a ready :class:`MocapTransform`).
+        bodies: the rigid bodies to report, id -> name (others are ignored and listed in
+            ``stats.unknown_ids``).
+        clock: monotonic clock for ``RECEIVE`` timestamps.
+    """
+
+    def __init__(self, config: NatNetConfig, frame: MocapFrameConfig | MocapTransform,
+                 bodies: Sequence[RigidBodyConfig], *, clock: Callable[[], float] = time.monotonic,
+                 on_frame: Callable[[MocapFrame], None] | None = None, queue_size: int = 8) -> None:
+        super().__init__(queue_size=queue_size, on_frame=on_frame)
+        self.config = config
+        self.transform = frame if isinstance(frame, MocapTransform) else MocapTransform.from_config(frame)
+        self.bodies = {b.id: b for b in bodies}
+        if len(self.bodies) != len(bodies) or len({b.name for b in bodies}) != len(bodies):
+            raise ValueError("bodies: rigid-body ids and names must be unique")
+        self.clock = clock
+        self.server: ServerDetails | None = None
+        self.model_names: dict[int, str] = {}
+        self._server_event = asyncio.Event()
+        self._cmd: asyncio.DatagramTransport | None = None
+        self._data: asyncio.DatagramTransport | None = None
+        self._keepalive: asyncio.Task | None = None
+
+    @classmethod
+    async def connect(cls, config: NatNetConfig, frame: MocapFrameConfig | MocapTransform,
+                      bodies: Sequence[RigidBodyConfig], **kw) -> NatNetSource:
+        """Open the sockets, ask the server for its info (retrying), start keep-alives.
+
+        Raises :class:`MocapConnectError` naming the server if it does not answer in time.
+        """
+        source = cls(config, frame, bodies, **kw)
+        try:
+            await source._connect()
+        except BaseException:
+            await source.close()
+            raise
+        return source
+
+    @property
+    def protocol_version(self) -> Version | None:
+        return None if self.server is None else self.server.nat_net_version
+
+    async def _connect(self) -> None:
+        loop = asyncio.get_running_loop()
+        c = self.config
+        bind = c.local_address if not c.multicast else "0.0.0.0"
+        self._cmd, _ = await loop.create_datagram_endpoint(lambda: _Proto(self), local_addr=(bind, 0))
+        if c.multicast:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            sock.bind(("", c.data_port))
+            iface = "0.0.0.0" if c.local_address in ("", "0.0.0.0") else c.local_address
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                            socket.inet_aton(c.multicast_address) + socket.inet_aton(iface))
+            sock.setblocking(False)
+            self._data, _ = await loop.create_datagram_endpoint(lambda: _Proto(self), sock=sock)
+        deadline = loop.time() + c.connect_timeout_s
+        while self.server is None:
+            self._send(NAT_CONNECT)
+            remaining = deadline - loop.time()
+            if remaining <= 0:
+                raise MocapConnectError(
+                    f"NatNet server {c.server_address}:{c.command_port} did not answer NAT_CONNECT within "
+                    f"{c.connect_timeout_s:g} s (is Motive streaming, on this address/port, "
+                    f"{'multicast' if c.multicast else 'unicast'} as configured?)")
+            try:
+                await asyncio.wait_for(self._server_event.wait(), min(0.5, remaining))
+            except asyncio.TimeoutError:
+                pass
+        s = self.server
+        log.info("NatNet: %s %s, NatNet %s at %s:%d", s.application_name, s.server_version,
+                 s.nat_net_version, c.server_address, c.command_port)
+        if s.multicast is not None and s.multicast != c.multicast:
+            log.warning("NatNet: server streams %s but config says %s", "multicast" if s.multicast else "unicast",
+                        "multicast" if c.multicast else "unicast")
+        if c.request_model_definitions:
+            self._send(NAT_REQUEST_MODELDEF)
+        self._keepalive = loop.create_task(self._keepalive_loop(), name="natnet keepalive")
+
+    def _send(self, message_id: int, text: str = "") -> None:
+        if self._cmd is not None:
+            self._cmd.sendto(request_packet(message_id, text), (self.config.server_address, self.config.command_port))
+
+    async def _keepalive_loop(self) -> None:
+        while True:
+            await asyncio.sleep(self.config.keepalive_s)
+            if not self.config.multicast:
+                self._send(NAT_KEEPALIVE)
+
+    async def _stop(self) -> None:
+        if self._keepalive is not None:
+            self._keepalive.cancel()
+            try:
+                await self._keepalive
+            except asyncio.CancelledError:
+                pass
+        for t in (self._cmd, self._data):
+            if t is not None:
+                t.close()
+        self._cmd = self._data = None
+
+    # -- packets -----------------------------------------------------------------------------
+
+    def _on_packet(self, data: bytes) -> None:
+        t_rx = self.clock()
+        if len(data) < 4:
+            self.stats.bad_packets += 1
+            return
+        message_id, size = struct.unpack_from("<HH", data, 0)
+        payload = data[4:]
+        try:
+            if message_id == NAT_SERVERINFO:
+                self.server = parse_server_info(payload)
+                self._server_event.set()
+            elif message_id == NAT_FRAMEOFDATA:
+                if self.server is None:
+                    return  # cannot parse without the protocol version
+                buf = PacketBuffer(data)
+                buf.pointer = 4
+                frame = DataFrame.read_from_buffer(buf, self.server.nat_net_version)
+                self._publish(self._convert(frame, t_rx))
+            elif message_id == NAT_MODELDEF and self.server is not None:
+                buf = PacketBuffer(data)
+                buf.pointer = 4
+                desc = DataDescriptions.read_from_buffer(buf, self.server.nat_net_version)
+                self._on_model_definitions(desc)
+        except Exception as exc:  # noqa: BLE001 - a bad packet must not stop the stream
+            self.stats.bad_packets += 1
+            log.debug("NatNet: skipped packet id %d (%d bytes): %s", message_id, len(data), exc)
+
+    def _on_model_definitions(self, desc: DataDescriptions) -> None:
+        self.model_names = {rb.id_num: rb.name for rb in desc.rigid_bodies}
+        for b in self.bodies.values():
+            if b.id not in self.model_names:
+                log.warning("NatNet: configured rigid body id %d (%s) is not among the server's bodies %s",
+                            b.id, b.name, self.model_names)
+            else:
+                log.info("NatNet: rigid body id %d %r -> %s", b.id, self.model_names[b.id], b.name)
+
+    def _frame_time(self, frame: DataFrame, t_rx: float) -> float:
+        sfx = frame.suffix
+        if self.config.timestamps == MocapTimestamps.SERVER:
+            return float(sfx.timestamp)
+        freq = self.server.clock_frequency_hz if self.server is not None else None
+        if freq and sfx.stamp_transmit is not None and sfx.stamp_camera_mid_exposure is not None:
+            latency = (sfx.stamp_transmit - sfx.stamp_camera_mid_exposure) / freq
+            if 0.0 <= latency < 1.0:
+                return t_rx - latency
+        return t_rx
+
+    def _convert(self, frame: DataFrame, t_rx: float) -> MocapFrame:
+        bodies: dict[str, BodyPose] = {}
+        untracked: list[str] = []
+        for rb in frame.rigid_bodies:
+            cfg = self.bodies.get(rb.id_num)
+            if cfg is None:
+                self.stats.unknown_ids.add(rb.id_num)
+                continue
+            pos = np.array(rb.pos, dtype=float)
+            qx, qy, qz, qw = rb.rot  # NatNet order: x, y, z, w
+            q = np.array([qw, qx, qy, qz], dtype=float)
+            ok = rb.tracking_valid is not False and np.all(np.isfinite(pos)) and np.all(np.isfinite(q)) \
+                and np.linalg.norm(q) > 0.5
+            if not ok:
+                untracked.append(cfg.name)
+                continue
+            bodies[cfg.name] = self.transform.pose(pos, q, math.radians(cfg.yaw_offset_deg))
+        return MocapFrame(t_s=self._frame_time(frame, t_rx), bodies=bodies,
+                          frame_number=frame.prefix.frame_number, untracked=tuple(untracked))

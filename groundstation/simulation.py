@@ -1,0 +1,406 @@
+"""``groundstation sim``: fly a mission against the software vehicle model, faster than real time.
+
+One loop on integer physics ticks (no float time accumulates):
+
+* the physics (:class:`sitl.World`) steps at its fixed rate (1 kHz by default);
+* motion capture (:class:`sitl.MocapModel`) captures both vehicles and the bar at its rate and
+  delivers each frame after its latency, with noise;
+* at every control tick the ground station's pure control core runs on the frames delivered so
+  far (velocity estimated from the positions, as the live ground station does) and on the flight
+  plan sampled at the measurement time;
+* its setpoints reach the autopilots after the command latency and jitter
+  (:class:`sitl.DelayLine`), like setpoints over Wi-Fi;
+* simulation events (masses added, wind, plates) are applied at their mission time.
+
+The metrics compare the payload's true pose (its geometric centre, where the controller's eq. (2)
+puts it) with the desired pose over the mission's evaluation window.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import yaml
+
+from groundstation import metrics as M
+from groundstation.config import PairConfig
+from groundstation.core.controller import FormationController
+from groundstation.core.estimator import VelocityEstimator
+from groundstation.core.geometry import yaw_from_quat
+from groundstation.core.params import ControllerParams
+from groundstation.core.types import VehicleCommand, VehicleState
+from groundstation.flightlog import Column, FlightLog
+from groundstation.flightplan import PHASE_CODES, FlightPlan, Phase
+from groundstation.mission import AddMass, DragPlates, Mission, SetWind, max_acceleration
+from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
+
+VEHICLE_BODIES = ("vehicle0", "vehicle1")
+LANDED_EXTRA_S = 1.0
+"""Simulated time after the plan ends, with motors off, before the run stops [s]."""
+
+
+@dataclass(frozen=True)
+class SimulationSetup:
+    """Everything one simulated flight depends on (after mission overrides are applied)."""
+
+    mission: Mission
+    config: PairConfig
+    controller: ControllerParams
+    seed: int = 0
+
+
+@dataclass
+class SimulationResult:
+    """Outcome of one simulated flight.
+
+    Attributes:
+        metrics: the summary (the keys of ``--json``).
+        series: logged columns as arrays (name -> values per control cycle).
+        log_dir: where the flight log was written, if asked.
+    """
+
+    metrics: dict[str, Any]
+    series: dict[str, np.ndarray] = field(repr=False)
+    log_dir: Path | None = None
+
+    @property
+    def crashed(self) -> bool:
+        return bool(self.metrics["crashed"])
+
+
+def effective_setup(mission: Mission, config: PairConfig, controller: ControllerParams, seed: int = 0) -> SimulationSetup:
+    """Apply the mission's payload overrides and the scenario's model error to the config."""
+    payload = config.payload
+    if mission.payload is not None:
+        payload = mission.payload.apply(payload)  # type: ignore[assignment]
+    physics = config.simulation.physics
+    physics = replace(
+        physics,
+        bar=replace(physics.bar, length_m=payload.bar_length_m, mass_kg=payload.bar_mass_kg),
+        cables=replace(physics.cables, length_m=payload.cable_length_m),
+    )
+    vehicles = config.vehicles
+    scenario = mission.scenario
+    if scenario is not None and scenario.model_error is not None:
+        vehicles = tuple(  # type: ignore[assignment]
+            replace(v, model=replace(v.model, **dict(zip(("identified_a", "identified_b"),
+                                                        scenario.model_error.apply(v.model.identified_a, v.model.identified_b)))))
+            for v in vehicles
+        )
+    cfg = replace(config, payload=payload, vehicles=vehicles, simulation=replace(config.simulation, physics=physics))
+    return SimulationSetup(mission, cfg, controller, seed)
+
+
+def _columns(theta_names: tuple[str, ...]) -> list[Column]:
+    cols = [
+        Column("t_s", "s", "plan clock (0 = start of take-off)"),
+        Column("mission_t_s", "s", "mission clock (0 = first segment)"),
+        Column("phase_1", "1", "flight phase code: " + ", ".join(f"{c}={p.value}" for p, c in PHASE_CODES.items())),
+    ]
+    for k, axis in enumerate("xyz"):
+        cols.append(Column(f"payload_des_{axis}_m", "m", f"desired payload position {axis} (world ENU)"))
+    cols += [Column("payload_des_yaw_rad", "rad", "desired payload yaw"), Column("payload_des_pitch_rad", "rad", "desired payload pitch")]
+    for axis in "xyz":
+        cols.append(Column(f"payload_{axis}_m", "m", f"true payload centre {axis} (world ENU)"))
+    cols += [
+        Column("payload_yaw_rad", "rad", "true bar yaw (end 0 -> end 1)"),
+        Column("payload_pitch_rad", "rad", "true bar pitch"),
+        Column("payload_error_norm_m", "m", "|desired - true payload position|"),
+    ]
+    for i in range(2):
+        for axis in "xyz":
+            cols.append(Column(f"v{i}_{axis}_m", "m", f"vehicle {i} true position {axis}"))
+        for axis in "xyz":
+            cols.append(Column(f"v{i}_v{axis}_m_s", "m/s", f"vehicle {i} true velocity {axis}"))
+        for ang in ("roll", "pitch", "yaw"):
+            cols.append(Column(f"v{i}_{ang}_rad", "rad", f"vehicle {i} true {ang} (ZYX, FLU in ENU)"))
+    for prefix, what in (("q", "measured formation"), ("q_des", "desired formation")):
+        for name, unit in (("x", "m"), ("y", "m"), ("z", "m"), ("alpha", "rad"), ("beta", "rad"), ("rho", "m")):
+            cols.append(Column(f"{prefix}_{name}_{unit}", unit, f"{what} {name} (eq. (1))"))
+    for i in range(2):
+        cols += [
+            Column(f"cmd{i}_roll_rad", "rad", f"vehicle {i} commanded roll"),
+            Column(f"cmd{i}_pitch_rad", "rad", f"vehicle {i} commanded pitch"),
+            Column(f"cmd{i}_yaw_rad", "rad", f"vehicle {i} commanded yaw"),
+            Column(f"cmd{i}_climb_rate_m_s", "m/s", f"vehicle {i} commanded climb rate (NaN for thrust autopilots)"),
+            Column(f"cmd{i}_thrust_1", "1", f"vehicle {i} commanded collective thrust (NaN for climb-rate autopilots)"),
+            Column(f"cmd{i}_u_theta_1", "1", f"vehicle {i} normalized pitch command u_theta"),
+            Column(f"cmd{i}_u_phi_1", "1", f"vehicle {i} normalized roll command u_phi"),
+            Column(f"cmd{i}_u_z_1", "1", f"vehicle {i} normalized vertical command u_z"),
+        ]
+        for name in theta_names:
+            cols.append(Column(f"theta{i}_{name}_1", "1", f"vehicle {i} adapted parameter {name}"))
+    cols += [
+        Column("tension0_n", "N", "cable 0 tension"),
+        Column("tension1_n", "N", "cable 1 tension"),
+        Column("payload_mass_kg", "kg", "bar plus added masses"),
+    ]
+    return cols
+
+
+def _nan(x: float | None) -> float:
+    return math.nan if x is None else float(x)
+
+
+class _Recorder:
+    """Rows in memory (for metrics) and, if asked, in a flight log on disk as the flight goes."""
+
+    def __init__(self, columns: list[Column], log: FlightLog | None) -> None:
+        self.columns = columns
+        self.rows: list[list[float]] = []
+        self.log = log
+
+    def append(self, row: list[float]) -> None:
+        self.rows.append(row)
+        if self.log is not None:
+            self.log.append(row)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        data = np.array(self.rows, dtype=float).reshape(-1, len(self.columns))
+        return {c.name: data[:, k] for k, c in enumerate(self.columns)}
+
+
+def run_simulation(
+    setup: SimulationSetup,
+    *,
+    log_dir: str | Path | None = None,
+    progress: Callable[[float, float], None] | None = None,
+) -> SimulationResult:
+    """Fly ``setup.mission`` in simulation and return its metrics (and write a log if asked)."""
+    wall_start = time.perf_counter()
+    mission, cfg, ctrl_params, seed = setup.mission, setup.config, setup.controller, setup.seed
+    sim = cfg.simulation
+    physics = sim.physics
+    plan = FlightPlan(mission.trajectory, cfg.payload.cable_length_m, cfg.flight_plan)
+    start = plan.start_pose
+    world = World(physics, seed=seed, bar_centre_m=(start.position_m[0], start.position_m[1], 0.0), bar_yaw_rad=start.yaw_rad)
+    scenario = mission.scenario
+    if scenario is not None:
+        for pm in scenario.extra_masses:
+            world.add_point_mass(pm.offset_m, pm.mass_kg)
+        if scenario.wind is not None:
+            world.set_wind(scenario.wind.velocity_m_s, scenario.wind.gust_std_m_s)
+        if scenario.drag_plates is not None:
+            ps = scenario.drag_plates
+            world.set_drag_plates(True, area_m2=ps.area_m2, drag_coefficient=ps.drag_coefficient, mass_kg=ps.mass_kg)
+    rate = physics.physics_rate_hz
+    mocap = MocapModel(sim.mocap.rate_hz, sim.mocap.latency_s, sim.mocap.pos_noise_m, sim.mocap.att_noise_rad,
+                       seed=seed + 1, physics_rate_hz=rate)
+    delay: DelayLine[tuple[VehicleCommand, VehicleCommand] | None] = DelayLine(
+        sim.command_latency_s, sim.command_jitter_s, seed=seed + 2)
+    controller = FormationController(ctrl_params, cfg.vehicle_models, cfg.payload)
+    cstate = controller.initial_state()
+    estimators = [VelocityEstimator(cfg.estimator) for _ in range(2)]
+    theta_initial: list[np.ndarray] = []
+
+    control_ticks = max(1, int(round(rate / cfg.control_rate_hz)))
+    end_tick = int(math.ceil((plan.duration_s + LANDED_EXTRA_S) * rate))
+    motors_off_tick = int(math.ceil(plan.duration_s * rate))
+    event_ticks = [(int(round((plan.mission_start_s + ev.t_s) * rate)), ev) for ev in mission.events]
+    event_ticks.sort(key=lambda e: e[0])
+    next_event = 0
+
+    columns = _columns(controller.theta_names)
+    log = FlightLog(log_dir, columns) if log_dir is not None else None
+    recorder = _Recorder(columns, log)
+    if log is not None:
+        _write_inputs(log, setup)
+    latest: dict[str, Any] = {}
+    last_telemetry = None
+    last_commands: tuple[VehicleCommand, VehicleCommand] | None = None
+    motors_on = False
+    phase = Phase.TAKEOFF
+    crash_logged = False
+
+    def apply_due(t_s: float) -> None:
+        nonlocal motors_on
+        for cmds in delay.pop_due(t_s):
+            if cmds is None:
+                world.set_setpoint(0, None)
+                world.set_setpoint(1, None)
+                motors_on = False
+            else:
+                for i in range(2):
+                    c = cmds[i]
+                    world.set_setpoint(i, AttitudeSetpoint(c.roll_rad, c.pitch_rad, c.yaw_rad, c.climb_rate_m_s, c.thrust))
+                motors_on = True
+
+    def apply_events(tick: int) -> None:
+        nonlocal next_event
+        while next_event < len(event_ticks) and event_ticks[next_event][0] <= tick:
+            ev = event_ticks[next_event][1]
+            if isinstance(ev, AddMass):
+                world.add_point_mass(ev.offset_m, ev.mass_kg)
+            elif isinstance(ev, SetWind):
+                world.set_wind(ev.velocity_m_s, ev.gust_std_m_s)
+            elif isinstance(ev, DragPlates):
+                world.set_drag_plates(ev.enabled, area_m2=ev.area_m2, drag_coefficient=ev.drag_coefficient, mass_kg=ev.mass_kg)
+            if log is not None:
+                log.event(world.t_s, f"event: {ev.describe()}")
+            next_event += 1
+
+    try:
+        tick = 0
+        snapshot = world.snapshot()
+        mocap.feed(snapshot)
+        while tick < end_tick and world.crash is None:
+            # --- control cycle at this tick --------------------------------------------------
+            t = tick / rate
+            apply_due(t)
+            for frame in mocap.pop_available(t):
+                for i, body in enumerate(VEHICLE_BODIES):
+                    pose = frame.bodies.get(body)
+                    if pose is not None:
+                        vel = estimators[i].update(frame.t_capture_s, pose.pos_m)
+                        latest[body] = VehicleState(frame.t_capture_s, pose.pos_m, vel, yaw_from_quat(pose.quat_wxyz), pose.quat_wxyz)
+            if tick >= motors_off_tick:
+                if motors_on or last_commands is not None:
+                    delay.push(t, None)
+                    last_commands = None
+            elif all(b in latest for b in VEHICLE_BODIES) and all(e.valid for e in estimators):
+                states = (latest[VEHICLE_BODIES[0]], latest[VEHICLE_BODIES[1]])
+                ps = plan.sample(states[0].t_s)
+                if ps.phase is not phase and log is not None:
+                    log.event(t, f"phase: {ps.phase.value}")
+                phase = ps.phase
+                out = controller.step(states, ps.reference, cstate, lift_offset_m=ps.lift_offset_m,
+                                      lift_offset_rate_m_s=ps.lift_offset_rate_m_s)
+                cstate = out.state
+                if last_telemetry is None:
+                    theta_initial = [np.asarray(th, dtype=float) for th in out.telemetry.theta]
+                last_telemetry = out.telemetry
+                last_commands = out.commands
+                delay.push(t, out.commands)
+                recorder.append(_row(snapshot, ps, out.telemetry, out.commands, controller.theta_names))
+            if progress is not None and tick % (control_ticks * 30) == 0:
+                progress(t, plan.duration_s + LANDED_EXTRA_S)
+            # --- physics until the next control tick ------------------------------------------
+            next_control = tick + control_ticks
+            while tick < next_control and world.crash is None:
+                stop = min(next_control, mocap.next_capture_tick(tick + 1))
+                due = delay.next_due_s()
+                if due is not None:
+                    stop = min(stop, max(tick + 1, int(math.ceil(due * rate - 1e-9))))
+                if next_event < len(event_ticks):
+                    stop = min(stop, max(tick + 1, event_ticks[next_event][0]))
+                world.step(stop - tick)
+                tick = stop
+                apply_events(tick)
+                apply_due(tick / rate)
+                if mocap.is_capture_tick(tick) or tick == next_control:
+                    snapshot = world.snapshot()
+                    mocap.feed(snapshot)
+        crash = world.crash
+        if crash is not None and log is not None:
+            log.event(crash.t_s, f"CRASH ({crash.kind}): {crash.reason}")
+            crash_logged = True
+        series = recorder.arrays()
+        theta_final = [np.asarray(th, dtype=float) for th in last_telemetry.theta] if last_telemetry else theta_initial
+        result_metrics = _metrics(setup, series, crash, theta_initial or [np.zeros(0), np.zeros(0)], theta_final,
+                                  controller, world, time.perf_counter() - wall_start)
+        if log is not None:
+            log.write_metrics(result_metrics)
+        return SimulationResult(result_metrics, series, Path(log_dir) if log_dir is not None else None)
+    finally:
+        if log is not None:
+            if world.crash is not None and not crash_logged:
+                log.event(world.crash.t_s, f"CRASH ({world.crash.kind}): {world.crash.reason}")
+            log.close()
+
+
+def _row(snapshot: WorldSnapshot, ps: Any, tel: Any, cmds: tuple[VehicleCommand, VehicleCommand], theta_names: tuple[str, ...]) -> list[float]:
+    ref = ps.reference
+    bar = snapshot.bar
+    err = float(np.linalg.norm(ref.pos_m - bar.centre_m))
+    row = [ps.t_s, ps.mission_t_s, float(PHASE_CODES[ps.phase]), *ref.pos_m, ref.yaw_rad, ref.pitch_rad,
+           *bar.centre_m, bar.yaw_rad, bar.pitch_rad, err]
+    for v in snapshot.vehicles:
+        row += [*v.pos_m, *v.vel_m_s, *v.euler_rad]
+    row += [*tel.q, *tel.q_des]
+    for i in range(2):
+        c = cmds[i]
+        row += [c.roll_rad, c.pitch_rad, c.yaw_rad, _nan(c.climb_rate_m_s), _nan(c.thrust), *c.u_normalized]
+        row += list(tel.theta[i])
+    row += [*snapshot.cable_tension_n, snapshot.payload_mass_kg]
+    return row
+
+
+def _write_inputs(log: FlightLog, setup: SimulationSetup) -> None:
+    try:
+        log.write_file("mission.yaml", Path(setup.mission.source).read_text(encoding="utf-8"))
+    except OSError:
+        pass
+    log.write_file("config.yaml", yaml.safe_dump(_plain(setup.config), sort_keys=False))
+    log.write_file("controller.yaml", yaml.safe_dump(_plain(setup.controller), sort_keys=False))
+
+
+def _plain(obj: Any) -> Any:
+    """Dataclasses/enums/tuples as plain YAML-safe data."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if hasattr(obj, "value") and obj.__class__.__module__ != "builtins" and isinstance(getattr(obj, "value"), str):
+        return obj.value
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    return obj
+
+
+def _metrics(setup: SimulationSetup, series: dict[str, np.ndarray], crash: Any, theta_initial: list[np.ndarray],
+             theta_final: list[np.ndarray], controller: FormationController, world: World, wall_s: float) -> dict[str, Any]:
+    mission = setup.mission
+    mt = series.get("mission_t_s", np.zeros(0))
+    window = (mt >= mission.evaluation_start_s) & (mt <= mission.evaluation_end_s)
+    err = series["payload_error_norm_m"][window] if mt.size else np.zeros(0)
+    yaw_err = np.degrees(M.wrapped_difference(series["payload_yaw_rad"], series["payload_des_yaw_rad"]))[window] if mt.size else np.zeros(0)
+    pitch_err = np.degrees(series["payload_pitch_rad"] - series["payload_des_pitch_rad"])[window] if mt.size else np.zeros(0)
+    names = controller.theta_names
+    vehicles_mass = sum(v.mass_kg for v in setup.config.simulation.physics.vehicles)
+    eval_duration = mission.evaluation_end_s - mission.evaluation_start_s
+    flown_eval_s = float(mt[window][-1] - mt[window][0]) if np.any(window) else 0.0
+    result: dict[str, Any] = {
+        "mission": mission.name,
+        "mission_file": mission.source,
+        "controller": setup.controller.name,
+        "seed": setup.seed,
+        "sim_time_s": round(world.t_s, 3),
+        "wall_time_s": round(wall_s, 3),
+        "real_time_factor": round(world.t_s / wall_s, 1) if wall_s > 0 else None,
+        "crashed": crash is not None,
+        "crash_reason": None if crash is None else f"{crash.kind} at t = {crash.t_s:.2f} s: {crash.reason}",
+        "evaluation_window_s": [mission.evaluation_start_s, mission.evaluation_end_s],
+        "evaluation_covered": round(flown_eval_s / eval_duration, 3) if eval_duration > 0 else 0.0,
+        "payload_error_norm_m": M.error_stats(err).as_dict(),
+        "payload_yaw_error_deg": M.error_stats(yaw_err).as_dict(),
+        "payload_pitch_error_deg": M.error_stats(pitch_err).as_dict(),
+        "max_payload_accel_des_mps2": round(float(max_acceleration(mission.trajectory)), 3),
+        "weight_ratio": round(world.payload_mass_kg / vehicles_mass, 3),
+        "control_rate_hz": round(setup.config.simulation.physics.physics_rate_hz
+                                 / max(1, int(round(setup.config.simulation.physics.physics_rate_hz / setup.config.control_rate_hz))), 3),
+        "params_initial": [_named(names, th) for th in theta_initial],
+        "params_final": [_named(names, th) for th in theta_final],
+    }
+    recoveries = []
+    t_mission = mt
+    for ev in mission.events:
+        if isinstance(ev, AddMass) and t_mission.size:
+            before = (t_mission >= ev.t_s - 10.0) & (t_mission < ev.t_s)
+            if np.any(before):
+                baseline = M.error_stats(series["payload_error_norm_m"][before]).p95
+                rec = M.recovery_time_s(t_mission, series["payload_error_norm_m"], ev.t_s, baseline)
+                recoveries.append({"t_s": ev.t_s, "mass_kg": ev.mass_kg, "baseline_p95_m": round(baseline, 4),
+                                   "recovery_s": None if math.isinf(rec) else round(rec, 2)})
+    if recoveries:
+        result["mass_event_recovery"] = recoveries
+    return result
+
+
+def _named(names: tuple[str, ...], values: np.ndarray) -> dict[str, float]:
+    return {n: round(float(x), 6) for n, x in zip(names, values)}

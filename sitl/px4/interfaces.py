@@ -1,0 +1,117 @@
+"""Types shared by the PX4-compatible endpoint: setpoints to the physics, truth from it, config."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, NamedTuple
+
+import numpy as np
+
+try:  # the physics world's own setpoint type, once sitl/world.py exists
+    from sitl.world import AttitudeSetpoint  # type: ignore[attr-defined]
+except ModuleNotFoundError as exc:  # only "no such module": any other error in world.py must surface
+    if exc.name not in ("sitl.world",):
+        raise
+
+    @dataclass(frozen=True)
+    class AttitudeSetpoint:  # type: ignore[no-redef]
+        """What one autopilot's inner loops receive (ENU/FLU), as in docs/architecture.md.
+
+        Exactly one of ``climb_rate_m_s`` (climb-rate autopilot) and ``thrust`` (normalized
+        collective thrust [0, 1]) is set.
+        """
+
+        roll_rad: float
+        pitch_rad: float
+        yaw_rad: float
+        climb_rate_m_s: float | None = None
+        thrust: float | None = None
+
+
+class SetpointInput(str, Enum):
+    """What the simulated autopilot's inner loop takes besides attitude (as AutopilotKind)."""
+
+    THRUST = "thrust"
+    """PX4: SET_ATTITUDE_TARGET ``thrust`` is normalized collective thrust [0, 1]."""
+    CLIMB_RATE = "climb_rate"
+    """Bebop-like: ``thrust`` carries a climb rate, ``(thrust - 0.5) * 2 * climb_rate_max_m_s``."""
+
+
+class Link(str, Enum):
+    """The two MAVLink links of a PX4 SITL instance."""
+
+    API = "api"  # onboard/offboard link: binds 14580+i, talks to 14540+i, high rates
+    GCS = "gcs"  # normal link: binds 18570+i, talks to 14550, lower rates
+
+
+class Outgoing(NamedTuple):
+    """A message the vehicle wants sent on one link."""
+
+    link: Link
+    msg: Any  # a pymavlink MAVLink_message
+
+
+@dataclass(frozen=True)
+class VehicleTruth:
+    """Physics truth of one vehicle, as the endpoint reads it from the backend.
+
+    Attributes:
+        pos_m: centre of mass [m; world ENU].
+        vel_m_s: velocity [m/s; world ENU].
+        quat_wxyz: attitude, body FLU -> world ENU.
+        omega_rad_s: body rates [rad/s; body FLU].
+        thrust: applied normalized collective thrust [0, 1] (for the battery model), if known.
+        on_ground: the physics reports ground contact, if it knows.
+    """
+
+    pos_m: np.ndarray
+    vel_m_s: np.ndarray
+    quat_wxyz: np.ndarray
+    omega_rad_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    thrust: float | None = None
+    on_ground: bool | None = None
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """Configuration of one simulated PX4 vehicle.
+
+    Attributes:
+        instance: PX4 SITL instance i (sysid i + 1, ports 14580+i / 14540+i / 18570+i).
+        setpoint_input: thrust (PX4) or climb rate (Bebop-like), see :class:`SetpointInput`.
+        climb_rate_max_m_s: climb rate at thrust field 1.0 (climb-rate input only).
+        params: parameter overrides, e.g. ``(("COM_OBL_RC_ACT", 5.0),)``.
+        home_lat_deg, home_lon_deg, home_alt_m: geodetic origin of the local frame (PX4 SITL's
+            default origin); the vehicle's start position is offset from it by its local position.
+        battery_cells, battery_capacity_mah: battery model.
+        vision_timeout_s: external vision older than this no longer aids the estimate.
+        gcs_link_raised_rates: SITL raises several GCS-link rates to 50 Hz (px4-mavlink.md §5).
+    """
+
+    instance: int = 0
+    setpoint_input: SetpointInput = SetpointInput.THRUST
+    climb_rate_max_m_s: float = 1.0
+    params: tuple[tuple[str, float], ...] = ()
+    home_lat_deg: float = 47.397742
+    home_lon_deg: float = 8.545594
+    home_alt_m: float = 488.0
+    battery_cells: int = 4
+    battery_capacity_mah: float = 5000.0
+    vision_timeout_s: float = 0.5
+    gcs_link_raised_rates: bool = False
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.instance <= 248:
+            raise ValueError("instance: must be in [0, 248]")
+        if not (math.isfinite(self.climb_rate_max_m_s) and self.climb_rate_max_m_s > 0):
+            raise ValueError("climb_rate_max_m_s: must be positive")
+        if self.battery_cells < 1 or not self.battery_capacity_mah > 0:
+            raise ValueError("battery_cells, battery_capacity_mah: must be positive")
+        if not self.vision_timeout_s > 0:
+            raise ValueError("vision_timeout_s: must be positive")
+
+    @property
+    def sysid(self) -> int:
+        return self.instance + 1

@@ -1,0 +1,344 @@
+"""Run the physics and one PX4-compatible MAVLink vehicle per simulated quadrotor.
+
+Public API:
+
+* :class:`SitlOptions` - everything ``groundstation sitl`` can set.
+* :class:`SitlServer` - ``async with SitlServer(options) as sim:`` (tests, embedding).
+* ``async def serve(options)`` - run until cancelled (or ``options.duration_s`` of simulated time).
+* ``run_sitl(options=None, **overrides)`` - the blocking wrapper (Ctrl-C stops it).
+
+Clocks. The vehicles tick every ``control_period_s`` of simulated time (commander, autopilot,
+telemetry); the physics steps ``control_period_s / backend.dt_s`` times per tick. Telemetry
+timestamps are simulated time since boot.
+
+* Real time (default): ticks are paced on the event loop at ``speed`` x real time.
+* Lockstep (``lockstep=True``): a vehicle is *in lockstep* while it is armed, flying OFFBOARD, and
+  its last setpoint (SET_ATTITUDE_TARGET / SET_POSITION_TARGET_LOCAL_NED) arrived less than
+  ``lockstep_timeout_s`` ago (wall clock). While at least one vehicle is in lockstep, simulated time
+  advances by exactly one control period each time every vehicle in lockstep has received at least
+  one new setpoint since the previous advance (the latest one is applied), or when
+  ``lockstep_timeout_s`` of wall time passed without that (so a stalled client cannot freeze the
+  simulation). With no vehicle in lockstep (connecting, arming, auto modes, stream stopped) the
+  simulation is paced at ``speed`` x real time, so connecting, arming and the COM_OF_LOSS_T
+  fallback work as usual.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+from .backend import PhysicsBackend, PointMassBackend, make_world_backend
+from .interfaces import Link, SetpointInput, VehicleConfig
+from .modes import FlightMode
+from .udp import MavlinkUdpEndpoint, open_endpoint
+from .vehicle import Px4Vehicle
+
+log = logging.getLogger(__name__)
+
+DEFAULT_START_POSITIONS_M = ((-0.725, 0.0, 0.0), (0.725, 0.0, 0.0))
+
+
+@dataclass(frozen=True)
+class SitlOptions:
+    """Options of the PX4-compatible simulator.
+
+    Attributes:
+        vehicles: number of vehicles (PX4 instances 0..n-1).
+        host: address the endpoints bind (PX4 SITL binds all interfaces; loopback by default here).
+        remote_host: where the endpoints send before a client has spoken.
+        api_bind_base_port, api_remote_base_port: API link of instance i binds api_bind_base_port+i
+            and sends to api_remote_base_port+i (PX4: 14580+i -> 14540+i).
+        gcs_bind_base_port, gcs_remote_port: GCS link binds gcs_bind_base_port+i, sends to
+            gcs_remote_port (PX4: 18570+i -> 14550). ``gcs_link=False`` leaves it out.
+        speed: real-time factor of the paced clock (> 0).
+        lockstep: advance with the ground station's setpoints (see module docstring).
+        control_period_s: simulated time per vehicle tick (and per lockstep advance).
+        lockstep_timeout_s: wall time after which a silent vehicle leaves lockstep.
+        no_payload: fly the vehicles without the bar.
+        physics: "auto" (sitl.World when it exists and can do what is asked, else point mass),
+            "world" or "point_mass".
+        seed: physics seed.
+        setpoint_input: thrust (PX4) or climb rate (Bebop-like) for every vehicle without its own config.
+        params: PX4 parameter overrides applied to every vehicle, e.g. (("COM_OBL_RC_ACT", 4.0),).
+        vehicle_configs: per-instance configs (overrides ``setpoint_input``/``params`` for those).
+        start_positions_m: point-mass start positions [ENU]; default: the two bar ends on the floor.
+        duration_s: stop ``serve`` after this much simulated time (None: run until cancelled).
+    """
+
+    vehicles: int = 2
+    host: str = "127.0.0.1"
+    remote_host: str = "127.0.0.1"
+    api_bind_base_port: int = 14580
+    api_remote_base_port: int = 14540
+    gcs_bind_base_port: int = 18570
+    gcs_remote_port: int = 14550
+    gcs_link: bool = True
+    speed: float = 1.0
+    lockstep: bool = False
+    control_period_s: float = 0.01
+    lockstep_timeout_s: float = 0.2
+    no_payload: bool = False
+    physics: str = "auto"
+    seed: int = 0
+    setpoint_input: SetpointInput = SetpointInput.THRUST
+    climb_rate_max_m_s: float = 1.0
+    params: tuple[tuple[str, float], ...] = ()
+    vehicle_configs: tuple[VehicleConfig, ...] = ()
+    start_positions_m: tuple[tuple[float, float, float], ...] | None = None
+    duration_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.vehicles <= 16:
+            raise ValueError("vehicles: must be in [1, 16]")
+        if not (math.isfinite(self.speed) and self.speed > 0):
+            raise ValueError("speed: must be a positive number")
+        if not (self.control_period_s > 0 and self.lockstep_timeout_s > 0):
+            raise ValueError("control_period_s, lockstep_timeout_s: must be positive")
+        if self.physics not in ("auto", "world", "point_mass"):
+            raise ValueError("physics: one of auto, world, point_mass")
+        for port in (self.api_bind_base_port, self.api_remote_base_port, self.gcs_bind_base_port,
+                     self.gcs_remote_port):
+            if not 1 <= port <= 65535 - self.vehicles:
+                raise ValueError("ports: out of range")
+        if self.start_positions_m is not None and len(self.start_positions_m) < self.vehicles:
+            raise ValueError("start_positions_m: one position per vehicle")
+        if len(self.vehicle_configs) > self.vehicles:
+            raise ValueError("vehicle_configs: more configs than vehicles")
+
+    def vehicle_config(self, i: int) -> VehicleConfig:
+        if i < len(self.vehicle_configs):
+            cfg = self.vehicle_configs[i]
+            if cfg.instance != i:
+                cfg = replace(cfg, instance=i)
+            return cfg
+        return VehicleConfig(instance=i, setpoint_input=self.setpoint_input,
+                             climb_rate_max_m_s=self.climb_rate_max_m_s, params=self.params)
+
+
+def make_backend(options: SitlOptions) -> PhysicsBackend:
+    if options.physics in ("auto", "world"):
+        world = make_world_backend(seed=options.seed, no_payload=options.no_payload, n_vehicles=options.vehicles)
+        if world is not None:
+            return world
+        if options.physics == "world":
+            raise RuntimeError("physics=world: sitl.world is not available (or cannot run without the bar)")
+    starts = options.start_positions_m
+    if starts is None:
+        if options.vehicles <= 2:
+            starts = DEFAULT_START_POSITIONS_M[: options.vehicles]
+        else:
+            starts = tuple((1.5 * i, 0.0, 0.0) for i in range(options.vehicles))
+    return PointMassBackend(starts[: options.vehicles])
+
+
+class SitlServer:
+    """The physics plus one :class:`Px4Vehicle` and its UDP links per vehicle."""
+
+    def __init__(self, options: SitlOptions = SitlOptions(), backend: PhysicsBackend | None = None) -> None:
+        self.options = options
+        self.backend = backend if backend is not None else make_backend(options)
+        if self.backend.n_vehicles < options.vehicles:
+            raise ValueError("backend has fewer vehicles than options.vehicles")
+        n = options.vehicles
+        t0 = self.backend.t_s
+        self.vehicles = [Px4Vehicle(options.vehicle_config(i), boot_s=t0) for i in range(n)]
+        self.links: list[dict[Link, MavlinkUdpEndpoint]] = [{} for _ in range(n)]
+        self._steps_per_tick = max(1, int(round(options.control_period_s / self.backend.dt_s)))
+        self._fresh = [False] * n
+        self._last_sp_wall = [-math.inf] * n
+        self._setpoint_event = asyncio.Event()
+        self._stopped = asyncio.Event()
+        self._task: asyncio.Task | None = None
+        self.ticks = 0
+        self.lockstep_advances = 0
+
+    # ------------------------------------------------------------------ lifecycle
+    async def start(self) -> None:
+        o = self.options
+        try:
+            for i, v in enumerate(self.vehicles):
+                self.links[i][Link.API] = await open_endpoint(
+                    f"vehicle{i}/api", v.sysid, v.compid, (o.host, o.api_bind_base_port + i),
+                    (o.remote_host, o.api_remote_base_port + i), self._handler(i, Link.API))
+                if o.gcs_link:
+                    self.links[i][Link.GCS] = await open_endpoint(
+                        f"vehicle{i}/gcs", v.sysid, v.compid, (o.host, o.gcs_bind_base_port + i),
+                        (o.remote_host, o.gcs_remote_port), self._handler(i, Link.GCS))
+        except OSError:
+            self.close()
+            raise
+        self._sync_truth_and_tick()
+        self._task = asyncio.create_task(self._run(), name="px4-sitl")
+
+    def close(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+        for links in self.links:
+            for ep in links.values():
+                ep.close()
+
+    async def stop(self) -> None:
+        self.close()
+        if self._task is not None:
+            try:
+                await self._task
+            except (asyncio.CancelledError, Exception):
+                pass
+            self._task = None
+
+    async def __aenter__(self) -> SitlServer:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self.stop()
+
+    async def wait_closed(self) -> None:
+        if self._task is not None:
+            await self._task
+
+    # ------------------------------------------------------------------ messages
+    def _handler(self, i: int, link: Link):
+        vehicle = self.vehicles[i]
+
+        def on_message(msg) -> None:
+            before = vehicle.counters["setpoints_in"]
+            outs = vehicle.handle_message(msg, self.backend.t_s, link)
+            self._send(i, outs)
+            if vehicle.counters["setpoints_in"] != before:
+                self._fresh[i] = True
+                self._last_sp_wall[i] = time.monotonic()
+                self._setpoint_event.set()
+
+        return on_message
+
+    def _send(self, i: int, outs) -> None:
+        links = self.links[i]
+        for out in outs:
+            ep = links.get(out.link)
+            if ep is not None:
+                ep.send(out.msg)
+
+    # ------------------------------------------------------------------ clock
+    def _sync_truth_and_tick(self) -> None:
+        snap = self.backend.snapshot()
+        wall = time.monotonic()
+        for i, v in enumerate(self.vehicles):
+            v.update_truth(snap.vehicles[i])
+            self._send(i, v.tick(snap.t_s, wall))
+
+    def _advance(self) -> None:
+        """One control period: apply setpoints, step the physics, tick every vehicle."""
+        for i, v in enumerate(self.vehicles):
+            self.backend.set_setpoint(i, v.setpoint)
+        self.backend.step(self._steps_per_tick)
+        self.ticks += 1
+        self._sync_truth_and_tick()
+
+    def lockstep_group(self) -> list[int]:
+        """Vehicles currently in lockstep (see the module docstring)."""
+        if not self.options.lockstep:
+            return []
+        now = time.monotonic()
+        return [i for i, v in enumerate(self.vehicles)
+                if v.armed and v.nav_mode is FlightMode.OFFBOARD
+                and now - self._last_sp_wall[i] < self.options.lockstep_timeout_s]
+
+    async def _run(self) -> None:
+        o = self.options
+        period_wall = o.control_period_s / o.speed
+        next_wall = time.monotonic() + period_wall
+        last_advance_wall = time.monotonic()
+        t_end = None if o.duration_s is None else self.backend.t_s + o.duration_s
+        while t_end is None or self.backend.t_s < t_end - 1e-9:
+            group = self.lockstep_group()
+            if group:
+                if not all(self._fresh[i] for i in group):
+                    self._setpoint_event.clear()
+                    remaining = o.lockstep_timeout_s - (time.monotonic() - last_advance_wall)
+                    if remaining > 0:
+                        try:
+                            await asyncio.wait_for(self._setpoint_event.wait(), remaining)
+                        except asyncio.TimeoutError:
+                            pass
+                        continue
+                for i in range(len(self._fresh)):
+                    self._fresh[i] = False
+                self._advance()
+                self.lockstep_advances += 1
+                last_advance_wall = time.monotonic()
+                next_wall = last_advance_wall + period_wall
+                await asyncio.sleep(0)  # let the datagrams in
+                continue
+            now = time.monotonic()
+            if next_wall > now:
+                await asyncio.sleep(next_wall - now)
+            now = time.monotonic()
+            if now - next_wall > 0.25:  # far behind (machine busy): do not burst to catch up
+                next_wall = now
+            self._advance()
+            last_advance_wall = now
+            next_wall += period_wall
+
+
+async def serve(options: SitlOptions = SitlOptions(), backend: PhysicsBackend | None = None) -> None:
+    """Run the simulator until cancelled or for ``options.duration_s`` of simulated time."""
+    server = SitlServer(options, backend)
+    await server.start()
+    log.info("PX4 SITL: %d vehicle(s), physics %s, %s", options.vehicles, type(server.backend).__name__,
+             "lockstep" if options.lockstep else f"{options.speed:g}x real time")
+    try:
+        await server.wait_closed()
+    finally:
+        await server.stop()
+
+
+def run_sitl(options: SitlOptions | None = None, *, backend: PhysicsBackend | None = None, **overrides) -> None:
+    """Blocking wrapper of :func:`serve`; keyword overrides are SitlOptions fields."""
+    opts = replace(options or SitlOptions(), **overrides)
+    try:
+        asyncio.run(serve(opts, backend))
+    except KeyboardInterrupt:
+        pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m sitl.px4``: the simulator without the project CLI."""
+    ap = argparse.ArgumentParser(prog="python -m sitl.px4", description=__doc__.split("\n\n")[0])
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--speed", type=float, default=1.0, help="real-time factor (default 1)")
+    g.add_argument("--lockstep", action="store_true", help="advance with the ground station's setpoints")
+    ap.add_argument("--no-payload", action="store_true", help="fly the vehicles without the bar")
+    ap.add_argument("--vehicles", type=int, default=2)
+    ap.add_argument("--host", default="127.0.0.1", help="bind address (0.0.0.0 for other machines)")
+    ap.add_argument("--physics", choices=("auto", "world", "point_mass"), default="auto")
+    ap.add_argument("--climb-rate", action="store_true",
+                    help="Bebop-like vehicles: SET_ATTITUDE_TARGET thrust carries a climb rate")
+    ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="PX4 parameter override")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--duration", type=float, default=None, help="stop after this simulated time [s]")
+    ap.add_argument("-v", "--verbose", action="store_true")
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING)
+    params = []
+    for item in a.param:
+        name, _, value = item.partition("=")
+        try:
+            params.append((name.strip(), float(value)))
+        except ValueError:
+            ap.error(f"--param {item}: expected NAME=NUMBER")
+    try:
+        opts = SitlOptions(vehicles=a.vehicles, host=a.host, speed=a.speed, lockstep=a.lockstep,
+                           no_payload=a.no_payload, physics=a.physics, seed=a.seed, params=tuple(params),
+                           setpoint_input=SetpointInput.CLIMB_RATE if a.climb_rate else SetpointInput.THRUST,
+                           duration_s=a.duration)
+        run_sitl(opts)
+    except (ValueError, RuntimeError, OSError) as exc:
+        ap.exit(2, f"error: {exc}\n")
+    return 0

@@ -1,0 +1,123 @@
+"""asyncio UDP endpoints of a simulated PX4 instance.
+
+Like PX4's ``mavlink start -u <bind> -o <remote>``: the endpoint binds ``host:bind_port`` and sends
+to ``remote_host:remote_port`` until a packet arrives, then answers the latest sender. MAVLink 2,
+parsed with pymavlink's generated ``MAVLink`` class (not mavutil). A datagram carries whole
+packets: malformed or partial data is counted and dropped, never raised.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import os
+from dataclasses import dataclass, field
+from typing import Callable
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class LinkStats:
+    datagrams_in: int = 0
+    messages_in: int = 0
+    malformed_in: int = 0
+    handler_errors: int = 0
+    messages_out: int = 0
+    send_errors: int = 0
+    remotes_seen: set[tuple[str, int]] = field(default_factory=set)
+
+
+class _Sink:
+    """File-like object that collects what ``MAVLink.send`` writes."""
+
+    __slots__ = ("data",)
+
+    def __init__(self) -> None:
+        self.data = b""
+
+    def write(self, b: bytes) -> None:
+        self.data = b
+
+
+class MavlinkUdpEndpoint(asyncio.DatagramProtocol):
+    """One MAVLink link over UDP for one vehicle (one sysid/compid, own sequence numbers)."""
+
+    def __init__(self, name: str, sysid: int, compid: int, remote: tuple[str, int],
+                 on_message: Callable[[object], None]) -> None:
+        self.name = name
+        self.default_remote = remote
+        self.remote = remote
+        self._on_message = on_message
+        self._sink = _Sink()
+        self._encoder = mavlink.MAVLink(self._sink, srcSystem=sysid, srcComponent=compid)
+        self._parser = self._new_parser()
+        self.transport: asyncio.DatagramTransport | None = None
+        self.stats = LinkStats()
+
+    @staticmethod
+    def _new_parser() -> mavlink.MAVLink:
+        p = mavlink.MAVLink(None, srcSystem=0, srcComponent=0)
+        p.robust_parsing = True
+        return p
+
+    # asyncio callbacks
+    def connection_made(self, transport) -> None:  # type: ignore[override]
+        self.transport = transport
+
+    def datagram_received(self, data: bytes, addr) -> None:  # type: ignore[override]
+        self.stats.datagrams_in += 1
+        try:
+            msgs = self._parser.parse_buffer(data) or []
+        except Exception:  # pymavlink raises on some corrupt input even when robust
+            msgs = []
+            self.stats.malformed_in += 1
+        if self._parser.buf_len() != 0:  # a partial packet: a datagram never continues
+            self.stats.malformed_in += 1
+            self._parser = self._new_parser()
+        good = []
+        for m in msgs:
+            if m.get_type() == "BAD_DATA" or m.get_type().startswith("UNKNOWN"):
+                self.stats.malformed_in += m.get_type() == "BAD_DATA"
+                continue
+            good.append(m)
+        if not good:
+            return
+        self.remote = (addr[0], addr[1])
+        self.stats.remotes_seen.add(self.remote)
+        for m in good:
+            self.stats.messages_in += 1
+            try:
+                self._on_message(m)
+            except Exception:  # a bug in a handler must not take the link down
+                self.stats.handler_errors += 1
+                log.exception("%s: error handling %s", self.name, m.get_type())
+
+    def error_received(self, exc) -> None:  # type: ignore[override]
+        self.stats.send_errors += 1  # e.g. ICMP port unreachable while nobody listens
+
+    # sending
+    def send(self, msg) -> None:
+        if self.transport is None or self.transport.is_closing():
+            return
+        try:
+            self._encoder.send(msg)
+            self.transport.sendto(self._sink.data, self.remote)
+            self.stats.messages_out += 1
+        except Exception:
+            self.stats.send_errors += 1
+
+    def close(self) -> None:
+        if self.transport is not None:
+            self.transport.close()
+
+
+async def open_endpoint(name: str, sysid: int, compid: int, bind: tuple[str, int], remote: tuple[str, int],
+                        on_message: Callable[[object], None]) -> MavlinkUdpEndpoint:
+    loop = asyncio.get_running_loop()
+    _, proto = await loop.create_datagram_endpoint(
+        lambda: MavlinkUdpEndpoint(name, sysid, compid, remote, on_message), local_addr=bind)
+    return proto

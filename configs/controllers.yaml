@@ -47,12 +47,20 @@ presets:
     bias_terms: true
     # DEPARTURE: gains that actually adapt. With the paper's per-second gains Theta moves
     # ~1e-4 per second (design.md section 7): over a one-minute task it is a fixed compensator.
-    # Sizing: a 20 % change of a_i (~0.08) within ~10 s at |x_ddot_ref| ~ 1 m/s^2 and
-    # |v| ~ 0.1 m/s needs kappa ~ 0.05-0.1; b_i likewise at |x_dot| ~ 1 m/s. The bias gains make
-    # an integral on v with a slow pole at ~kappa_c / kappa_D ~ 0.15 1/s (overdamped with
-    # A ~ 0.4); raise them for faster weight/wind rejection. (For comparison: the paper's gains
-    # read per sample at 30 Hz are 3e-2 diag(1, .1, 1, .1, 2, 5) per second.)
-    kappa_theta: [0.05, 0.02, 0.05, 0.02, 0.05, 0.05, 0.4, 0.4, 0.4]
+    # Sizing: the update is kappa * regressor * v, and v shrinks as tracking improves; with
+    # |x_ddot_ref| ~ 1 m/s^2 and |v| ~ 0.05 m/s, a 20 % change of a_i (~0.08) in ~10 s needs
+    # kappa_a ~ 0.2; b_i likewise with |x_dot| ~ 1 m/s. Measured on the ideal plant eq. (15)
+    # with A 20 % high and B 20 % low (tests/test_core_controller.py set-up, circle T = 6 s):
+    # a1 went 0.39 -> 0.45 (true 0.47) in 40 s; position error 30-40 s: 0.6 cm vs 1.4 cm (paper).
+    # z gains are lower: vertical excitation is small and a3/b3 describe the autopilot's own loop.
+    # The bias gains make an integral on v with a slow pole at ~kappa_c / kappa_D ~ 0.15 1/s
+    # (overdamped with A ~ 0.4); raise them for faster weight/wind rejection. Noise note: the
+    # analytic x_ddot_ref and v share the measured velocity noise, which biases a_i downwards
+    # by about kappa_a * kappa_1 * kappa_2 * sigma_v^2 per second (2e-4 /s at sigma_v = 2 cm/s).
+    # (For comparison: the paper's gains read per sample at 30 Hz are 3e-2 diag(1, .1, 1, .1, 2, 5)
+    # per second.)
+    #             a1   b1   a2   b2   a3   b3   c1   c2   c3
+    kappa_theta: [0.2, 0.1, 0.2, 0.1, 0.1, 0.1, 0.4, 0.4, 0.4]
     adaptation_time_base: per_second
     # DEPARTURE: projection onto intervals. Eq. (19) alone drifts under noise and unmodelled
     # swing; the box keeps A positive (the control law divides nothing, but a non-positive a_i

@@ -41,6 +41,9 @@ class Phase(str, Enum):
     LANDED = "landed"
 
 
+GROUND_PHASES = frozenset({Phase.TAKEOFF, Phase.LAND, Phase.LANDED})
+"""Phases in which the vehicles may touch the floor: the controller holds its adaptation then."""
+
 PHASE_CODES = {p: i for i, p in enumerate(Phase)}
 """Numeric code of each phase, for logs (``phase_1`` column)."""
 

@@ -36,7 +36,7 @@ from groundstation.core.geometry import yaw_from_quat
 from groundstation.core.params import ControllerParams
 from groundstation.core.types import VehicleCommand, VehicleState
 from groundstation.flightlog import Column, FlightLog
-from groundstation.flightplan import PHASE_CODES, FlightPlan, Phase
+from groundstation.flightplan import GROUND_PHASES, PHASE_CODES, FlightPlan, Phase
 from groundstation.mission import AddMass, DragPlates, Mission, SetWind, max_acceleration
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 
@@ -270,7 +270,8 @@ def run_simulation(
                     log.event(t, f"phase: {ps.phase.value}")
                 phase = ps.phase
                 out = controller.step(states, ps.reference, cstate, lift_offset_m=ps.lift_offset_m,
-                                      lift_offset_rate_m_s=ps.lift_offset_rate_m_s)
+                                      lift_offset_rate_m_s=ps.lift_offset_rate_m_s,
+                                      hold_adaptation=ps.phase in GROUND_PHASES)
                 cstate = out.state
                 if last_telemetry is None:
                     theta_initial = [np.asarray(th, dtype=float) for th in out.telemetry.theta]

@@ -95,8 +95,7 @@ def identify_vehicle(
     u = np.zeros((n, 3))
     vel = np.zeros((n + 1, 3))
     for k in range(n + 1):
-        snap_v = world._vehicles[0]  # truth read without building a snapshot each sample
-        vel[k] = (snap_v.vx, snap_v.vy, snap_v.vz)
+        vel[k] = world.snapshot().vehicles[0].vel_m_s
         if k == n:
             break
         t = k * dt_sample

@@ -183,7 +183,7 @@ class QuadrotorParams:
     climb_rate_time_constant_s: float = 0.25
     climb_rate_kp_1_s: float = 8.0
     climb_rate_ki_1_s2: float = 16.0
-    climb_rate_integral_limit_m_s2: float = 8.0
+    climb_rate_integral_limit_m_s2: float = 10.0
     collision_radius_m: float = 0.2
     crash_impact_speed_m_s: float = 1.5
     crash_tilt_deg: float = 60.0

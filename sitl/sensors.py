@@ -131,9 +131,12 @@ class _SampledSensor(Generic[F]):
         return int(math.floor(j * self._ratio + 0.5))
 
     def _index_at_or_after(self, tick: int) -> int:
-        j = max(0, int(tick / self._ratio) - 1)
+        # floor(j r + 1/2) >= tick  <=>  j >= (tick - 1/2) / r; the loops only fix rounding
+        j = max(0, math.ceil((tick - 0.5) / self._ratio))
         while self.capture_tick(j) < tick:
             j += 1
+        while j > 0 and self.capture_tick(j - 1) >= tick:
+            j -= 1
         return j
 
     def next_capture_tick(self, tick: int) -> int:

@@ -6,8 +6,9 @@ the paper's vehicle 1 (the formation origin).
 
 Layout at start: the bar rests on the floor (its axis at z = radius) centred at
 ``bar_centre_m`` with yaw ``bar_yaw_rad``; its axis ``a = (cos yaw, sin yaw, 0)`` points from
-end 0 to end 1. Vehicle 0 sits on the floor (centre of mass at z = 0) below... beside end 0 at
-``centre - (L/2) a``, vehicle 1 at ``centre + (L/2) a``; cables slack, motors off.
+end 0 to end 1. Vehicle 0 sits on the floor (centre of mass at z = 0) at the horizontal
+position of end 0, ``centre - (L/2) a``, vehicle 1 at that of end 1, ``centre + (L/2) a``;
+cables slack, motors off.
 Positions along the bar (point masses, ``com_offset_m``) are measured from the geometric
 centre, positive towards vehicle 0's end.
 
@@ -1082,15 +1083,18 @@ class World:
         self._l1 = self._half - s_com
 
     def _set_gust_std(self, std: float) -> None:
+        old = getattr(self, "_gust_std", 0.0)
         self._gust_std = std
         a = math.exp(-self.dt_s / self._gust_tau)
         self._gust_a = a
         self._gust_b = std * math.sqrt(1.0 - a * a)
-        if std > 0.0 and not any(self._gust):
-            # start from the stationary distribution
-            self._gust = [float(x) * std for x in self._rng.standard_normal(3)]
         if std == 0.0:
             self._gust = [0.0, 0.0, 0.0]
+        elif old == 0.0:
+            # start from the stationary distribution
+            self._gust = [float(x) * std for x in self._rng.standard_normal(3)]
+        else:
+            self._gust = [x * std / old for x in self._gust]
 
     def _refill_noise(self) -> list[float]:
         self._noise = self._rng.standard_normal(3 * 4096).tolist()

@@ -267,9 +267,12 @@ def test_duplicate_timestamp_integrates_nothing() -> None:
     for a, b in zip(out2.state.vehicles, out3.state.vehicles):
         assert np.array_equal(a.theta, b.theta) and a.hover_thrust == b.hover_thrust
     # an older timestamp or a long gap integrates nothing either
-    out4 = ctrl.step(_states(0.5, x, np.ones(6)), _circle_ref(0.5), out3.state)
-    out5 = ctrl.step(_states(9.0, x, np.ones(6)), _circle_ref(9.0), out4.state)
-    assert out4.telemetry.dt_s == 0.0 and out5.telemetry.dt_s == 0.0
+    out4 = ctrl.step(_states(1.005, x, np.ones(6)), _circle_ref(1.005), out3.state)
+    assert out4.telemetry.dt_s == 0.0 and out4.state.t_s == 1.01  # the clock does not go back
+    out5 = ctrl.step(_states(1.02, x, np.ones(6)), _circle_ref(1.02), out4.state)
+    assert out5.telemetry.dt_s == pytest.approx(0.01)
+    out6 = ctrl.step(_states(9.0, x, np.ones(6)), _circle_ref(9.0), out5.state)
+    assert out6.telemetry.dt_s == 0.0
 
 
 def test_telemetry_names_and_shapes() -> None:
@@ -367,3 +370,17 @@ def test_step_cost() -> None:
 
 def test_pid_compensator_kind() -> None:
     assert PRESETS["pid"].compensator is CompensatorKind.PID
+
+
+def test_hold_adaptation_freezes_all_integrators() -> None:
+    for preset, kind in (("adaptive", AutopilotKind.THRUST), ("pid", AutopilotKind.THRUST)):
+        ctrl = FormationController(PRESETS[preset], _vehicles(kind), GEOM)
+        x = np.array([-0.7, 0.0, 0.0, 0.7, 0.0, 0.0])  # on the floor, reference above
+        state = ctrl.initial_state()
+        for k in range(200):
+            out = ctrl.step(_states(0.01 * k, x, np.zeros(6)), _circle_ref(0.01 * k), state, hold_adaptation=True)
+            state = out.state
+        init = ctrl.initial_state()
+        for a, b in zip(state.vehicles, init.vehicles):
+            assert np.array_equal(a.theta, b.theta) and a.hover_thrust == b.hover_thrust
+            assert np.all(a.pid.integral == 0.0)

@@ -219,8 +219,9 @@ def test_offboard_loss_disarm_and_terminate():
     h = VehicleHarness([VehicleConfig(0, params=(("COM_OBL_RC_ACT", 6),))])
     armed_in_offboard(h, thrust=0.58)
     h.run(1.0, attitude_stream(0.58))
-    outs = h.run(1.2)
+    h.run(1.2)
     assert h.vehicle.terminated and h.vehicle.setpoint is None
+    outs = h.run(1.05)
     assert hb(outs)[-1].system_status == mavlink.MAV_STATE_FLIGHT_TERMINATION
     assert acks(h.send(gcs.command_long(ARM, 1))) == [TEMP_REJECTED]
 

@@ -1,0 +1,75 @@
+"""Pure control core: numpy and the standard library only, no clock, no I/O.
+
+Modules: ``geometry`` (angles, rotations), ``formation`` (eqs. (1)-(6)), ``kinematic`` (eq. (3)),
+``adaptive`` (eqs. (15)-(20)), ``pid`` (the baseline), ``shaping`` (cable-flatness references),
+``command_mapping`` (u -> attitude + climb rate / thrust), ``estimator`` (velocity from
+positions), ``params`` (configuration), ``controller`` (the step), ``types`` (shared types).
+"""
+
+from groundstation.core.controller import (
+    ControllerState,
+    ControlOutput,
+    ControlTelemetry,
+    FormationController,
+    VehicleControllerState,
+)
+from groundstation.core.formation import (
+    FormationReference,
+    formation_from_positions,
+    formation_reference,
+    inverse_jacobian,
+    jacobian,
+    payload_from_formation,
+    positions_from_formation,
+)
+from groundstation.core.params import (
+    AccelerationReference,
+    AdaptationTimeBase,
+    CompensatorKind,
+    ControllerParams,
+    ParameterBounds,
+    PayloadGeometry,
+    PidGains,
+    ReferenceShaping,
+    ThrustEmulation,
+    VehicleModel,
+)
+from groundstation.core.types import (
+    GRAVITY_M_S2,
+    AutopilotKind,
+    NonFiniteInputError,
+    PayloadReference,
+    VehicleCommand,
+    VehicleState,
+)
+
+__all__ = [
+    "GRAVITY_M_S2",
+    "AccelerationReference",
+    "AdaptationTimeBase",
+    "AutopilotKind",
+    "CompensatorKind",
+    "ControlOutput",
+    "ControlTelemetry",
+    "ControllerParams",
+    "ControllerState",
+    "FormationController",
+    "FormationReference",
+    "NonFiniteInputError",
+    "ParameterBounds",
+    "PayloadGeometry",
+    "PayloadReference",
+    "PidGains",
+    "ReferenceShaping",
+    "ThrustEmulation",
+    "VehicleCommand",
+    "VehicleControllerState",
+    "VehicleModel",
+    "VehicleState",
+    "formation_from_positions",
+    "formation_reference",
+    "inverse_jacobian",
+    "jacobian",
+    "payload_from_formation",
+    "positions_from_formation",
+]

@@ -13,16 +13,18 @@ Data flow of :meth:`FormationController.step` (design.md section 1):
 5. ``u`` -> attitude + climb rate / thrust (``command_mapping.py``).
 
 The clock is ``vehicles[0].t_s`` (measurement time). Integration steps use the difference of
-successive measurement times; a repeated or older timestamp integrates nothing, and a gap
-longer than ``params.max_dt_s`` is not integrated either.
+successive measurement times; a repeated or older timestamp integrates nothing (and does not
+move the integration clock back), and a gap longer than ``params.max_dt_s`` is not integrated
+either.
 
 Yaw used for ``R_psi^{-1}``: for THRUST (PX4) autopilots the commanded heading, because the
 attitude setpoint's roll/pitch are defined in the frame of the setpoint's yaw; for CLIMB_RATE
 (Bebop-like) autopilots the measured ``VehicleState.yaw_rad``, because their roll/pitch
 commands act in the current body heading.
 
-Cost: about 0.1-0.2 ms per step on this machine (see tests/test_core_controller.py and the
-benchmark note in the module's report).
+Cost (2-core shared x86_64 machine, Python 3.11, numpy 2.4, median / p99 per step): 'paper'
+about 90 / 180-220 us, 'pid' about 110 / 230-330 us, 'adaptive' (shaping, 9 parameters) about
+130-145 / 270-300 us; ``tests/test_core_controller.py::test_step_cost`` prints it.
 """
 
 from __future__ import annotations
@@ -277,6 +279,7 @@ class FormationController:
         *,
         lift_offset_m: float = 0.0,
         lift_offset_rate_m_s: float = 0.0,
+        hold_adaptation: bool = False,
     ) -> ControlOutput:
         """One control cycle.
 
@@ -286,6 +289,9 @@ class FormationController:
             state: the state returned by the previous step (or :meth:`initial_state`).
             lift_offset_m: vertical offset of the vehicles above the taut-cable position [m].
             lift_offset_rate_m_s: its rate [m/s] (velocity feed-forward; optional).
+            hold_adaptation: hold everything that integrates (adapted parameters, hover-thrust
+                estimate, PID integral), e.g. while the vehicles sit on the floor before take-off
+                or after landing, where the velocity error says nothing about the model.
 
         Raises:
             NonFiniteInputError: a measurement, the reference or an offset is not finite.
@@ -308,7 +314,7 @@ class FormationController:
 
         t = float(vehicles[0].t_s)
         dt = 0.0 if state.t_s is None else t - state.t_s
-        dt_int = dt if 0.0 < dt <= p.max_dt_s else 0.0
+        dt_int = dt if 0.0 < dt <= p.max_dt_s and not hold_adaptation else 0.0
 
         x_dot = np.concatenate((vel[0], vel[1]))
         q = formation_from_positions(pos[0], pos[1])  # eq. (4)
@@ -369,7 +375,9 @@ class FormationController:
             sats.append(any(mapped.saturated_axes))
             hovers.append(mapped.hover_thrust if thrust_kind else None)
 
-        new_state = ControllerState(t_s=t, cycle=state.cycle + 1, vehicles=(new_vs[0], new_vs[1]),
+        # an older (out-of-order) measurement does not move the integration clock back
+        t_clock = t if state.t_s is None or t > state.t_s else state.t_s
+        new_state = ControllerState(t_s=t_clock, cycle=state.cycle + 1, vehicles=(new_vs[0], new_vs[1]),
                                     accel_filter=accel_state)
         telemetry = ControlTelemetry(
             t_s=t,

@@ -170,6 +170,11 @@ class MavConnection:
             log.debug("%s: parser error %s; parser reset", self.transport.spec, exc)
             self._parsers.pop(datagram.peer, None)
             return
+        if datagram.peer is not None and parser.buf_len() > 0:
+            # MAVLink over UDP never splits a packet across datagrams: a leftover is a broken
+            # packet, and keeping it would swallow the start of the next datagram.
+            self.stats.rx_bad += 1
+            self._parsers.pop(datagram.peer, None)
         for msg in msgs:
             if isinstance(msg, mavlink.MAVLink_bad_data):
                 self.stats.rx_bad += 1
@@ -179,9 +184,12 @@ class MavConnection:
                 continue
             self.stats.rx_messages += 1
             sysid = msg.get_srcSystem()
+            new_system = sysid not in self._last_heard
             self._last_heard[sysid] = datagram.t_rx_s
             if datagram.peer is not None:
                 self._routes[sysid] = datagram.peer
+            if new_system and self.heartbeat_rate_hz > 0:
+                self.send(self._heartbeat_msg(), target_system=sysid)  # greet at once, not up to 1 s later
             for key in (sysid, None):
                 for cb in tuple(self._subscribers.get(key, ())):
                     try:
@@ -198,11 +206,14 @@ class MavConnection:
                 return
             self.feed(datagram)
 
+    @staticmethod
+    def _heartbeat_msg() -> Message:
+        return mavlink.MAVLink_heartbeat_message(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE, 3)
+
     async def _heartbeat_loop(self) -> None:
         period = 1.0 / self.heartbeat_rate_hz
-        hb = mavlink.MAVLink_heartbeat_message(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE, 3)
         while True:
-            self.send(hb)
+            self.send(self._heartbeat_msg())
             await asyncio.sleep(period)
 
     def __repr__(self) -> str:

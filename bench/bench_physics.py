@@ -1,0 +1,96 @@
+"""Cost of the physics step: World.step alone, hovering with the bar lifted, 1 kHz.
+
+Run: ``python bench/bench_physics.py`` (prints steps/s, us/step and the real-time factor).
+The closed-loop simulation needs the 100 s paper tasks at >= 20x real time including the
+controller, so the physics step should cost well under 30 us (target <= 20 us).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from sitl import AttitudeSetpoint, MocapModel, World, WorldParams  # noqa: E402
+from sitl.identification import identify_vehicle  # noqa: E402
+from sitl.params import BEBOP_VEHICLE_0, BEBOP_VEHICLE_1  # noqa: E402
+from sitl.rigs import hover_with_payload  # noqa: E402
+
+
+def _hovering_world(gusts: bool) -> World:
+    world = World(WorldParams(), seed=1)
+    if gusts:
+        world.set_wind((0.3, 0.1, 0.0), gust_std_m_s=0.2)
+    hover_with_payload(world, height_m=1.3)
+    for i in (0, 1):
+        world.set_setpoint(i, AttitudeSetpoint(0.0, 0.0, 0.0, climb_rate_m_s=0.0))
+    snap = world.snapshot()
+    assert world.crash is None and all(snap.cable_taut), "bench set-up failed: bar not lifted"
+    return world
+
+
+def _time_steps(world: World, chunk: int, total: int, repeats: int) -> float:
+    """Best-of-``repeats`` cost per tick [s] of ``world.step(chunk)`` calls covering ``total`` ticks."""
+    costs = []
+    for _ in range(repeats):
+        calls = total // chunk
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            world.step(chunk)
+        costs.append((time.perf_counter() - t0) / (calls * chunk))
+    return min(costs)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ticks", type=int, default=20_000, help="ticks per measurement")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--identify", action="store_true", help="also run the paper-style identification")
+    args = ap.parse_args()
+
+    rate = WorldParams().physics_rate_hz
+    print(f"World.step, hover with the bar lifted, {rate:.0f} Hz physics")
+    for gusts in (False, True):
+        world = _hovering_world(gusts)
+        for chunk in (1, 10, 1000):
+            cost = _time_steps(world, chunk, args.ticks, args.repeats)
+            label = f"{'gusts' if gusts else 'calm '} step({chunk:>4})"
+            print(
+                f"  {label}: {cost * 1e6:6.2f} us/tick  {1.0 / cost:9.0f} ticks/s  "
+                f"real-time factor {1.0 / (cost * rate):6.1f}x"
+            )
+        assert world.crash is None
+    world = _hovering_world(False)
+    n = 2000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        world.snapshot()
+    snap_cost = (time.perf_counter() - t0) / n
+    mocap = MocapModel(seed=0)
+    t0 = time.perf_counter()
+    for k in range(n):
+        world.step(1)
+        if mocap.is_capture_tick(world.tick):
+            mocap.feed(world.snapshot())
+        mocap.pop_available(world.t_s)
+    mocap_cost = (time.perf_counter() - t0) / n
+    print(
+        f"  snapshot(): {snap_cost * 1e6:.1f} us; step(1) + 120 Hz mocap feed + pop, per tick: "
+        f"{mocap_cost * 1e6:.1f} us"
+    )
+
+    if args.identify:
+        print("identification (u = A x_dd + B x_d, one vehicle, no payload; paper A = (0.39, 0.40, 0.25), B = (0.21, 0.20, 1.01))")
+        for name, vehicle in (("vehicle 0", BEBOP_VEHICLE_0), ("vehicle 1", BEBOP_VEHICLE_1)):
+            r = identify_vehicle(vehicle)
+            a = ", ".join(f"{x:.3f}" for x in r.a)
+            b = ", ".join(f"{x:.3f}" for x in r.b)
+            print(f"  {name}: A = ({a}), B = ({b}), fit rms = {statistics.fmean(r.fit_rms):.4f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -49,6 +49,7 @@ __all__ = [
     "node_line",
     "to_node",
     "join_path",
+    "check_mapping_keys",
     "TYPE_KEY",
 ]
 
@@ -262,8 +263,18 @@ def _represent_enum(rep: yaml.representer.SafeRepresenter, data: enum.Enum) -> N
     return rep.represent_data(data.value)
 
 
+def _represent_other(rep: yaml.representer.SafeRepresenter, data: Any) -> Node:
+    # numpy scalars and arrays (and anything else with .tolist()) as plain numbers / lists
+    if hasattr(data, "tolist"):
+        return rep.represent_data(data.tolist())
+    if dataclasses.is_dataclass(data) and not isinstance(data, type):
+        return rep.represent_data({f.name: getattr(data, f.name) for f in dataclasses.fields(data)})
+    return rep.represent_undefined(data)
+
+
 _Representer.add_representer(tuple, _represent_tuple)
 _Representer.add_multi_representer(enum.Enum, _represent_enum)
+_Representer.add_multi_representer(object, _represent_other)
 
 
 def _describe(node: Node) -> str:
@@ -580,7 +591,11 @@ def _build_int(node: Node, ctx: _Ctx, path: str) -> int:
 
 
 def _build_float(node: Node, ctx: _Ctx, path: str) -> float:
-    return float(_number(node, ctx, path, "a number"))
+    value = _number(node, ctx, path, "a number")
+    try:
+        return float(value)
+    except OverflowError:
+        raise ctx.fail(node, path, f"expected a finite number, got {_describe(node)}") from None
 
 
 def _build_str(node: Node, ctx: _Ctx, path: str) -> str:

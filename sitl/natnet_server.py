@@ -19,7 +19,8 @@ inverse rotation (``optitrack_yup`` with the same ``east_axis``). The conversion
 independently of ``groundstation.mocap`` on purpose, so tests exercise the client's.
 
 Timing: ``publish(t_s, bodies)``; with ``rate_hz=None`` every publish is sent (after
-``latency_s``); with ``rate_hz`` the latest published sample is streamed at that rate. The frame
+``latency_s``); with ``rate_hz`` the cameras "expose" at that rate and see the latest published
+poses (zero-order hold; capture time = its ``t_s`` + time since it was published). The frame
 timestamp is ``t_s`` (the publisher's timeline, e.g. simulation time); the high-resolution stamps
 say exposure = ``t_s`` and transmit = ``t_s + latency_s`` (+ time the sample waited), in ticks of
 ``CLOCK_FREQUENCY_HZ``, so clients can subtract the latency.
@@ -325,8 +326,12 @@ class NatNetServer:
             delay = t0 + n / self.rate_hz - self.clock()
             if delay > 0:
                 await asyncio.sleep(delay)
-            if self._latest is not None:
-                self._schedule(self._latest)
+            latest = self._latest
+            if latest is not None:
+                # The cameras expose now and see the latest published pose (zero-order hold); the
+                # capture time moves on the publisher's timeline by the time since it was published.
+                now = self.clock()
+                self._schedule(_Sample(latest.t_s + (now - latest.published_at), latest.bodies, now))
 
     def _to_mocap(self, pose: Pose | None) -> tuple[tuple[float, float, float], tuple[float, float, float, float], bool]:
         if pose is None:

@@ -518,14 +518,20 @@ class _Vehicle:
 
     def snapshot(self) -> VehicleSnapshot:
         roll, pitch, yaw = self.roll, self.pitch, self.yaw
+        # one allocation, five read-only views (cheaper than five arrays)
+        a = np.array(
+            (self.px, self.py, self.pz, self.vx, self.vy, self.vz)
+            + quat_from_euler(roll, pitch, yaw)
+            + (roll, pitch, yaw)
+            + body_rates_from_euler_rates(roll, pitch, self.roll_rate, self.pitch_rate, self.yaw_rate)
+        )
+        a.flags.writeable = False
         return VehicleSnapshot(
-            pos_m=np.array((self.px, self.py, self.pz)),
-            vel_m_s=np.array((self.vx, self.vy, self.vz)),
-            quat_wxyz=np.array(quat_from_euler(roll, pitch, yaw)),
-            euler_rad=np.array((roll, pitch, yaw)),
-            omega_rad_s=np.array(
-                body_rates_from_euler_rates(roll, pitch, self.roll_rate, self.pitch_rate, self.yaw_rate)
-            ),
+            pos_m=a[0:3],
+            vel_m_s=a[3:6],
+            quat_wxyz=a[6:10],
+            euler_rad=a[10:13],
+            omega_rad_s=a[13:16],
             thrust_n=self.thrust,
             thrust_command=self.motor_command,
             on_ground=self.on_ground,
@@ -591,9 +597,8 @@ class World:
         self._collision_distance = params.vehicles[0].collision_radius_m + params.vehicles[1].collision_radius_m
 
         # cables
-        cab = params.cables
+        self._cable = params.cables
         self._attached = [True, True]
-        self._tension = [0.0, 0.0]
 
         # wind and gusts
         self._rng = np.random.default_rng(seed)
@@ -603,13 +608,12 @@ class World:
         self._gust_tau = env.gust_correlation_time_s
         self._wind0 = env.wind_velocity_m_s
         self._set_gust_std(env.gust_std_m_s)
-        self._cable = cab
 
     # ------------------------------------------------------------------ properties
 
     @property
     def tick(self) -> int:
-        """Integer physics tick; ``t_s == tick * dt_s``."""
+        """Integer physics tick; ``t_s == tick / physics_rate_hz``."""
         return self._tick
 
     @property
@@ -965,14 +969,16 @@ class World:
         self._wx, self._wy, self._wz = wx, wy, wz
         self._gust = [gx, gy, gz]
         self._noise_i = ni
-        self._tension = [t0, t1]
         if crash is not None:
             self._record_crash(*crash)
 
     # ------------------------------------------------------------------ outputs
 
     def snapshot(self) -> WorldSnapshot:
-        """Truth of the world now (allocates; call at the rate you need it)."""
+        """Truth of the world now (allocates; call at the rate you need it).
+
+        The arrays are fresh, read-only views of one buffer per snapshot (copy to modify).
+        """
         ex, ey, ez = self._ex, self._ey, self._ez
         oex = self._wy * ez - self._wz * ey
         oey = self._wz * ex - self._wx * ez
@@ -988,39 +994,51 @@ class World:
             t, d = self._cable_tension(v, ends[k], end_vels[k]) if self._attached[k] else (0.0, 0.0)
             tensions.append(t)
             taut.append(self._attached[k] and d > self._cable.length_m)
-        h = math.hypot(ex, ey)
         yaw = math.atan2(ey, ex)
-        pitch = math.atan2(ez, h)
+        pitch = math.atan2(ez, math.hypot(ex, ey))
         gx, gy, gz = self._gust
         w0 = self._wind0
+        sc = self._s_com
+        # one allocation, read-only views
+        a = np.array(
+            (
+                self._cx, self._cy, self._cz,
+                self._bvx, self._bvy, self._bvz,
+                self._cx - sc * ex, self._cy - sc * ey, self._cz - sc * ez,
+                ex, ey, ez,
+            )
+            + quat_from_euler(0.0, -pitch, yaw)
+            + (self._wx, self._wy, self._wz)
+            + ends[0] + ends[1] + end_vels[0] + end_vels[1]
+            + (tensions[0], tensions[1], w0[0] + gx, w0[1] + gy, w0[2] + gz)
+        )
+        a.flags.writeable = False
         bar = BarSnapshot(
-            pos_m=np.array((self._cx, self._cy, self._cz)),
-            vel_m_s=np.array((self._bvx, self._bvy, self._bvz)),
-            centre_m=np.array(
-                (self._cx - self._s_com * ex, self._cy - self._s_com * ey, self._cz - self._s_com * ez)
-            ),
-            axis=np.array((ex, ey, ez)),
-            quat_wxyz=np.array(quat_from_euler(0.0, -pitch, yaw)),
+            pos_m=a[0:3],
+            vel_m_s=a[3:6],
+            centre_m=a[6:9],
+            axis=a[9:12],
+            quat_wxyz=a[12:16],
             yaw_rad=yaw,
             pitch_rad=pitch,
-            omega_rad_s=np.array((self._wx, self._wy, self._wz)),
-            end_pos_m=np.array(ends),
-            end_vel_m_s=np.array(end_vels),
+            omega_rad_s=a[16:19],
+            end_pos_m=a[19:25].reshape(2, 3),
+            end_vel_m_s=a[25:31].reshape(2, 3),
             mass_kg=self._mass,
             inertia_kg_m2=self._inertia,
-            com_offset_m=-self._s_com,
-            ends_on_ground=tuple(self._ground and e[2] < self._radius for e in ends),  # type: ignore[arg-type]
+            com_offset_m=0.0 - sc,
+            ends_on_ground=(self._ground and ends[0][2] < self._radius, self._ground and ends[1][2] < self._radius),
         )
         return WorldSnapshot(
             t_s=self.t_s,
             tick=self._tick,
             vehicles=(self._vehicles[0].snapshot(), self._vehicles[1].snapshot()),
             bar=bar,
-            cable_tension_n=np.array(tensions),
+            cable_tension_n=a[31:33],
             cable_taut=(taut[0], taut[1]),
             cable_attached=(self._attached[0], self._attached[1]),
             payload_mass_kg=self._mass,
-            wind_m_s=np.array((w0[0] + gx, w0[1] + gy, w0[2] + gz)),
+            wind_m_s=a[33:36],
             crash=self._crash,
         )
 

@@ -94,7 +94,7 @@ async def systems_by_id(m: Mavsdk, ids: set[int], timeout_s: float = 5.0) -> dic
 
 
 async def test_mavsdk_flies_both_vehicles_on_default_ports():
-    sim = await start_sim(SitlOptions(physics="point_mass"))  # PX4 SITL's ports: 14580+i -> 14540+i
+    sim = await start_sim(SitlOptions())  # the physics world with the bar; PX4 SITL's ports: 14580+i -> 14540+i
     gcs_transport, gcs = await listen(14550)                   # and 18570+i -> 14550
     try:
         config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)

@@ -317,3 +317,12 @@ def test_unsupported_hint_is_a_programming_error() -> None:
 
     with pytest.raises(TypeError):
         schema.build(Odd, {"x": 1}, "odd.yaml")
+
+
+def test_plain_data_with_numpy_and_huge_numbers() -> None:
+    import numpy as np
+
+    cfg = schema.build(Config, {"rate_hz": np.float64(2.5), "gains": np.array([1.0, 2.0]), "mode": Mode.SLOW}, "x.yaml")
+    assert cfg.rate_hz == 2.5 and cfg.gains == (1.0, 2.0) and cfg.mode is Mode.SLOW
+    with pytest.raises(InputError, match="expected a finite number"):
+        schema.build(Config, {"rate_hz": 10**400}, "x.yaml")

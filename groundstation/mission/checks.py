@@ -131,6 +131,7 @@ class SimulationOnlyItem:
         blocking: True for timed events (``fly`` must refuse the mission); False for scenario
             items that describe the simulated world (ignored by a real flight: the real bar,
             weights and air are what they are) or the deliberate model error.
+        t_s: the event's mission time (None for scenario items, which hold from the start).
     """
 
     kind: str
@@ -138,6 +139,7 @@ class SimulationOnlyItem:
     source: str | None
     line: int | None
     blocking: bool
+    t_s: float | None = None
 
     def __str__(self) -> str:
         where = ""
@@ -156,7 +158,8 @@ def simulation_only_items(mission: Mission) -> list[SimulationOnlyItem]:
     scenario_ids = {id(e) for e in sc.events} if sc is not None else set()
     for ev in mission.events:
         src = sc.source if id(ev) in scenario_ids and sc is not None else mission.source
-        items.append(SimulationOnlyItem("event", f"{type(ev).yaml_type}: {ev.describe()}", src, lines.get(id(ev)), True))  # type: ignore[union-attr]
+        items.append(SimulationOnlyItem(
+            "event", f"{type(ev).yaml_type}: {ev.describe()}", src, lines.get(id(ev)), True, ev.t_s))  # type: ignore[union-attr]
     if sc is not None:
         for m in sc.extra_masses:
             items.append(SimulationOnlyItem(
@@ -382,7 +385,7 @@ def check_mission(mission: Mission, limits: MissionLimits, *, real_flight: bool 
     for item in simulation_only_items(mission):
         if real_flight:
             if item.blocking:
-                err("simulation_only", getattr(item, "t_s", None), f"{item}: cannot fly a mission with simulation events")
+                err("simulation_only", item.t_s, f"{item}: cannot fly a mission with simulation events")
             else:
                 warn("simulation_only", None, f"{item}: ignored in a real flight")
     out.sort(key=lambda f: (f.severity != "error", f.t_s if f.t_s is not None else -1.0))

@@ -671,12 +671,11 @@ def _segment(spec: object, previous: Pose | None, label: str) -> Segment:
     if isinstance(spec, HoldYaml):
         if previous is None and spec.position_m is None:
             raise _NeedsStart(", or give this hold a position_m")
-        hold_prev = previous
-        if spec.position_m is not None and previous is not None:
-            hold_prev = previous  # continuity is checked by the caller
+        # A given position_m that differs from the previous end is reported (or bridged with
+        # transition_s) by the caller.
         return tr.hold(
             spec.duration_s,
-            previous=hold_prev,
+            previous=previous,
             position_m=spec.position_m,
             yaw=_angle(spec.yaw),
             pitch=_angle(spec.pitch),

@@ -192,7 +192,11 @@ def _first_attr(obj: Any, names: Sequence[str], default: Any = None) -> Any:
 
 
 class WorldBackend:
-    """Adapter from ``sitl.World`` (docs/architecture.md) to :class:`PhysicsBackend`."""
+    """Adapter from ``sitl.World`` (docs/architecture.md) to :class:`PhysicsBackend`.
+
+    After a crash the world stops stepping; this backend's clock keeps running (the vehicles
+    keep talking, frozen where the crash left them) and :attr:`crash` tells why.
+    """
 
     def __init__(self, world: Any, n_vehicles: int = 2) -> None:
         self.world = world
@@ -202,10 +206,11 @@ class WorldBackend:
         if dt is None:
             dt = 1.0 / float(rate) if rate else 1e-3
         self._dt = float(dt)
+        self._ticks = int(round(float(world.t_s) / self._dt))
 
     @property
     def t_s(self) -> float:
-        return float(self.world.t_s)
+        return self._ticks * self._dt
 
     @property
     def dt_s(self) -> float:
@@ -215,18 +220,22 @@ class WorldBackend:
     def n_vehicles(self) -> int:
         return self._n
 
+    @property
+    def crash(self) -> Any:
+        return getattr(self.world, "crash", None)
+
     def set_setpoint(self, i: int, sp: AttitudeSetpoint | None) -> None:
         self.world.set_setpoint(i, sp)
 
     def step(self, n: int = 1) -> None:
-        if getattr(self.world, "crash", None) is not None:
-            return  # the world stops stepping after a crash
-        self.world.step(n)
+        self._ticks += int(n)
+        if self.crash is None:
+            self.world.step(int(n))
 
     def snapshot(self) -> BackendSnapshot:
         snap = self.world.snapshot()
         vehicles = tuple(_truth_from(v) for v in _first_attr(snap, ("vehicles",), ())[: self._n])
-        return BackendSnapshot(float(_first_attr(snap, ("t_s",), self.t_s)), vehicles)
+        return BackendSnapshot(self.t_s, vehicles)
 
 
 def _truth_from(v: Any) -> VehicleTruth:
@@ -234,25 +243,46 @@ def _truth_from(v: Any) -> VehicleTruth:
     vel = np.asarray(_first_attr(v, ("vel_m_s", "velocity_m_s", "vel")), dtype=float)
     quat = np.asarray(_first_attr(v, ("quat_wxyz", "quat")), dtype=float)
     omega = _first_attr(v, ("omega_rad_s", "omega", "body_rates_rad_s"), None)
-    thrust = _first_attr(v, ("thrust", "thrust_normalized"), None)
+    thrust = _first_attr(v, ("thrust_command", "thrust", "thrust_normalized"), None)
     on_ground = _first_attr(v, ("on_ground", "ground_contact"), None)
     return VehicleTruth(pos, vel, quat, np.zeros(3) if omega is None else np.asarray(omega, dtype=float),
                         None if thrust is None else float(thrust), None if on_ground is None else bool(on_ground))
 
 
-def make_world_backend(*, seed: int, no_payload: bool, n_vehicles: int = 2) -> WorldBackend | None:
-    """The real physics with default parameters, or None while ``sitl.world`` does not exist or
-    cannot run without the bar (then the point-mass backend is used)."""
-    try:
-        from sitl import world as world_mod  # type: ignore[attr-defined]
-    except ModuleNotFoundError as exc:
-        if exc.name != "sitl.world":
-            raise
-        return None
-    params = world_mod.WorldParams()
+def default_world_params(kind: str = "thrust") -> Any:
+    """The physics of ``groundstation sitl`` without a config: the paper's airframes flown by a
+    PX4-like (thrust) or Bebop-like (climb rate) autopilot."""
+    from sitl import params as p
+
+    vehicles = (p.BEBOP_VEHICLE_0, p.BEBOP_VEHICLE_1)
+    if kind == "thrust":
+        vehicles = (p.px4_like(vehicles[0]), p.px4_like(vehicles[1]))
+    return p.WorldParams(vehicles=vehicles)
+
+
+def make_world_backend(*, seed: int, no_payload: bool, world_params: Any = None, kind: str = "thrust",
+                       bar_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                       bar_yaw_rad: float = 0.0) -> WorldBackend:
+    """The real physics (``sitl.World``); ``no_payload`` detaches both cables (the bar stays on
+    the floor)."""
+    from sitl.world import World
+
+    params = world_params if world_params is not None else default_world_params(kind)
+    world = World(params, seed=seed, bar_centre_m=bar_centre_m, bar_yaw_rad=bar_yaw_rad)
     if no_payload:
-        without = getattr(params, "without_payload", None)
-        if without is None:
-            return None
-        params = without()
-    return WorldBackend(world_mod.World(params, seed=seed), n_vehicles)
+        for i in range(2):
+            world.set_cable_attached(i, False)
+    return WorldBackend(world, 2)
+
+
+def vehicle_limits_from_world(world_params: Any, i: int) -> dict[str, Any]:
+    """What the simulated autopilot takes from the airframe: input kind, climb-rate scale, hover
+    thrust (PX4's MPC_THR_HOVER, nominal: PX4 learns the rest), tilt limit of the inner loop."""
+    q = world_params.vehicles[i]
+    hover = q.mass_kg * world_params.environment.gravity_m_s2 / q.max_thrust_n
+    return {
+        "setpoint_input": str(getattr(q.autopilot, "value", q.autopilot)),
+        "climb_rate_max_m_s": float(q.max_climb_rate_m_s),
+        "hover_thrust": min(0.8, max(0.1, hover)),
+        "max_tilt_deg": float(q.max_tilt_deg),
+    }

@@ -86,6 +86,8 @@ class VehicleConfig:
         home_lat_deg, home_lon_deg, home_alt_m: geodetic origin of the local frame (PX4 SITL's
             default origin); the vehicle's start position is offset from it by its local position.
         battery_cells, battery_capacity_mah: battery model.
+        max_tilt_deg: tilt limit of the airframe's inner loop; the position controller stays within
+            it and within MPC_TILTMAX_AIR.
         vision_timeout_s: external vision older than this no longer aids the estimate.
         gcs_link_raised_rates: SITL raises several GCS-link rates to 50 Hz (px4-mavlink.md §5).
     """
@@ -99,6 +101,7 @@ class VehicleConfig:
     home_alt_m: float = 488.0
     battery_cells: int = 4
     battery_capacity_mah: float = 5000.0
+    max_tilt_deg: float = 30.0
     vision_timeout_s: float = 0.5
     gcs_link_raised_rates: bool = False
 
@@ -109,6 +112,8 @@ class VehicleConfig:
             raise ValueError("climb_rate_max_m_s: must be positive")
         if self.battery_cells < 1 or not self.battery_capacity_mah > 0:
             raise ValueError("battery_cells, battery_capacity_mah: must be positive")
+        if not 1.0 <= self.max_tilt_deg <= 89.0:
+            raise ValueError("max_tilt_deg: must be in [1, 89]")
         if not self.vision_timeout_s > 0:
             raise ValueError("vision_timeout_s: must be positive")
 

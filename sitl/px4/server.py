@@ -33,7 +33,9 @@ import time
 from dataclasses import dataclass, replace
 from typing import Sequence
 
-from .backend import PhysicsBackend, PointMassBackend, make_world_backend
+from typing import Any
+
+from .backend import PhysicsBackend, PointMassBackend, make_world_backend, vehicle_limits_from_world
 from .interfaces import Link, SetpointInput, VehicleConfig
 from .modes import FlightMode
 from .udp import MavlinkUdpEndpoint, open_endpoint
@@ -61,8 +63,13 @@ class SitlOptions:
         control_period_s: simulated time per vehicle tick (and per lockstep advance).
         lockstep_timeout_s: wall time after which a silent vehicle leaves lockstep.
         no_payload: fly the vehicles without the bar.
-        physics: "auto" (sitl.World when it exists and can do what is asked, else point mass),
-            "world" or "point_mass".
+        physics: "world" (sitl.World: vehicles, cables, bar), "point_mass" (independent point
+            masses, no payload: protocol tests), or "auto" (= world).
+        world_params: the physics (``sitl.params.WorldParams``, e.g. from a pair config); None: the
+            paper's airframes with a PX4-like (thrust) autopilot, or Bebop-like when
+            ``setpoint_input`` is climb rate. With the world, each vehicle's input kind, climb-rate
+            scale, tilt limit and MPC_THR_HOVER come from its QuadrotorParams.
+        bar_centre_m, bar_yaw_rad: where the bar (and the vehicles at its ends) start.
         seed: physics seed.
         setpoint_input: thrust (PX4) or climb rate (Bebop-like) for every vehicle without its own config.
         params: PX4 parameter overrides applied to every vehicle, e.g. (("COM_OBL_RC_ACT", 4.0),).
@@ -85,6 +92,9 @@ class SitlOptions:
     lockstep_timeout_s: float = 0.2
     no_payload: bool = False
     physics: str = "auto"
+    world_params: Any = None
+    bar_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    bar_yaw_rad: float = 0.0
     seed: int = 0
     setpoint_input: SetpointInput = SetpointInput.THRUST
     climb_rate_max_m_s: float = 1.0
@@ -123,11 +133,11 @@ class SitlOptions:
 
 def make_backend(options: SitlOptions) -> PhysicsBackend:
     if options.physics in ("auto", "world"):
-        world = make_world_backend(seed=options.seed, no_payload=options.no_payload, n_vehicles=options.vehicles)
-        if world is not None:
-            return world
-        if options.physics == "world":
-            raise RuntimeError("physics=world: sitl.world is not available (or cannot run without the bar)")
+        if options.vehicles > 2:
+            raise ValueError("vehicles: the physics world has two vehicles (use physics=point_mass for more)")
+        return make_world_backend(seed=options.seed, no_payload=options.no_payload,
+                                  world_params=options.world_params, kind=options.setpoint_input.value,
+                                  bar_centre_m=options.bar_centre_m, bar_yaw_rad=options.bar_yaw_rad)
     starts = options.start_positions_m
     if starts is None:
         if options.vehicles <= 2:
@@ -135,6 +145,25 @@ def make_backend(options: SitlOptions) -> PhysicsBackend:
         else:
             starts = tuple((1.5 * i, 0.0, 0.0) for i in range(options.vehicles))
     return PointMassBackend(starts[: options.vehicles])
+
+
+def vehicle_configs_for(options: SitlOptions, backend: PhysicsBackend) -> list[VehicleConfig]:
+    """Per-vehicle configs; with the physics world, the airframe decides the autopilot's input."""
+    world_params = getattr(getattr(backend, "world", None), "params", None)
+    configs = []
+    for i in range(options.vehicles):
+        cfg = options.vehicle_config(i)
+        if world_params is not None:
+            lim = vehicle_limits_from_world(world_params, i)
+            kind = SetpointInput(lim["setpoint_input"])
+            if i < len(options.vehicle_configs) and cfg.setpoint_input is not kind:
+                raise ValueError(f"vehicle_configs[{i}].setpoint_input: {cfg.setpoint_input.value} but the "
+                                 f"physics vehicle {i} has a {kind.value} autopilot")
+            cfg = replace(cfg, setpoint_input=kind, climb_rate_max_m_s=lim["climb_rate_max_m_s"],
+                          max_tilt_deg=lim["max_tilt_deg"],
+                          params=(("MPC_THR_HOVER", round(lim["hover_thrust"], 4)),) + tuple(cfg.params))
+        configs.append(cfg)
+    return configs
 
 
 class SitlServer:
@@ -147,7 +176,8 @@ class SitlServer:
             raise ValueError("backend has fewer vehicles than options.vehicles")
         n = options.vehicles
         t0 = self.backend.t_s
-        self.vehicles = [Px4Vehicle(options.vehicle_config(i), boot_s=t0) for i in range(n)]
+        self.vehicles = [Px4Vehicle(cfg, boot_s=t0) for cfg in vehicle_configs_for(options, self.backend)]
+        self.crash_reported = False
         self.links: list[dict[Link, MavlinkUdpEndpoint]] = [{} for _ in range(n)]
         self._steps_per_tick = max(1, int(round(options.control_period_s / self.backend.dt_s)))
         self._fresh = [False] * n
@@ -236,9 +266,18 @@ class SitlServer:
     def _advance(self) -> None:
         """One control period: apply setpoints, step the physics, tick every vehicle."""
         for i, v in enumerate(self.vehicles):
-            self.backend.set_setpoint(i, v.setpoint)
+            try:
+                self.backend.set_setpoint(i, v.setpoint)
+            except ValueError:  # a setpoint the physics refuses: keep the previous one
+                log.exception("vehicle %d: setpoint refused by the physics", i)
         self.backend.step(self._steps_per_tick)
         self.ticks += 1
+        crash = getattr(self.backend, "crash", None)
+        if crash is not None and not self.crash_reported:
+            self.crash_reported = True
+            log.warning("physics crash: %s", getattr(crash, "reason", crash))
+            for v in self.vehicles:
+                v.notify(2, f"SIM CRASH: {getattr(crash, 'reason', crash)}"[:50])
         self._sync_truth_and_tick()
 
     def lockstep_group(self) -> list[int]:
@@ -317,7 +356,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--no-payload", action="store_true", help="fly the vehicles without the bar")
     ap.add_argument("--vehicles", type=int, default=2)
     ap.add_argument("--host", default="127.0.0.1", help="bind address (0.0.0.0 for other machines)")
-    ap.add_argument("--physics", choices=("auto", "world", "point_mass"), default="auto")
+    ap.add_argument("--physics", choices=("world", "point_mass"), default="world")
     ap.add_argument("--climb-rate", action="store_true",
                     help="Bebop-like vehicles: SET_ATTITUDE_TARGET thrust carries a climb rate")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="PX4 parameter override")

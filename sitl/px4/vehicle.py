@@ -147,6 +147,8 @@ class Px4Vehicle:
             Link.GCS: streams.StreamSchedule(Link.GCS, raised_gcs_rates=config.gcs_link_raised_rates),
         }
         self._statustext_out: list[Outgoing] = []
+        self._hover_est = self.params["MPC_THR_HOVER"]
+        self._prev_vz: float | None = None
         self._battery_used_mah = 0.0
         self._battery_current_a = 0.0
         self.counters: dict[str, int] = {
@@ -365,6 +367,10 @@ class Px4Vehicle:
         for lk in Link:
             self._statustext_out.append(Outgoing(lk, mavlink.MAVLink_statustext_message(severity, data)))
 
+    def notify(self, severity: int, text: str) -> None:
+        """Queue a STATUSTEXT (all links) for the next reply or tick, e.g. a simulation event."""
+        self._statustext(severity, text)
+
     def _take_statustexts(self) -> list[Outgoing]:
         out, self._statustext_out = self._statustext_out, []
         return out
@@ -416,6 +422,7 @@ class Px4Vehicle:
         self._took_off = self.landed_state != ON_GROUND
         self._landed_since_s = None
         self._ctrl.reset()
+        self._hover_est = self.params["MPC_THR_HOVER"]
         if self._truth is not None and self.landed_state == ON_GROUND:
             self._home_pos = np.array(self._truth.pos_m, dtype=float)  # PX4 sets home on arming
             self._home_yaw = euler_from_quat(self._truth.quat_wxyz)[2]
@@ -723,6 +730,7 @@ class Px4Vehicle:
             self._enter_nav(nav, now_s)
         self._update_land_detector(now_s, dt)
         self._update_auto_disarm(now_s)
+        self._update_hover_estimate(dt)
         self._update_flight(now_s, dt, est)
         self._update_battery(dt)
         out = self._take_statustexts()
@@ -800,13 +808,41 @@ class Px4Vehicle:
                 if t_land > 0 and now_s - since > t_land:
                     self._disarm(now_s, "Landing detected: disarmed")
 
+    def _update_hover_estimate(self, dt: float) -> None:
+        """PX4's hover-thrust estimator, simplified: while flying, low-pass of the thrust that would
+        balance gravity given the measured vertical acceleration (carries payload changes)."""
+        t = self._truth
+        if t is None:
+            return
+        vz = float(t.vel_m_s[2])
+        prev, self._prev_vz = self._prev_vz, vz
+        if (prev is None or dt <= 0 or not self.armed or self.landed_state == ON_GROUND
+                or self.config.setpoint_input is not SetpointInput.THRUST):
+            return
+        thrust = t.thrust if t.thrust is not None else (self._setpoint.thrust if self._setpoint else None)
+        if thrust is None or thrust <= 0.05:
+            return
+        az = (vz - prev) / dt
+        roll, pitch, _ = euler_from_quat(t.quat_wxyz)
+        c = math.cos(roll) * math.cos(pitch)
+        g = 9.81
+        if c < 0.7 or g + az < 2.0:
+            return
+        measured = thrust * c * g / (g + az)
+        self._hover_est += min(1.0, dt / 2.0) * (measured - self._hover_est)
+        self._hover_est = min(0.8, max(0.1, self._hover_est))
+
+    @property
+    def hover_thrust_estimate(self) -> float:
+        return self._hover_est
+
     def _limits(self) -> ControllerLimits:
         return ControllerLimits(
             vel_xy_max_m_s=min(2.0, self.params["MPC_XY_VEL_MAX"]),
             vel_up_max_m_s=min(1.5, self.params["MPC_Z_VEL_MAX_UP"]),
             vel_down_max_m_s=self.params["MPC_Z_VEL_MAX_DN"],
-            tilt_max_rad=math.radians(min(30.0, self.params["MPC_TILTMAX_AIR"])),
-            hover_thrust=self.params["MPC_THR_HOVER"],
+            tilt_max_rad=math.radians(min(self.config.max_tilt_deg, self.params["MPC_TILTMAX_AIR"])),
+            hover_thrust=self._hover_est,
             thrust_min=self.params["MPC_THR_MIN"],
         )
 

@@ -1,0 +1,147 @@
+"""Side-by-side comparison of the controller presets on the paper's tasks.
+
+    python bench/compare_presets.py                  # all tasks x paper/adaptive/pid, seed 0
+    python bench/compare_presets.py --seeds 0 1 2    # several seeds (mean over seeds, worst crash)
+    python bench/compare_presets.py --tasks task1 task3 --presets adaptive pid --jobs 2
+
+Prints one row per (task, preset): payload error norm RMS / p95 / max [m], yaw and pitch error
+RMS [deg], crash, task-5 recovery times [s] and how far the adapted parameters moved. Runs the
+simulations in at most ``--jobs`` processes (default 2: the machine is shared). Every figure is
+computed by ``groundstation.simulation.run_simulation`` exactly as ``groundstation sim`` does.
+
+The helpers here (``run_one``, ``run_many``) are shared with ``tune_pid.py`` and
+``tune_adaptive.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+TASKS = ("task1", "task1-fast", "task2", "task3", "task4", "task5", "task5-abrupt")
+PRESETS = ("paper", "adaptive", "pid")
+
+
+def _build_controller(preset: str, overrides: dict[str, Any] | None):
+    from groundstation.config import load_controller
+    from groundstation.core.params import PidGains
+
+    c = load_controller(preset)
+    if overrides:
+        ov = dict(overrides)
+        pid_ov = ov.pop("pid", None)
+        if pid_ov:
+            c = dataclasses.replace(c, pid=dataclasses.replace(c.pid, **{k: tuple(v) if isinstance(v, list) else v
+                                                                          for k, v in pid_ov.items()}))
+        ov = {k: tuple(v) if isinstance(v, list) else v for k, v in ov.items()}
+        c = dataclasses.replace(c, **ov)
+    del PidGains
+    return c
+
+
+def run_one(task: str, preset: str, seed: int = 0, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Fly one paper task; return a compact summary (plain data, picklable)."""
+    from groundstation.config import load_pair_config
+    from groundstation.mission import load_mission
+    from groundstation.simulation import effective_setup, run_simulation
+
+    mission = load_mission(ROOT / "missions" / "paper" / f"{task}.yaml")
+    ctrl = _build_controller(preset, overrides)
+    t0 = time.process_time()
+    r = run_simulation(effective_setup(mission, load_pair_config(), ctrl, seed=seed))
+    m = r.metrics
+    return {
+        "task": task, "preset": preset, "seed": seed, "overrides": overrides or {},
+        "crashed": m["crashed"], "crash_reason": m["crash_reason"],
+        "covered": m["evaluation_covered"],
+        "rms": m["payload_error_norm_m"]["rms"], "p95": m["payload_error_norm_m"]["p95"],
+        "max": m["payload_error_norm_m"]["max"],
+        "yaw_rms": m["payload_yaw_error_deg"]["rms"], "pitch_rms": m["payload_pitch_error_deg"]["rms"],
+        "recovery": [e["recovery_s"] for e in m.get("mass_event_recovery", [])],
+        "params_initial": m["params_initial"], "params_final": m["params_final"],
+        "cpu_s": time.process_time() - t0,
+    }
+
+
+def run_many(jobs_list: list[tuple], n_proc: int = 2) -> list[dict[str, Any]]:
+    """Run ``run_one(*args)`` for every tuple, in at most ``n_proc`` processes, order kept."""
+    if n_proc <= 1:
+        return [run_one(*a) for a in jobs_list]
+    with ProcessPoolExecutor(max_workers=n_proc) as ex:
+        futs = [ex.submit(run_one, *a) for a in jobs_list]
+        return [f.result() for f in futs]
+
+
+def score(r: dict[str, Any]) -> float:
+    """Tuning objective: RMS payload error norm; a crash or an unfinished window is infinite."""
+    if r["crashed"] or r["covered"] < 0.99:
+        return float("inf")
+    return float(r["rms"])
+
+
+def _moved(r: dict[str, Any]) -> str:
+    """Largest relative move of the adapted a_i, b_i (vehicle 0 and 1) and the final biases."""
+    parts = []
+    for i, (p0, p1) in enumerate(zip(r["params_initial"], r["params_final"])):
+        rel = {k: (p1[k] - p0[k]) / p0[k] for k in p0 if k[0] in "ab" and abs(p0[k]) > 1e-9}
+        if not rel:
+            continue
+        k = max(rel, key=lambda n: abs(rel[n]))
+        parts.append(f"v{i} {k} {p0[k]:.3g}->{p1[k]:.3g}")
+    return ", ".join(parts)
+
+
+def print_table(rows: list[dict[str, Any]], out=sys.stdout) -> None:
+    """Mean over seeds per (task, preset); crash if any seed crashed."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["task"], r["preset"]), []).append(r)
+    hdr = (f"| {'task':12s} | {'preset':8s} | {'seeds':>5s} | {'RMS m':>6s} | {'p95 m':>6s} | {'max m':>6s} | "
+           f"{'yaw deg':>7s} | {'pitch deg':>9s} | crash | recovery s | parameters moved (seed 0) |")
+    print(hdr, file=out)
+    print("|" + "|".join("-" * (len(c)) for c in hdr.split("|")[1:-1]) + "|", file=out)
+    for (task, preset), rs in groups.items():
+        n = len(rs)
+        mean = lambda k: sum(r[k] for r in rs) / n  # noqa: E731
+        crash = sum(r["crashed"] for r in rs)
+        rec = rs[0]["recovery"]
+        rec_s = "/".join("never" if x is None else f"{x:.1f}" for x in rec) if rec else "-"
+        if n > 1 and rec:
+            worst = []
+            for k in range(len(rec)):
+                vals = [r["recovery"][k] for r in rs if len(r["recovery"]) > k]
+                worst.append(None if any(v is None for v in vals) else max(vals))
+            rec_s = "/".join("never" if x is None else f"{x:.1f}" for x in worst) + " (worst)"
+        print(f"| {task:12s} | {preset:8s} | {n:5d} | {mean('rms'):6.3f} | {mean('p95'):6.3f} | {mean('max'):6.3f} | "
+              f"{mean('yaw_rms'):7.2f} | {mean('pitch_rms'):9.2f} | {('%d/%d' % (crash, n)) if crash else 'no':5s} | "
+              f"{rec_s:10s} | {_moved(rs[0])} |", file=out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--tasks", nargs="+", default=list(TASKS))
+    ap.add_argument("--presets", nargs="+", default=list(PRESETS))
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0])
+    ap.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+    ap.add_argument("--json", help="also write all rows to this file")
+    a = ap.parse_args(argv)
+    jobs = [(t, p, s) for t in a.tasks for p in a.presets for s in a.seeds]
+    t0 = time.perf_counter()
+    rows = run_many(jobs, a.jobs)
+    print_table(rows)
+    cpu = sum(r["cpu_s"] for r in rows)
+    print(f"\n{len(rows)} simulations, {cpu:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall")
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

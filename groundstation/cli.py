@@ -75,7 +75,12 @@ def _facts_table(m: dict[str, Any]) -> Table:
     t = Table(show_header=False, box=None, pad_edge=False)
     t.add_column(style="dim")
     t.add_column()
-    status = f"[bold red]CRASHED[/] — {m['crash_reason']}" if m["crashed"] else "[green]flown, landed[/]"
+    if m["crashed"]:
+        status = f"[bold red]CRASHED[/] — {m['crash_reason']}"
+    elif not m.get("landed", True):
+        status = "[yellow]flown, but the vehicles did not touch down in time[/]"
+    else:
+        status = "[green]flown, landed, motors stopped[/]"
     t.add_row("outcome", status)
     t.add_row("simulated / wall time", f"{m['sim_time_s']:.1f} s / {m['wall_time_s']:.2f} s "
               f"({m['real_time_factor']}x real time)")

@@ -41,8 +41,8 @@ class Phase(str, Enum):
     LANDED = "landed"
 
 
-GROUND_PHASES = frozenset({Phase.TAKEOFF, Phase.LAND, Phase.LANDED})
-"""Phases in which the vehicles may touch the floor: the controller holds its adaptation then."""
+NEAR_GROUND_M = 0.3
+"""Below this commanded vehicle height the vehicles may touch the floor: adaptation is held."""
 
 PHASE_CODES = {p: i for i, p in enumerate(Phase)}
 """Numeric code of each phase, for logs (``phase_1`` column)."""
@@ -90,6 +90,7 @@ class PlanSample:
         reference: the payload reference (its ``t_s`` is the plan clock).
         lift_offset_m: vertical offset of the formation [m] (see the module docstring).
         lift_offset_rate_m_s: its time derivative [m/s].
+        vehicle_height_m: height the formation reference puts the vehicles at for a level bar [m].
     """
 
     t_s: float
@@ -98,6 +99,12 @@ class PlanSample:
     reference: PayloadReference
     lift_offset_m: float
     lift_offset_rate_m_s: float
+    vehicle_height_m: float
+
+    @property
+    def near_ground(self) -> bool:
+        """The vehicles are commanded close to the floor (take-off start, landing end)."""
+        return self.vehicle_height_m < NEAR_GROUND_M
 
 
 def _smoothstep5(tau: float) -> tuple[float, float]:
@@ -171,8 +178,30 @@ class FlightPlan:
             offset = self._ground_offset_m * s
             offset_rate = self._ground_offset_m * ds / p.land_s
         ref = _retime(ref, t)
-        return PlanSample(t, t - self.mission_start_s, phase, ref, offset, offset_rate)
+        height = float(ref.pos_m[2]) + self.cable_length_m + offset
+        return PlanSample(t, t - self.mission_start_s, phase, ref, offset, offset_rate, height)
 
 
 def _retime(ref: PayloadReference, t_s: float) -> PayloadReference:
     return ref if ref.t_s == t_s else replace(ref, t_s=t_s)
+
+
+class TouchdownDetector:
+    """Both vehicles down: measured height below ``max_height_m`` and vertical speed below
+    ``max_speed_m_s`` for ``hold_s`` of measurement time. Only then are the motors stopped."""
+
+    def __init__(self, max_height_m: float = 0.08, max_speed_m_s: float = 0.2, hold_s: float = 0.5) -> None:
+        self.max_height_m = max_height_m
+        self.max_speed_m_s = max_speed_m_s
+        self.hold_s = hold_s
+        self._since: float | None = None
+
+    def update(self, t_s: float, heights_m: tuple[float, ...], climb_rates_m_s: tuple[float, ...]) -> bool:
+        """Feed one measurement of every vehicle; True once they have all been down for ``hold_s``."""
+        down = all(h < self.max_height_m for h in heights_m) and all(abs(v) < self.max_speed_m_s for v in climb_rates_m_s)
+        if not down:
+            self._since = None
+            return False
+        if self._since is None:
+            self._since = t_s
+        return t_s - self._since >= self.hold_s

@@ -36,13 +36,15 @@ from groundstation.core.geometry import yaw_from_quat
 from groundstation.core.params import ControllerParams
 from groundstation.core.types import VehicleCommand, VehicleState
 from groundstation.flightlog import Column, FlightLog
-from groundstation.flightplan import GROUND_PHASES, PHASE_CODES, FlightPlan, Phase
+from groundstation.flightplan import PHASE_CODES, FlightPlan, Phase, TouchdownDetector
 from groundstation.mission import AddMass, DragPlates, Mission, SetWind, max_acceleration
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 
 VEHICLE_BODIES = ("vehicle0", "vehicle1")
 LANDED_EXTRA_S = 1.0
-"""Simulated time after the plan ends, with motors off, before the run stops [s]."""
+"""Simulated time after the motors stop before the run ends [s]."""
+TOUCHDOWN_TIMEOUT_S = 15.0
+"""How long after the plan ends the vehicles may take to touch down before the run gives up [s]."""
 
 
 @dataclass(frozen=True)
@@ -200,8 +202,9 @@ def run_simulation(
     theta_initial: list[np.ndarray] = []
 
     control_ticks = max(1, int(round(rate / cfg.control_rate_hz)))
-    end_tick = int(math.ceil((plan.duration_s + LANDED_EXTRA_S) * rate))
-    motors_off_tick = int(math.ceil(plan.duration_s * rate))
+    end_tick = int(math.ceil((plan.duration_s + TOUCHDOWN_TIMEOUT_S) * rate))
+    touchdown = TouchdownDetector()
+    motors_off_tick: int | None = None
     event_ticks = [(int(round((plan.mission_start_s + ev.t_s) * rate)), ev) for ev in mission.events]
     event_ticks.sort(key=lambda e: e[0])
     next_event = 0
@@ -259,10 +262,14 @@ def run_simulation(
                     if pose is not None:
                         vel = estimators[i].update(frame.t_capture_s, pose.pos_m)
                         latest[body] = VehicleState(frame.t_capture_s, pose.pos_m, vel, yaw_from_quat(pose.quat_wxyz), pose.quat_wxyz)
-            if tick >= motors_off_tick:
-                if motors_on or last_commands is not None:
-                    delay.push(t, None)
+            if motors_off_tick is not None:
+                if last_commands is not None:
+                    delay.push(t, None)  # stop the motors (disarm)
                     last_commands = None
+                    if log is not None:
+                        log.event(t, "touchdown: motors stopped")
+                if tick >= motors_off_tick + int(LANDED_EXTRA_S * rate):
+                    break
             elif all(b in latest for b in VEHICLE_BODIES) and all(e.valid for e in estimators):
                 states = (latest[VEHICLE_BODIES[0]], latest[VEHICLE_BODIES[1]])
                 ps = plan.sample(states[0].t_s)
@@ -271,7 +278,7 @@ def run_simulation(
                 phase = ps.phase
                 out = controller.step(states, ps.reference, cstate, lift_offset_m=ps.lift_offset_m,
                                       lift_offset_rate_m_s=ps.lift_offset_rate_m_s,
-                                      hold_adaptation=ps.phase in GROUND_PHASES)
+                                      hold_adaptation=ps.near_ground)
                 cstate = out.state
                 if last_telemetry is None:
                     theta_initial = [np.asarray(th, dtype=float) for th in out.telemetry.theta]
@@ -279,8 +286,11 @@ def run_simulation(
                 last_commands = out.commands
                 delay.push(t, out.commands)
                 recorder.append(_row(snapshot, ps, out.telemetry, out.commands, controller.theta_names))
+                if ps.phase is Phase.LANDED and touchdown.update(
+                        states[0].t_s, tuple(float(s.pos_m[2]) for s in states), tuple(float(s.vel_m_s[2]) for s in states)):
+                    motors_off_tick = tick
             if progress is not None and tick % (control_ticks * 30) == 0:
-                progress(t, plan.duration_s + LANDED_EXTRA_S)
+                progress(min(t, plan.duration_s), plan.duration_s)
             # --- physics until the next control tick ------------------------------------------
             next_control = tick + control_ticks
             while tick < next_control and world.crash is None:
@@ -305,6 +315,9 @@ def run_simulation(
         theta_final = [np.asarray(th, dtype=float) for th in last_telemetry.theta] if last_telemetry else theta_initial
         result_metrics = _metrics(setup, series, crash, theta_initial or [np.zeros(0), np.zeros(0)], theta_final,
                                   controller, world, time.perf_counter() - wall_start)
+        result_metrics["landed"] = crash is None and motors_off_tick is not None
+        if crash is None and motors_off_tick is None and log is not None:
+            log.event(world.t_s, f"no touchdown within {TOUCHDOWN_TIMEOUT_S:.0f} s after the plan ended")
         if log is not None:
             log.write_metrics(result_metrics)
         return SimulationResult(result_metrics, series, Path(log_dir) if log_dir is not None else None)

@@ -299,11 +299,11 @@ async def test_state_timestamps_keep_the_vehicle_spacing(gcs, px4):
         px4.send(odometry(px4, (0, 0, 0), (1, 0, 0, 0), usec=base))
         await wait_for(lambda: link.latest("ODOMETRY") is not None)
         t1 = link.state().t_s
-        await asyncio.sleep(0.05)
-        px4.send(odometry(px4, (0, 0, 0), (1, 0, 0, 0), usec=base + 50_000))
-        await wait_for(lambda: link.latest("ODOMETRY").time_usec == base + 50_000)
+        await asyncio.sleep(0.1)
+        px4.send(odometry(px4, (0, 0, 0), (1, 0, 0, 0), usec=base + 100_000))
+        await wait_for(lambda: link.latest("ODOMETRY").time_usec == base + 100_000)
         t2 = link.state().t_s
-        assert t2 - t1 == pytest.approx(0.05, abs=0.01)
+        assert t2 - t1 == pytest.approx(0.1, abs=0.02)  # the vehicle's spacing, not the arrival jitter
         assert link.clock_offset_s is not None
 
 

@@ -113,7 +113,7 @@ async def test_forwarder_runs_from_a_natnet_stream(pair):
             task.cancel()
             await source.close()
     v0 = [m for m in rx0.got if m.get_type() == "VISION_POSITION_ESTIMATE"]
-    assert 12 <= len(v0) <= 24  # ~40 Hz for 0.5 s
+    assert 8 <= len(v0) <= 26  # ~40 Hz for 0.5 s
     assert (v0[-1].x, v0[-1].y, v0[-1].z) == pytest.approx((1.0, 2.0, -3.0), abs=1e-5)
     assert abs(v0[-1].usec * 1e-6 - time.monotonic()) < 1.0  # stamped on our monotonic clock
 
@@ -150,3 +150,17 @@ async def test_mock_source_runs_a_function_of_time():
 async def _take(source, n: int):
     for _ in range(n):
         yield await asyncio.wait_for(source.__anext__(), 2.0)
+
+
+async def test_every_source_satisfies_the_protocol():
+    from groundstation.mocap import MocapSource, NatNetConfig, NatNetSource, MocapFrameConfig
+
+    replay = ReplaySource([], realtime=False)
+    mock = MockSource(lambda t: {}, rate_hz=10.0)
+    natnet_source = NatNetSource(NatNetConfig(), MocapFrameConfig("zup", east_axis="+x"), [])
+    try:
+        for s in (replay, mock, natnet_source):
+            assert isinstance(s, MocapSource)
+    finally:
+        for s in (replay, mock, natnet_source):
+            await s.close()

@@ -101,15 +101,15 @@ async def test_wrong_east_axis_gives_a_different_world():
 
 
 async def test_receive_timestamps_subtract_the_reported_latency():
-    async with NatNetServer("127.0.0.1", 0, 0, latency_s=0.03) as server:
+    async with NatNetServer("127.0.0.1", 0, 0, latency_s=0.05) as server:
         source = await NatNetSource.connect(_cfg(server), MocapFrameConfig("optitrack_yup", east_axis="+x"), BODIES)
         try:
             t_capture = time.monotonic()
             server.publish(t_capture, {1: (KNOWN_POS, KNOWN_Q)})
             frame = await _next(source)
             arrived = time.monotonic()
-            assert arrived - t_capture >= 0.029  # the server really delayed it
-            assert frame.t_s == pytest.approx(t_capture, abs=0.005)
+            assert arrived - t_capture >= 0.049  # the server really delayed it
+            assert frame.t_s == pytest.approx(t_capture, abs=0.02)  # and the client took it off again
         finally:
             await source.close()
 

@@ -127,8 +127,10 @@ async def test_mavsdk_flies_both_vehicles_on_default_ports():
             for tel, _, _ in vehicles:
                 await eventually(tel.armed, bool, 2, "armed")
                 await eventually(tel.flight_mode, lambda f: f == FlightMode.OFFBOARD, 2, "OFFBOARD")
-                await eventually(tel.position_velocity_ned, lambda v: v.position.down_m < -1.0, 6, "climbed 1 m")
+                await eventually(tel.position_velocity_ned, lambda v: v.position.down_m < -1.3, 6, "climbed 1.3 m")
                 await eventually(tel.landed_state, lambda s: s == LandedState.IN_AIR, 2, "in air")
+            world = sim.backend.world.snapshot()  # the physics behind: the bar hangs from both cables
+            assert world.crash is None and all(world.cable_taut) and world.bar.pos_m[2] > 0.2
             for _, _, off in vehicles:
                 await off.stop()  # MAVSDK switches to Hold
             for tel, action, _ in vehicles:
@@ -141,6 +143,7 @@ async def test_mavsdk_flies_both_vehicles_on_default_ports():
                 assert await tel.landed_state() == LandedState.ON_GROUND
                 assert (await tel.position_velocity_ned()).position.down_m == pytest.approx(0.0, abs=0.05)
                 await eventually(tel.flight_mode, lambda f: f == FlightMode.HOLD, 2, "Hold after disarm")
+            assert sim.backend.world.snapshot().crash is None
         if gcs is not None:  # GCS link on PX4's default port 14550, unless another process holds it
             assert {hb.get_srcSystem() for hb in gcs.heartbeats} == {1, 2}
     finally:

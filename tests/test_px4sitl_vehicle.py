@@ -442,3 +442,58 @@ def test_vision_required_when_configured():
     h.send(gcs.command_long(ARM, 0))
     h.run(1.0)
     assert not h.vehicle.estimate(h.t_s).xy_valid
+
+
+# ------------------------------------------------------------------------------------ the physics world
+def world_harness(**options):
+    from sitl.px4.server import SitlOptions, make_backend, vehicle_configs_for
+
+    opts = SitlOptions(**options)
+    backend = make_backend(opts)
+    return VehicleHarness(vehicle_configs_for(opts, backend), backend=backend)
+
+
+def test_world_takeoff_lifts_the_bar_hold_and_land():
+    h = world_harness()
+    assert [v.config.setpoint_input for v in h.vehicles] == [SetpointInput.THRUST] * 2
+    for i in range(2):
+        assert acks(h.send(gcs.command_long(ARM, 1, target_system=i + 1), i)) == [ACCEPTED]
+        assert acks(h.send(gcs.command_long(NAV_TAKEOFF, target_system=i + 1), i)) == [ACCEPTED]
+    h.run(8.0)
+    world = h.backend.world.snapshot()
+    assert world.crash is None and all(world.cable_taut)
+    for i, v in enumerate(h.vehicles):
+        assert v.nav_mode is FlightMode.AUTO_LOITER
+        assert h.truth(i).pos_m[2] == pytest.approx(2.5, abs=0.1)
+    assert world.bar.pos_m[2] == pytest.approx(2.5 - 0.8, abs=0.1)  # hanging 0.8 m below
+    assert h.vehicle.hover_thrust_estimate > h.vehicle.params["MPC_THR_HOVER"] + 0.03  # learned the load
+    for i in range(2):
+        h.send(gcs.command_long(NAV_LAND, target_system=i + 1), i)
+    h.run(15.0, until=lambda: not any(v.armed for v in h.vehicles))
+    world = h.backend.world.snapshot()
+    assert world.crash is None and not any(v.armed for v in h.vehicles)
+    assert world.bar.ends_on_ground == (True, True)
+
+
+def test_world_without_payload():
+    h = world_harness(no_payload=True)
+    h.send(gcs.command_long(ARM, 1))
+    h.send(gcs.command_long(NAV_TAKEOFF))
+    h.run(6.0)
+    world = h.backend.world.snapshot()
+    assert h.truth(0).pos_m[2] == pytest.approx(2.5, abs=0.1) and world.cable_tension_n[0] == 0.0
+    assert world.bar.ends_on_ground == (True, True) and world.crash is None
+
+
+def test_world_climb_rate_vehicles():
+    h = world_harness(setpoint_input=SetpointInput.CLIMB_RATE)  # the paper's Bebop-like pair
+    v = h.vehicle
+    assert v.config.setpoint_input is SetpointInput.CLIMB_RATE and v.config.climb_rate_max_m_s == 1.0
+    armed_in_offboard(h, thrust=0.5)
+    h.run(3.0, attitude_stream(0.75))  # +0.5 m/s
+    assert h.truth().vel_m_s[2] == pytest.approx(0.5, abs=0.05)
+    h.send(gcs.command_long(SET_MODE, 1, 4, 3))  # Hold, flown with climb-rate outputs
+    z = h.truth().pos_m[2]
+    h.run(3.0)
+    assert h.truth().pos_m[2] == pytest.approx(z + 0.1, abs=0.2) and abs(h.truth().vel_m_s[2]) < 0.05
+    assert h.backend.world.snapshot().crash is None

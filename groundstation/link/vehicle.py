@@ -36,7 +36,7 @@ from groundstation.core.types import AutopilotKind, VehicleCommand, VehicleState
 
 from .clock import ClockMapper, TimesyncEstimator
 from .connection import MavConnection, Message
-from .errors import CommandRejected, CommandTimeout, LinkError, VehicleTimeout
+from .errors import CommandRejected, CommandTimeout, VehicleTimeout
 from .messages import (
     AttitudeTarget,
     SetpointLimits,
@@ -715,7 +715,6 @@ class VehicleLink:
 
 
 __all__ = [
-    "LinkError",
     "Sample",
     "StatusText",
     "VehicleLink",

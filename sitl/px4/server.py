@@ -15,8 +15,9 @@ timestamps are simulated time since boot.
 * Lockstep (``lockstep=True``): a vehicle is *in lockstep* while it is armed, flying OFFBOARD, and
   its last setpoint (SET_ATTITUDE_TARGET / SET_POSITION_TARGET_LOCAL_NED) arrived less than
   ``lockstep_timeout_s`` ago (wall clock). While at least one vehicle is in lockstep, simulated time
-  advances by exactly one control period each time every vehicle in lockstep has received at least
-  one new setpoint since the previous advance (the latest one is applied), or when
+  advances by exactly one lockstep period (``lockstep_period_s``, default one control period; it is
+  rounded to a whole number of control periods) each time every vehicle in lockstep has received
+  at least one new setpoint since the previous advance (the latest one is applied), or when
   ``lockstep_timeout_s`` of wall time passed without that (so a stalled client cannot freeze the
   simulation). With no vehicle in lockstep (connecting, arming, auto modes, stream stopped) the
   simulation is paced at ``speed`` x real time, so connecting, arming and the COM_OF_LOSS_T
@@ -61,6 +62,8 @@ class SitlOptions:
         speed: real-time factor of the paced clock (> 0).
         lockstep: advance with the ground station's setpoints (see module docstring).
         control_period_s: simulated time per vehicle tick (and per lockstep advance).
+        lockstep_period_s: simulated time per lockstep advance (None: control_period_s), e.g. the
+            ground station's control period when it sends one setpoint per cycle.
         lockstep_timeout_s: wall time after which a silent vehicle leaves lockstep.
         no_payload: fly the vehicles without the bar.
         physics: "world" (sitl.World: vehicles, cables, bar), "point_mass" (independent point
@@ -89,6 +92,7 @@ class SitlOptions:
     speed: float = 1.0
     lockstep: bool = False
     control_period_s: float = 0.01
+    lockstep_period_s: float | None = None
     lockstep_timeout_s: float = 0.2
     no_payload: bool = False
     physics: str = "auto"
@@ -110,6 +114,8 @@ class SitlOptions:
             raise ValueError("speed: must be a positive number")
         if not (self.control_period_s > 0 and self.lockstep_timeout_s > 0):
             raise ValueError("control_period_s, lockstep_timeout_s: must be positive")
+        if self.lockstep_period_s is not None and not self.lockstep_period_s > 0:
+            raise ValueError("lockstep_period_s: must be positive")
         if self.physics not in ("auto", "world", "point_mass"):
             raise ValueError("physics: one of auto, world, point_mass")
         for port in (self.api_bind_base_port, self.api_remote_base_port, self.gcs_bind_base_port,
@@ -180,6 +186,8 @@ class SitlServer:
         self.crash_reported = False
         self.links: list[dict[Link, MavlinkUdpEndpoint]] = [{} for _ in range(n)]
         self._steps_per_tick = max(1, int(round(options.control_period_s / self.backend.dt_s)))
+        period = options.lockstep_period_s or options.control_period_s
+        self._ticks_per_advance = max(1, int(round(period / options.control_period_s)))
         self._fresh = [False] * n
         self._last_sp_wall = [-math.inf] * n
         self._setpoint_event = asyncio.Event()
@@ -309,7 +317,8 @@ class SitlServer:
                         continue
                 for i in range(len(self._fresh)):
                     self._fresh[i] = False
-                self._advance()
+                for _ in range(self._ticks_per_advance):
+                    self._advance()
                 self.lockstep_advances += 1
                 last_advance_wall = time.monotonic()
                 next_wall = last_advance_wall + period_wall
@@ -348,14 +357,22 @@ def run_sitl(options: SitlOptions | None = None, *, backend: PhysicsBackend | No
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m sitl.px4``: the simulator without the project CLI."""
+    """``python -m sitl.px4``: the simulator without the project CLI (defaults: PX4 SITL's ports)."""
     ap = argparse.ArgumentParser(prog="python -m sitl.px4", description=__doc__.split("\n\n")[0])
     g = ap.add_mutually_exclusive_group()
     g.add_argument("--speed", type=float, default=1.0, help="real-time factor (default 1)")
     g.add_argument("--lockstep", action="store_true", help="advance with the ground station's setpoints")
+    ap.add_argument("--lockstep-period", type=float, default=None, metavar="S",
+                    help="simulated time per lockstep advance (default: the control period, 0.01 s)")
     ap.add_argument("--no-payload", action="store_true", help="fly the vehicles without the bar")
     ap.add_argument("--vehicles", type=int, default=2)
     ap.add_argument("--host", default="127.0.0.1", help="bind address (0.0.0.0 for other machines)")
+    ap.add_argument("--remote-host", default="127.0.0.1", help="where to send before a client speaks")
+    ap.add_argument("--api-port", type=int, default=14580, help="API link of instance i binds this + i")
+    ap.add_argument("--api-remote-port", type=int, default=14540, help="... and sends to this + i")
+    ap.add_argument("--gcs-port", type=int, default=18570, help="GCS link of instance i binds this + i")
+    ap.add_argument("--gcs-remote-port", type=int, default=14550, help="... and sends to this")
+    ap.add_argument("--no-gcs-link", action="store_true")
     ap.add_argument("--physics", choices=("world", "point_mass"), default="world")
     ap.add_argument("--climb-rate", action="store_true",
                     help="Bebop-like vehicles: SET_ATTITUDE_TARGET thrust carries a climb rate")
@@ -373,10 +390,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ValueError:
             ap.error(f"--param {item}: expected NAME=NUMBER")
     try:
-        opts = SitlOptions(vehicles=a.vehicles, host=a.host, speed=a.speed, lockstep=a.lockstep,
-                           no_payload=a.no_payload, physics=a.physics, seed=a.seed, params=tuple(params),
-                           setpoint_input=SetpointInput.CLIMB_RATE if a.climb_rate else SetpointInput.THRUST,
-                           duration_s=a.duration)
+        opts = SitlOptions(
+            vehicles=a.vehicles, host=a.host, remote_host=a.remote_host, api_bind_base_port=a.api_port,
+            api_remote_base_port=a.api_remote_port, gcs_bind_base_port=a.gcs_port,
+            gcs_remote_port=a.gcs_remote_port, gcs_link=not a.no_gcs_link, speed=a.speed, lockstep=a.lockstep,
+            lockstep_period_s=a.lockstep_period, no_payload=a.no_payload, physics=a.physics, seed=a.seed,
+            params=tuple(params), duration_s=a.duration,
+            setpoint_input=SetpointInput.CLIMB_RATE if a.climb_rate else SetpointInput.THRUST)
         run_sitl(opts)
     except (ValueError, RuntimeError, OSError) as exc:
         ap.exit(2, f"error: {exc}\n")

@@ -1,0 +1,84 @@
+# The paper's setup (Section VI): two Parrot Bebop 2 (0.5 kg each), commanded at 30 Hz from an
+# offboard station over Wi-Fi, an aluminium bar of 1.45 m and 155 g on two cables of 0.8 m, and an
+# OptiTrack motion-capture system. The Bebop's autopilot takes roll, pitch, yaw and a climb rate;
+# its own vertical loop holds the climb rate against the payload's weight.
+#
+# Sections:
+#   vehicles     what the ground station knows of each vehicle (MAVLink id, identified model)
+#   payload      bar and cables as the controller knows them (a mission may override the cable)
+#   simulation   the simulated truth used by `groundstation sim` (never by a real flight)
+
+name: Parrot Bebop 2 pair (paper setup)
+description: Two Bebop-like climb-rate vehicles, 30 Hz offboard control over Wi-Fi, OptiTrack.
+
+vehicles:
+  - name: uav1               # the paper's x_1: origin of the virtual structure
+    sysid: 1
+    model:
+      autopilot: climb_rate
+      mass_kg: 0.5
+      max_tilt_deg: 15.0       # u_theta = u_phi = 1 <-> 15 deg (paper Section V)
+      max_climb_rate_m_s: 1.0  # u_z = 1 <-> 1 m/s
+      identified_a: [0.39, 0.40, 0.25]   # paper Section VI, one vehicle without payload
+      identified_b: [0.21, 0.20, 1.01]
+      yaw_deg: 0.0             # commanded heading (the paper leaves yaw free)
+  - name: uav2
+    sysid: 2
+    model:
+      autopilot: climb_rate
+      mass_kg: 0.5
+      max_tilt_deg: 15.0
+      max_climb_rate_m_s: 1.0
+      identified_a: [0.39, 0.40, 0.25]
+      identified_b: [0.21, 0.20, 1.01]
+      yaw_deg: 0.0
+
+payload:
+  bar_length_m: 1.45           # = rho_des, the distance between the vehicles
+  cable_length_m: 0.8          # l of eq. (2); task 5 overrides it with 1.15
+  bar_mass_kg: 0.155
+
+control_rate_hz: 30.0          # the paper's offboard rate
+
+estimator:                     # vehicle velocity from mocap positions
+  method: linear_fit
+  window_s: 0.05
+
+flight_plan:                   # around every mission (see groundstation/flightplan.py)
+  takeoff_s: 4.0
+  settle_s: 1.0
+  lift_s: 4.0
+  hold_s: 2.0
+  setdown_s: 4.0
+  land_s: 4.0
+
+simulation:
+  command_latency_s: 0.03      # ground station -> Bebop over Wi-Fi (ROS), each setpoint
+  command_jitter_s: 0.01       # extra uniform delay in [0, 10 ms], order kept
+  mocap: {rate_hz: 120.0, latency_s: 0.01, pos_noise_m: 0.0005, att_noise_rad: 0.002}
+  physics:
+    physics_rate_hz: 1000.0
+    vehicles:
+      # Small differences between the two airframes, as real ones have.
+      - mass_kg: 0.5
+        autopilot: climb_rate
+        max_tilt_deg: 15.0
+        attitude_natural_frequency_rad_s: 9.5   # ~0.15 s effective attitude lag
+        attitude_damping_ratio: 0.7
+        max_thrust_n: 11.0
+        thrust_scale: 1.0
+        drag_coefficients_n_s_m: [0.27, 0.255, 0.10]
+        max_climb_rate_m_s: 1.0
+        climb_rate_time_constant_s: 0.25
+      - mass_kg: 0.5
+        autopilot: climb_rate
+        max_tilt_deg: 15.0
+        attitude_natural_frequency_rad_s: 9.0
+        attitude_damping_ratio: 0.72
+        max_thrust_n: 11.0
+        thrust_scale: 0.97
+        drag_coefficients_n_s_m: [0.28, 0.265, 0.105]
+        max_climb_rate_m_s: 1.0
+        climb_rate_time_constant_s: 0.25
+    bar: {length_m: 1.45, mass_kg: 0.155, radius_m: 0.006}
+    cables: {length_m: 0.8, stiffness_n_m: 2000.0, damping_n_s_m: 1.0}

@@ -64,6 +64,7 @@ def run_one(task: str, preset: str, seed: int = 0, overrides: dict[str, Any] | N
         "rms": m["payload_error_norm_m"]["rms"], "p95": m["payload_error_norm_m"]["p95"],
         "max": m["payload_error_norm_m"]["max"],
         "yaw_rms": m["payload_yaw_error_deg"]["rms"], "pitch_rms": m["payload_pitch_error_deg"]["rms"],
+        "yaw_max": m["payload_yaw_error_deg"]["max"], "pitch_max": m["payload_pitch_error_deg"]["max"],
         "recovery": [e["recovery_s"] for e in m.get("mass_event_recovery", [])],
         "params_initial": m["params_initial"], "params_final": m["params_final"],
         "cpu_s": time.process_time() - t0,

@@ -30,13 +30,14 @@ import yaml
 
 from groundstation import metrics as M
 from groundstation.config import PairConfig
-from groundstation.core.controller import FormationController
+from groundstation.core.controller import ControlOutput, FormationController
 from groundstation.core.estimator import VelocityEstimator
 from groundstation.core.geometry import yaw_from_quat
 from groundstation.core.params import ControllerParams
 from groundstation.core.types import VehicleCommand, VehicleState
 from groundstation.flightlog import Column, FlightLog
-from groundstation.flightplan import PHASE_CODES, FlightPlan, Phase, TouchdownDetector
+from groundstation.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
+from groundstation.records import BodyRecord, control_columns, control_row
 from groundstation.mission import AddMass, DragPlates, Mission, SetWind, max_acceleration
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 
@@ -99,57 +100,6 @@ def effective_setup(mission: Mission, config: PairConfig, controller: Controller
     return SimulationSetup(mission, cfg, controller, seed)
 
 
-def _columns(theta_names: tuple[str, ...]) -> list[Column]:
-    cols = [
-        Column("t_s", "s", "plan clock (0 = start of take-off)"),
-        Column("mission_t_s", "s", "mission clock (0 = first segment)"),
-        Column("phase_1", "1", "flight phase code: " + ", ".join(f"{c}={p.value}" for p, c in PHASE_CODES.items())),
-    ]
-    for k, axis in enumerate("xyz"):
-        cols.append(Column(f"payload_des_{axis}_m", "m", f"desired payload position {axis} (world ENU)"))
-    cols += [Column("payload_des_yaw_rad", "rad", "desired payload yaw"), Column("payload_des_pitch_rad", "rad", "desired payload pitch")]
-    for axis in "xyz":
-        cols.append(Column(f"payload_{axis}_m", "m", f"true payload centre {axis} (world ENU)"))
-    cols += [
-        Column("payload_yaw_rad", "rad", "true bar yaw (end 0 -> end 1)"),
-        Column("payload_pitch_rad", "rad", "true bar pitch"),
-        Column("payload_error_norm_m", "m", "|desired - true payload position|"),
-    ]
-    for i in range(2):
-        for axis in "xyz":
-            cols.append(Column(f"v{i}_{axis}_m", "m", f"vehicle {i} true position {axis}"))
-        for axis in "xyz":
-            cols.append(Column(f"v{i}_v{axis}_m_s", "m/s", f"vehicle {i} true velocity {axis}"))
-        for ang in ("roll", "pitch", "yaw"):
-            cols.append(Column(f"v{i}_{ang}_rad", "rad", f"vehicle {i} true {ang} (ZYX, FLU in ENU)"))
-    for prefix, what in (("q", "measured formation"), ("q_des", "desired formation")):
-        for name, unit in (("x", "m"), ("y", "m"), ("z", "m"), ("alpha", "rad"), ("beta", "rad"), ("rho", "m")):
-            cols.append(Column(f"{prefix}_{name}_{unit}", unit, f"{what} {name} (eq. (1))"))
-    for i in range(2):
-        cols += [
-            Column(f"cmd{i}_roll_rad", "rad", f"vehicle {i} commanded roll"),
-            Column(f"cmd{i}_pitch_rad", "rad", f"vehicle {i} commanded pitch"),
-            Column(f"cmd{i}_yaw_rad", "rad", f"vehicle {i} commanded yaw"),
-            Column(f"cmd{i}_climb_rate_m_s", "m/s", f"vehicle {i} commanded climb rate (NaN for thrust autopilots)"),
-            Column(f"cmd{i}_thrust_1", "1", f"vehicle {i} commanded collective thrust (NaN for climb-rate autopilots)"),
-            Column(f"cmd{i}_u_theta_1", "1", f"vehicle {i} normalized pitch command u_theta"),
-            Column(f"cmd{i}_u_phi_1", "1", f"vehicle {i} normalized roll command u_phi"),
-            Column(f"cmd{i}_u_z_1", "1", f"vehicle {i} normalized vertical command u_z"),
-        ]
-        for name in theta_names:
-            cols.append(Column(f"theta{i}_{name}_1", "1", f"vehicle {i} adapted parameter {name}"))
-    cols += [
-        Column("tension0_n", "N", "cable 0 tension"),
-        Column("tension1_n", "N", "cable 1 tension"),
-        Column("payload_mass_kg", "kg", "bar plus added masses"),
-    ]
-    return cols
-
-
-def _nan(x: float | None) -> float:
-    return math.nan if x is None else float(x)
-
-
 class _Recorder:
     """Rows in memory (for metrics) and, if asked, in a flight log on disk as the flight goes."""
 
@@ -209,7 +159,11 @@ def run_simulation(
     event_ticks.sort(key=lambda e: e[0])
     next_event = 0
 
-    columns = _columns(controller.theta_names)
+    columns = control_columns(controller.theta_names, truth=True) + [
+        Column("tension0_n", "N", "cable 0 tension"),
+        Column("tension1_n", "N", "cable 1 tension"),
+        Column("payload_mass_kg", "kg", "bar plus added masses"),
+    ]
     log = FlightLog(log_dir, columns) if log_dir is not None else None
     recorder = _Recorder(columns, log)
     if log is not None:
@@ -285,7 +239,7 @@ def run_simulation(
                 last_telemetry = out.telemetry
                 last_commands = out.commands
                 delay.push(t, out.commands)
-                recorder.append(_row(snapshot, ps, out.telemetry, out.commands, controller.theta_names))
+                recorder.append(_truth_row(snapshot, ps, out))
                 if ps.phase is Phase.LANDED and touchdown.update(
                         states[0].t_s, tuple(float(s.pos_m[2]) for s in states), tuple(float(s.vel_m_s[2]) for s in states)):
                     motors_off_tick = tick
@@ -328,21 +282,12 @@ def run_simulation(
             log.close()
 
 
-def _row(snapshot: WorldSnapshot, ps: Any, tel: Any, cmds: tuple[VehicleCommand, VehicleCommand], theta_names: tuple[str, ...]) -> list[float]:
-    ref = ps.reference
+def _truth_row(snapshot: WorldSnapshot, ps: PlanSample, out: ControlOutput) -> list[float]:
     bar = snapshot.bar
-    err = float(np.linalg.norm(ref.pos_m - bar.centre_m))
-    row = [ps.t_s, ps.mission_t_s, float(PHASE_CODES[ps.phase]), *ref.pos_m, ref.yaw_rad, ref.pitch_rad,
-           *bar.centre_m, bar.yaw_rad, bar.pitch_rad, err]
-    for v in snapshot.vehicles:
-        row += [*v.pos_m, *v.vel_m_s, *v.euler_rad]
-    row += [*tel.q, *tel.q_des]
-    for i in range(2):
-        c = cmds[i]
-        row += [c.roll_rad, c.pitch_rad, c.yaw_rad, _nan(c.climb_rate_m_s), _nan(c.thrust), *c.u_normalized]
-        row += list(tel.theta[i])
-    row += [*snapshot.cable_tension_n, snapshot.payload_mass_kg]
-    return row
+    vehicles = tuple(BodyRecord(v.pos_m, v.vel_m_s, v.euler_rad) for v in snapshot.vehicles)
+    payload = BodyRecord(bar.centre_m, bar.vel_m_s, (0.0, bar.pitch_rad, bar.yaw_rad))
+    row = control_row(ps, out.telemetry, out.commands, vehicles, payload)  # type: ignore[arg-type]
+    return row + [*snapshot.cable_tension_n, snapshot.payload_mass_kg]
 
 
 def _write_inputs(log: FlightLog, setup: SimulationSetup) -> None:

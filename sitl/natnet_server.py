@@ -256,15 +256,10 @@ class NatNetServer:
         log.info("NatNet server on %s: command %d, data %d, NatNet %d.%d", self.host, self.command_port,
                  self.data_port, *self.version)
 
-    async def close(self) -> None:
+    def close(self) -> None:
+        """Stop streaming and close the sockets (safe to call more than once)."""
         for t in self._tasks:
             t.cancel()
-        for t in self._tasks:
-            try:
-                await t
-            except asyncio.CancelledError:
-                pass
-        self._tasks.clear()
         for h in self._timers:
             h.cancel()
         self._timers.clear()
@@ -273,12 +268,22 @@ class NatNetServer:
                 tr.close()
         self._cmd = self._data = None
 
+    async def stop(self) -> None:
+        """:meth:`close`, then wait for the streaming task to end."""
+        self.close()
+        for t in self._tasks:
+            try:
+                await t
+            except asyncio.CancelledError:
+                pass
+        self._tasks.clear()
+
     async def __aenter__(self) -> NatNetServer:
         await self.start()
         return self
 
     async def __aexit__(self, *exc) -> None:
-        await self.close()
+        await self.stop()
 
     @property
     def command_port(self) -> int:

@@ -55,6 +55,7 @@ class FakePx4(asyncio.DatagramProtocol):
         self.silent = False
         self.drop_commands = 0
         self.reject: dict[int, tuple[int, str | None]] = {}
+        self.in_progress_s: dict[int, float] = {}  # command -> IN_PROGRESS first, final ACK after that delay
         self.received: list = []
         self.boot = time.monotonic()
         self.transport: asyncio.DatagramTransport | None = None
@@ -119,6 +120,12 @@ class FakePx4(asyncio.DatagramProtocol):
             return
         if self.drop_commands > 0:
             self.drop_commands -= 1
+            return
+        delay = self.in_progress_s.pop(msg.command, None)
+        if delay is not None:
+            self.send(mavlink.MAVLink_command_ack_message(msg.command, 5, 50, 0, msg.get_srcSystem(),
+                                                          msg.get_srcComponent()))
+            asyncio.get_running_loop().call_later(delay, self._on_command, msg)
             return
         result, text = self.reject.get(msg.command, (0, None))
         if text:
@@ -197,6 +204,15 @@ async def test_command_ack_after_a_dropped_first_attempt(gcs, px4):
         assert [c.confirmation for c in cmds] == [0, 1]
         assert link.stats.command_retries == 1 and link.armed
         assert 0.15 < time.monotonic() - t0 < 1.5
+
+
+async def test_in_progress_ack_waits_without_resending(gcs, px4):
+    px4.in_progress_s[400] = 0.5  # longer than command_timeout_s (0.2) times the attempts
+    async with VehicleLink(gcs, fast_config()) as link:
+        await link.wait_connected(2.0)
+        await link.arm()
+        assert len(px4.of_type("COMMAND_LONG")) == 1 and link.stats.command_retries == 0
+        assert link.armed
 
 
 async def test_command_rejected_carries_the_vehicle_reason(gcs, px4):

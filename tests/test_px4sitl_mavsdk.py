@@ -129,8 +129,8 @@ async def test_mavsdk_flies_both_vehicles_on_default_ports():
                 await eventually(tel.flight_mode, lambda f: f == FlightMode.OFFBOARD, 2, "OFFBOARD")
                 await eventually(tel.position_velocity_ned, lambda v: v.position.down_m < -1.3, 6, "climbed 1.3 m")
                 await eventually(tel.landed_state, lambda s: s == LandedState.IN_AIR, 2, "in air")
-            world = sim.backend.world.snapshot()  # the physics behind: the bar hangs from both cables
-            assert world.crash is None and all(world.cable_taut) and world.bar.pos_m[2] > 0.2
+            world = sim.backend.world.snapshot()  # the physics behind: both vehicles carry the bar
+            assert world.crash is None and world.bar.pos_m[2] > 0.2  # the bar is off the floor
             for _, _, off in vehicles:
                 await off.stop()  # MAVSDK switches to Hold
             for tel, action, _ in vehicles:

@@ -184,3 +184,18 @@ async def test_lockstep_advances_one_period_per_setpoint():
             assert sim.vehicles[0].nav_mode is FlightMode.AUTO_LOITER
         finally:
             c.close()
+
+
+def test_cli_main_runs_and_rejects_bad_input():
+    from sitl.px4.server import main
+
+    ports = ["--api-port", str(BASE + 180), "--api-remote-port", str(BASE + 140), "--no-gcs-link"]
+    t0 = time.monotonic()
+    assert main(["--duration", "0.3", "--physics", "point_mass", *ports]) == 0
+    assert time.monotonic() - t0 < 5
+    with pytest.raises(SystemExit) as exc:
+        main(["--param", "NO_SUCH_PARAM=1", "--duration", "0.1", *ports])
+    assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["--speed", "-1"])
+    assert exc.value.code == 2

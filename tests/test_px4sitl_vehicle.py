@@ -230,8 +230,7 @@ def test_offboard_loss_disarm_and_terminate():
 def test_attitude_target_converted_to_enu():
     h = VehicleHarness()
     armed_in_offboard(h, thrust=0.5)
-    # NED/FRD: yaw 0 = north, i.e. ENU yaw +90 deg; pitch nose up 0.1 rad NED = ENU pitch -0.1?
-    # Build directly from a NED quaternion: roll 0.1, pitch 0.2, yaw 0 (NED/FRD)
+    # a NED/FRD quaternion of roll 0.1, pitch 0.2, yaw 0 (north), written out by hand
     cr, sr = math.cos(0.05), math.sin(0.05)
     cp, sp = math.cos(0.1), math.sin(0.1)
     q_ned = [cr * cp, sr * cp, cr * sp, -sr * sp]

@@ -32,7 +32,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import Callable, Sequence
 
 from typing import Any
 
@@ -175,8 +175,12 @@ def vehicle_configs_for(options: SitlOptions, backend: PhysicsBackend) -> list[V
 class SitlServer:
     """The physics plus one :class:`Px4Vehicle` and its UDP links per vehicle."""
 
-    def __init__(self, options: SitlOptions = SitlOptions(), backend: PhysicsBackend | None = None) -> None:
+    def __init__(self, options: SitlOptions = SitlOptions(), backend: PhysicsBackend | None = None, *,
+                 on_tick: Callable[[SitlServer], None] | None = None) -> None:
+        """``on_tick(server)`` runs after every control period (e.g. to publish mocap of
+        ``server.backend.world.snapshot()`` on a NatNet server); its exceptions are logged."""
         self.options = options
+        self.on_tick = on_tick
         self.backend = backend if backend is not None else make_backend(options)
         if self.backend.n_vehicles < options.vehicles:
             raise ValueError("backend has fewer vehicles than options.vehicles")
@@ -287,6 +291,11 @@ class SitlServer:
             for v in self.vehicles:
                 v.notify(2, f"SIM CRASH: {getattr(crash, 'reason', crash)}"[:50])
         self._sync_truth_and_tick()
+        if self.on_tick is not None:
+            try:
+                self.on_tick(self)
+            except Exception:
+                log.exception("on_tick failed")
 
     def lockstep_group(self) -> list[int]:
         """Vehicles currently in lockstep (see the module docstring)."""
@@ -335,9 +344,10 @@ class SitlServer:
             next_wall += period_wall
 
 
-async def serve(options: SitlOptions = SitlOptions(), backend: PhysicsBackend | None = None) -> None:
+async def serve(options: SitlOptions = SitlOptions(), backend: PhysicsBackend | None = None, *,
+                on_tick: Callable[[SitlServer], None] | None = None) -> None:
     """Run the simulator until cancelled or for ``options.duration_s`` of simulated time."""
-    server = SitlServer(options, backend)
+    server = SitlServer(options, backend, on_tick=on_tick)
     await server.start()
     log.info("PX4 SITL: %d vehicle(s), physics %s, %s", options.vehicles, type(server.backend).__name__,
              "lockstep" if options.lockstep else f"{options.speed:g}x real time")
@@ -347,11 +357,12 @@ async def serve(options: SitlOptions = SitlOptions(), backend: PhysicsBackend | 
         await server.stop()
 
 
-def run_sitl(options: SitlOptions | None = None, *, backend: PhysicsBackend | None = None, **overrides) -> None:
+def run_sitl(options: SitlOptions | None = None, *, backend: PhysicsBackend | None = None,
+             on_tick: Callable[[SitlServer], None] | None = None, **overrides) -> None:
     """Blocking wrapper of :func:`serve`; keyword overrides are SitlOptions fields."""
     opts = replace(options or SitlOptions(), **overrides)
     try:
-        asyncio.run(serve(opts, backend))
+        asyncio.run(serve(opts, backend, on_tick=on_tick))
     except KeyboardInterrupt:
         pass
 

@@ -1,0 +1,176 @@
+"""Documented gain search for the PID baseline on paper task 1 (then fixed for every task).
+
+    python bench/tune_pid.py              # the search as documented in docs/tuning.md (~6 min CPU)
+    python bench/tune_pid.py --jobs 1     # sequential
+
+What is tuned (the PID shares the formation and kinematic layers, so their gains are tuned too):
+
+    kp_xy, ki_xy, kd_xy   PID on the velocity error v, horizontal axes (x and y share the gains)
+    kp_z,  ki_z,  kd_z    vertical axis
+    k1_xy                 kappa_1 of eq. (3) for x_F, y_F
+    k1_z                  kappa_1 for z_F
+    k1_shape              kappa_1 for alpha_F, beta_F, rho_F (one common value)
+
+kappa_2 stays I6 (it only sets where tanh saturates), the integral limit (0.3 / 0.5 normalized
+command) and the derivative filter (50 ms) stay as they are.
+
+Method: (1) a coarse grid over the dominant pair (kp_xy, k1_xy) with the other gains at their
+start values; (2) coordinate search from the best grid point: each gain in turn is moved to its
+neighbours on a fixed per-gain grid, the best of (current, neighbours) is kept; rounds repeat until
+a whole round changes nothing (at most ``--rounds``). One seed (seed 0): seeds 0-2 differ by about
+1 mm RMS on task 1, far less than the steps between grid points.
+
+Objective: RMS of the payload position error norm over task 1's evaluation window. A candidate is
+rejected (objective = inf) if it crashes, does not fly the whole window, or lets the bar's
+orientation error exceed 10 deg at any time (the paper's orientation 'good tracking' bound; task 1
+asks for a constant orientation, and the rejected candidates are the ones whose bar twist mode
+(bifilar pendulum, ~1.4 Hz) is driven unstable by soft velocity loops, see docs/tuning.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from compare_presets import run_many  # noqa: E402
+
+MAX_ORIENTATION_DEG = 10.0
+
+GRIDS: dict[str, tuple[float, ...]] = {
+    "kp_xy": (0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.3, 1.7, 2.2, 2.7),
+    "k1_xy": (0.6, 0.8, 1.0, 1.2, 1.5, 1.8, 2.2, 2.5, 3.0),
+    "ki_xy": (0.0, 0.1, 0.2, 0.4, 0.8, 1.2, 1.6),
+    "kd_xy": (0.0, 0.025, 0.05, 0.1, 0.2),
+    "k1_shape": (0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0),
+    "kp_z": (1.0, 1.5, 2.0, 3.0, 4.0, 5.0),
+    "ki_z": (0.0, 0.2, 0.4, 0.8, 1.6),
+    "kd_z": (0.0, 0.025, 0.05, 0.1),
+    "k1_z": (1.0, 1.5, 2.0, 3.0, 4.0),
+}
+START = {"kp_xy": 2.7, "k1_xy": 2.5, "ki_xy": 0.8, "kd_xy": 0.1, "k1_shape": 2.0,
+         "kp_z": 3.0, "ki_z": 0.8, "kd_z": 0.05, "k1_z": 3.0}   # the preset before the search
+COARSE_KP = (0.4, 0.6, 0.8, 1.0, 1.3, 1.7, 2.7)
+COARSE_K1 = (0.8, 1.2, 1.8, 2.5)
+ORDER = ("kp_xy", "k1_xy", "ki_xy", "kd_xy", "k1_shape", "kp_z", "ki_z", "kd_z", "k1_z")
+
+
+def overrides(g: dict[str, float]) -> dict:
+    s = g["k1_shape"]
+    return {
+        "kappa_1": [g["k1_xy"], g["k1_xy"], g["k1_z"], s, s, s],
+        "pid": {"kp": [g["kp_xy"], g["kp_xy"], g["kp_z"]],
+                "ki": [g["ki_xy"], g["ki_xy"], g["ki_z"]],
+                "kd": [g["kd_xy"], g["kd_xy"], g["kd_z"]]},
+    }
+
+
+def objective(r: dict) -> float:
+    if r["crashed"] or r["covered"] < 0.99:
+        return float("inf")
+    if max(r["yaw_max"], r["pitch_max"]) > MAX_ORIENTATION_DEG:
+        return float("inf")
+    return float(r["rms"])
+
+
+class Search:
+    def __init__(self, task: str, seed: int, jobs: int) -> None:
+        self.task, self.seed, self.jobs = task, seed, jobs
+        self.cache: dict[tuple, tuple[float, dict]] = {}
+        self.cpu = 0.0
+
+    def key(self, g: dict[str, float]) -> tuple:
+        return tuple(g[k] for k in ORDER)
+
+    def evaluate(self, cands: list[dict[str, float]]) -> list[float]:
+        todo = [g for g in cands if self.key(g) not in self.cache]
+        uniq = {self.key(g): g for g in todo}
+        rows = run_many([(self.task, "pid", self.seed, overrides(g)) for g in uniq.values()], self.jobs)
+        for (k, g), r in zip(uniq.items(), rows):
+            self.cache[k] = (objective(r), r)
+            self.cpu += r["cpu_s"]
+            print(f"  {fmt(g)}  ->  {describe(r)}", flush=True)
+        return [self.cache[self.key(g)][0] for g in cands]
+
+
+def fmt(g: dict[str, float]) -> str:
+    return " ".join(f"{k}={g[k]:g}" for k in ORDER)
+
+
+def describe(r: dict) -> str:
+    obj = objective(r)
+    why = ""
+    if r["crashed"]:
+        why = f" CRASH {r['crash_reason']}"
+    elif max(r["yaw_max"], r["pitch_max"]) > MAX_ORIENTATION_DEG:
+        why = f" REJECTED orientation max {max(r['yaw_max'], r['pitch_max']):.1f} deg"
+    return (f"RMS {r['rms']:.4f} max {r['max']:.3f} yaw rms/max {r['yaw_rms']:.1f}/{r['yaw_max']:.1f}"
+            f"{why}{'' if obj < float('inf') else ' (inf)'}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--task", default="task1")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=3)
+    a = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    s = Search(a.task, a.seed, a.jobs)
+
+    print(f"start (the preset before the search): {fmt(START)}")
+    s.evaluate([START])
+    print(f"stage 1: coarse grid kp_xy x k1_xy = {COARSE_KP} x {COARSE_K1}")
+    grid = [dict(START, kp_xy=kp, k1_xy=k1) for kp in COARSE_KP for k1 in COARSE_K1]
+    vals = s.evaluate(grid)
+    print("\n  RMS [m] (inf = rejected)   k1_xy: " + " ".join(f"{k1:>6g}" for k1 in COARSE_K1))
+    for i, kp in enumerate(COARSE_KP):
+        print(f"  kp_xy = {kp:<5g}                   " + " ".join(f"{vals[i * len(COARSE_K1) + j]:6.3f}"
+                                                              for j in range(len(COARSE_K1))))
+    best = min([START] + grid, key=lambda g: s.cache[s.key(g)][0])
+    best_val = s.cache[s.key(best)][0]
+    print(f"\nbest grid point: {fmt(best)}  RMS {best_val:.4f}")
+
+    print("stage 2: coordinate search")
+    for rnd in range(1, a.rounds + 1):
+        changed = False
+        for p in ORDER:
+            grid_p = GRIDS[p]
+            i = grid_p.index(best[p])
+            cands = [dict(best, **{p: grid_p[j]}) for j in (i - 1, i + 1) if 0 <= j < len(grid_p)]
+            vals = s.evaluate(cands)
+            for g, v in zip(cands, vals):
+                if v < best_val - 1e-4:   # a real improvement, not a tie in the 4th decimal
+                    best, best_val, changed = g, v, True
+            # keep walking in the improving direction
+            while changed and best[p] != grid_p[i]:
+                j = grid_p.index(best[p]) + (1 if grid_p.index(best[p]) > i else -1)
+                i = grid_p.index(best[p])
+                if not 0 <= j < len(grid_p):
+                    break
+                g = dict(best, **{p: grid_p[j]})
+                v = s.evaluate([g])[0]
+                if v < best_val - 1e-4:
+                    best, best_val = g, v
+                else:
+                    break
+        print(f"round {rnd}: best {fmt(best)}  RMS {best_val:.4f}")
+        if not changed:
+            break
+
+    r = s.cache[s.key(best)][1]
+    print(f"\nRESULT ({len(s.cache)} simulations, {s.cpu:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall)")
+    print(f"  {fmt(best)}")
+    print(f"  task-1 {describe(r)}")
+    o = overrides(best)
+    print("  preset:")
+    print(f"    kappa_1: {o['kappa_1']}")
+    for k in ("kp", "ki", "kd"):
+        print(f"    pid.{k}: {o['pid'][k]}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

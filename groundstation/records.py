@@ -1,0 +1,100 @@
+"""What one control cycle writes to a flight log, the same for ``sim`` and ``fly``.
+
+Column names end with their unit (see :mod:`groundstation.flightlog`). The simulator logs the
+true payload and vehicle states; the live ground station logs what it measured (motion capture
+or odometry), and NaN where nothing was measured (e.g. no payload body in the mocap).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from groundstation.core.controller import ControlTelemetry
+from groundstation.core.types import VehicleCommand
+from groundstation.flightlog import Column
+from groundstation.flightplan import PHASE_CODES, PlanSample
+
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+@dataclass(frozen=True)
+class BodyRecord:
+    """A vehicle or the payload as logged: position [m], velocity [m/s], ZYX Euler angles [rad]."""
+
+    pos_m: Sequence[float] = _NAN3
+    vel_m_s: Sequence[float] = _NAN3
+    euler_rad: Sequence[float] = _NAN3
+
+
+def control_columns(theta_names: tuple[str, ...], *, truth: bool) -> list[Column]:
+    """Columns of one control cycle; ``truth`` says whether states are simulated truth or measured."""
+    what = "true" if truth else "measured"
+    cols = [
+        Column("t_s", "s", "plan clock (0 = start of take-off)"),
+        Column("mission_t_s", "s", "mission clock (0 = first segment)"),
+        Column("phase_1", "1", "flight phase code: " + ", ".join(f"{c}={p.value}" for p, c in PHASE_CODES.items())),
+    ]
+    for axis in "xyz":
+        cols.append(Column(f"payload_des_{axis}_m", "m", f"desired payload position {axis} (world ENU)"))
+    cols += [Column("payload_des_yaw_rad", "rad", "desired payload yaw"), Column("payload_des_pitch_rad", "rad", "desired payload pitch")]
+    for axis in "xyz":
+        cols.append(Column(f"payload_{axis}_m", "m", f"{what} payload centre {axis} (world ENU)"))
+    cols += [
+        Column("payload_yaw_rad", "rad", f"{what} bar yaw (end 0 -> end 1)"),
+        Column("payload_pitch_rad", "rad", f"{what} bar pitch"),
+        Column("payload_error_norm_m", "m", f"|desired - {what} payload position|"),
+    ]
+    for i in range(2):
+        for axis in "xyz":
+            cols.append(Column(f"v{i}_{axis}_m", "m", f"vehicle {i} {what} position {axis}"))
+        for axis in "xyz":
+            cols.append(Column(f"v{i}_v{axis}_m_s", "m/s", f"vehicle {i} {what} velocity {axis}"))
+        for ang in ("roll", "pitch", "yaw"):
+            cols.append(Column(f"v{i}_{ang}_rad", "rad", f"vehicle {i} {what} {ang} (ZYX, FLU in ENU)"))
+    for prefix, desc in (("q", "measured formation"), ("q_des", "desired formation")):
+        for name, unit in (("x", "m"), ("y", "m"), ("z", "m"), ("alpha", "rad"), ("beta", "rad"), ("rho", "m")):
+            cols.append(Column(f"{prefix}_{name}_{unit}", unit, f"{desc} {name} (eq. (1))"))
+    for i in range(2):
+        cols += [
+            Column(f"cmd{i}_roll_rad", "rad", f"vehicle {i} commanded roll"),
+            Column(f"cmd{i}_pitch_rad", "rad", f"vehicle {i} commanded pitch"),
+            Column(f"cmd{i}_yaw_rad", "rad", f"vehicle {i} commanded yaw"),
+            Column(f"cmd{i}_climb_rate_m_s", "m/s", f"vehicle {i} commanded climb rate (NaN for thrust autopilots)"),
+            Column(f"cmd{i}_thrust_1", "1", f"vehicle {i} commanded collective thrust (NaN for climb-rate autopilots)"),
+            Column(f"cmd{i}_u_theta_1", "1", f"vehicle {i} normalized pitch command u_theta"),
+            Column(f"cmd{i}_u_phi_1", "1", f"vehicle {i} normalized roll command u_phi"),
+            Column(f"cmd{i}_u_z_1", "1", f"vehicle {i} normalized vertical command u_z"),
+        ]
+        for name in theta_names:
+            cols.append(Column(f"theta{i}_{name}_1", "1", f"vehicle {i} adapted parameter {name}"))
+    return cols
+
+
+def _nan(x: float | None) -> float:
+    return math.nan if x is None else float(x)
+
+
+def control_row(ps: PlanSample, tel: ControlTelemetry, cmds: tuple[VehicleCommand, VehicleCommand],
+                vehicles: tuple[BodyRecord, BodyRecord], payload: BodyRecord | None) -> list[float]:
+    """The values of :func:`control_columns` for one cycle (``payload`` None: not measured)."""
+    ref = ps.reference
+    if payload is None:
+        centre, yaw, pitch, err = _NAN3, math.nan, math.nan, math.nan
+    else:
+        centre = payload.pos_m
+        yaw, pitch = payload.euler_rad[2], payload.euler_rad[1]
+        err = float(np.linalg.norm(np.asarray(ref.pos_m) - np.asarray(centre)))
+    row = [ps.t_s, ps.mission_t_s, float(PHASE_CODES[ps.phase]), *ref.pos_m, ref.yaw_rad, ref.pitch_rad,
+           *centre, yaw, pitch, err]
+    for v in vehicles:
+        row += [*v.pos_m, *v.vel_m_s, *v.euler_rad]
+    row += [*tel.q, *tel.q_des]
+    for i in range(2):
+        c = cmds[i]
+        row += [c.roll_rad, c.pitch_rad, c.yaw_rad, _nan(c.climb_rate_m_s), _nan(c.thrust), *c.u_normalized]
+        row += list(tel.theta[i])
+    return row

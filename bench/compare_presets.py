@@ -29,20 +29,24 @@ TASKS = ("task1", "task1-fast", "task2", "task3", "task4", "task5", "task5-abrup
 PRESETS = ("paper", "adaptive", "pid")
 
 
+def _tuple(v: Any) -> Any:
+    return tuple(v) if isinstance(v, list) else v
+
+
 def _build_controller(preset: str, overrides: dict[str, Any] | None):
+    """The named preset with ``overrides`` (field -> value; a mapping for a nested dataclass such
+    as ``pid`` or ``delay_compensation`` overrides its fields)."""
     from groundstation.config import load_controller
-    from groundstation.core.params import PidGains
 
     c = load_controller(preset)
     if overrides:
-        ov = dict(overrides)
-        pid_ov = ov.pop("pid", None)
-        if pid_ov:
-            c = dataclasses.replace(c, pid=dataclasses.replace(c.pid, **{k: tuple(v) if isinstance(v, list) else v
-                                                                          for k, v in pid_ov.items()}))
-        ov = {k: tuple(v) if isinstance(v, list) else v for k, v in ov.items()}
-        c = dataclasses.replace(c, **ov)
-    del PidGains
+        fields = {}
+        for k, v in overrides.items():
+            if isinstance(v, dict):
+                fields[k] = dataclasses.replace(getattr(c, k), **{kk: _tuple(vv) for kk, vv in v.items()})
+            else:
+                fields[k] = _tuple(v)
+        c = dataclasses.replace(c, **fields)
     return c
 
 

@@ -14,8 +14,8 @@ What is tuned (the PID shares the formation and kinematic layers, so their gains
 kappa_2 stays I6 (it only sets where tanh saturates), the integral limit (0.3 / 0.5 normalized
 command) and the derivative filter (50 ms) stay as they are.
 
-Method: (1) a coarse grid over the dominant pair (kp_xy, k1_xy) with the other gains at their
-start values; (2) coordinate search from the best grid point: each gain in turn is moved to its
+Method: (1) a coarse grid over the dominant gains (kp_xy, k1_xy, k1_shape) with the other gains at
+their start values; (2) coordinate search from the best grid point: each gain in turn is moved to its
 neighbours on a fixed per-gain grid, the best of (current, neighbours) is kept; rounds repeat until
 a whole round changes nothing (at most ``--rounds``). One seed (seed 0): seeds 0-2 differ by about
 1 mm RMS on task 1, far less than the steps between grid points.
@@ -44,7 +44,7 @@ GRIDS: dict[str, tuple[float, ...]] = {
     "k1_xy": (0.6, 0.8, 1.0, 1.2, 1.5, 1.8, 2.2, 2.5, 3.0),
     "ki_xy": (0.0, 0.1, 0.2, 0.4, 0.8, 1.2, 1.6),
     "kd_xy": (0.0, 0.025, 0.05, 0.1, 0.2),
-    "k1_shape": (0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0),
+    "k1_shape": (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0),
     "kp_z": (1.0, 1.5, 2.0, 3.0, 4.0, 5.0),
     "ki_z": (0.0, 0.2, 0.4, 0.8, 1.6),
     "kd_z": (0.0, 0.025, 0.05, 0.1),
@@ -52,8 +52,9 @@ GRIDS: dict[str, tuple[float, ...]] = {
 }
 START = {"kp_xy": 2.7, "k1_xy": 2.5, "ki_xy": 0.8, "kd_xy": 0.1, "k1_shape": 2.0,
          "kp_z": 3.0, "ki_z": 0.8, "kd_z": 0.05, "k1_z": 3.0}   # the preset before the search
-COARSE_KP = (0.4, 0.6, 0.8, 1.0, 1.3, 1.7, 2.7)
-COARSE_K1 = (0.8, 1.2, 1.8, 2.5)
+COARSE_KP = (0.4, 0.5, 0.6, 0.8, 1.0, 1.3, 2.7)
+COARSE_K1 = (1.2, 1.8, 2.5, 3.0)
+COARSE_SHAPE = (0.5, 1.0, 2.0)
 ORDER = ("kp_xy", "k1_xy", "ki_xy", "kd_xy", "k1_shape", "kp_z", "ki_z", "kd_z", "k1_z")
 
 
@@ -122,13 +123,15 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"start (the preset before the search): {fmt(START)}")
     s.evaluate([START])
-    print(f"stage 1: coarse grid kp_xy x k1_xy = {COARSE_KP} x {COARSE_K1}")
-    grid = [dict(START, kp_xy=kp, k1_xy=k1) for kp in COARSE_KP for k1 in COARSE_K1]
+    print(f"stage 1: coarse grid kp_xy x k1_xy x k1_shape = {COARSE_KP} x {COARSE_K1} x {COARSE_SHAPE}")
+    grid = [dict(START, kp_xy=kp, k1_xy=k1, k1_shape=sh) for sh in COARSE_SHAPE for kp in COARSE_KP for k1 in COARSE_K1]
     vals = s.evaluate(grid)
-    print("\n  RMS [m] (inf = rejected)   k1_xy: " + " ".join(f"{k1:>6g}" for k1 in COARSE_K1))
-    for i, kp in enumerate(COARSE_KP):
-        print(f"  kp_xy = {kp:<5g}                   " + " ".join(f"{vals[i * len(COARSE_K1) + j]:6.3f}"
-                                                              for j in range(len(COARSE_K1))))
+    n1 = len(COARSE_K1)
+    for m, sh in enumerate(COARSE_SHAPE):
+        print(f"\n  k1_shape = {sh:g}: RMS [m] (inf = rejected)   k1_xy: " + " ".join(f"{k1:>6g}" for k1 in COARSE_K1))
+        for i, kp in enumerate(COARSE_KP):
+            base = (m * len(COARSE_KP) + i) * n1
+            print(f"  kp_xy = {kp:<5g}{'':33s}" + " ".join(f"{vals[base + j]:6.3f}" for j in range(n1)))
     best = min([START] + grid, key=lambda g: s.cache[s.key(g)][0])
     best_val = s.cache[s.key(best)][0]
     print(f"\nbest grid point: {fmt(best)}  RMS {best_val:.4f}")

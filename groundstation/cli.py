@@ -121,20 +121,18 @@ def sim(
         return
     if not quiet:
         console.print(f"[bold]groundstation sim[/] {m.source} — controller [cyan]{ctrl.name}[/], seed {seed}")
-    progress = None
+    prog = None
     if not quiet and console.is_terminal:
         from rich.progress import Progress
 
         prog = Progress(transient=True, console=console)
         task = prog.add_task("flying", total=1.0)
         prog.start()
-
-        def progress(t: float, total: float) -> None:
-            prog.update(task, completed=t / total)
     try:
-        result = run_simulation(setup, log_dir=log, progress=progress)
+        result = run_simulation(setup, log_dir=log, progress=(lambda t, total: prog.update(task, completed=t / total))
+                                if prog is not None else None)
     finally:
-        if progress is not None:
+        if prog is not None:
             prog.stop()
     metrics = result.metrics
     if json_path is not None:
@@ -189,6 +187,155 @@ def check(
     if errors:
         raise typer.Exit(1)
     console.print("[green]ok[/]")
+
+
+def _parse_mocap(value: Optional[str], cfg: Any) -> Any:
+    """``--mocap``: ``odometry``, ``natnet`` (the config's NatNet settings) or ``natnet:HOST[:PORT]``."""
+    from dataclasses import replace
+
+    if value is None:
+        return cfg.links.mocap if cfg.links.state_source == "mocap" else None
+    if value == "odometry":
+        return None
+    if value == "natnet" or value.startswith("natnet:"):
+        mocap = cfg.links.mocap
+        rest = value[len("natnet:"):] if value.startswith("natnet:") else ""
+        if rest:
+            host, _, port = rest.partition(":")
+            natnet = replace(mocap.natnet, server_address=host or mocap.natnet.server_address)
+            if port:
+                if not port.isdigit():
+                    raise InputError(f"--mocap {value}: the command port must be a number")
+                natnet = replace(natnet, command_port=int(port), data_port=int(port) + 1)
+            mocap = replace(mocap, natnet=natnet)
+        return mocap
+    raise InputError(f"--mocap {value!r}: use odometry, natnet or natnet:HOST[:PORT]")
+
+
+@app.command()
+def fly(
+    mission: Path = typer.Argument(..., help="Mission file (YAML). Simulation-only events are refused."),
+    config: Optional[Path] = typer.Option(None, "--config", help="Vehicle-pair config (default configs/px4-pair.yaml)."),
+    vehicle: Optional[list[str]] = typer.Option(None, "--vehicle", help="MAVLink connection string, once per vehicle "
+                                                "(udpin:0.0.0.0:14540, udpout:HOST:PORT, tcp:HOST:PORT, serial:DEV:BAUD)."),
+    mocap: Optional[str] = typer.Option(None, "--mocap", help="State source: odometry (default), natnet or natnet:HOST[:PORT]."),
+    controller: Optional[str] = typer.Option(None, "--controller", help="Controller preset: paper, adaptive (default) or pid."),
+    controllers_file: Optional[Path] = typer.Option(None, "--controllers", help="Controller presets file."),
+    log: Optional[Path] = typer.Option(None, "--log", help="Flight log directory (default logs/<mission>-<time>)."),
+    no_log: bool = typer.Option(False, "--no-log", help="Do not write a flight log."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="Connect and run the pre-flight checks; do not arm."),
+    no_dashboard: bool = typer.Option(False, "--no-dashboard", help="Plain messages instead of the live dashboard."),
+    vehicle_clock: bool = typer.Option(False, "--vehicle-clock", help="Use the vehicles' clock (lockstep simulator)."),
+    connect_timeout: float = typer.Option(10.0, "--connect-timeout", help="Seconds to wait for both vehicles."),
+) -> None:
+    """Fly MISSION with two real (or SITL) PX4 vehicles in OFFBOARD: take off, lift the bar, fly, land."""
+    import asyncio
+    import time as _time
+
+    from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair_config
+    from groundstation.mission import load_mission, simulation_only_items
+    from groundstation.runtime.flight import FlyOptions, fly as run_flight
+
+    try:
+        m = load_mission(mission)
+        blocking = [it for it in simulation_only_items(m) if it.blocking]
+        if blocking:
+            first = blocking[0]
+            where = f"{first.source}:{first.line}: " if first.line else f"{first.source}: "
+            raise InputError(f"{where}{first.description}: simulation-only events cannot be flown "
+                             f"({len(blocking)} in this mission); fly a mission without events")
+        cfg = load_pair_config(config if config is not None else DEFAULT_LIVE_CONFIG)
+        ctrl = load_controller(controller, controllers_file)
+        urls = tuple(vehicle) if vehicle else cfg.links.vehicle_urls
+        if len(urls) != 2:
+            raise InputError(f"--vehicle: give it twice (one connection string per vehicle), got {len(urls)}")
+        mocap_cfg = _parse_mocap(mocap, cfg)
+    except InputError as exc:
+        _fail(str(exc))
+        return
+    log_dir = None if no_log or dry_run else (log or Path("logs") / f"{m.name}-{_time.strftime('%Y%m%d-%H%M%S')}")
+    options = FlyOptions(mission=m, config=cfg, controller=ctrl, vehicle_urls=(urls[0], urls[1]), mocap=mocap_cfg,
+                         log_dir=log_dir, dry_run=dry_run, vehicle_clock=vehicle_clock, connect_timeout_s=connect_timeout)
+    console.print(f"[bold]groundstation fly[/] {m.source} — controller [cyan]{ctrl.name}[/], "
+                  f"{'motion capture' if mocap_cfg else 'vehicle odometry'}, vehicles {urls[0]} / {urls[1]}"
+                  + (" [yellow](dry run)[/]" if dry_run else ""))
+    use_dashboard = not no_dashboard and not dry_run and console.is_terminal
+    if use_dashboard:
+        from groundstation.dashboard import Dashboard
+
+        with Dashboard(console) as dash:
+            report = asyncio.run(run_flight(options, on_message=dash.message, on_cycle=dash.update))
+    else:
+        report = asyncio.run(run_flight(options, on_message=lambda text: console.print(text, highlight=False)))
+    for line in report.checks:
+        colour = "green" if line.startswith("ok") else "red"
+        console.print(f"[{colour}]{line}[/]", highlight=False)
+    summary = {"checked": "[green]pre-flight checks passed (dry run, nothing armed)[/]",
+               "landed": f"[green]flown and landed[/] ({report.cycles} control cycles)",
+               "failsafe": f"[bold red]FAILSAFE landing[/]: {report.reason}",
+               "aborted": f"[bold red]not flown[/]: {report.reason}"}[report.outcome]
+    console.print(summary, highlight=False)
+    if report.log_dir is not None and report.outcome in ("landed", "failsafe"):
+        console.print(f"flight log: {report.log_dir}/")
+    if report.outcome not in ("checked", "landed"):
+        raise typer.Exit(1)
+
+
+@app.command()
+def sitl(
+    config: Optional[Path] = typer.Option(None, "--config", help="Vehicle pair to simulate (default configs/px4-pair.yaml)."),
+    scenario: Optional[Path] = typer.Option(None, "--scenario", help="Scenario file: start items and timed events (simulator clock)."),
+    speed: float = typer.Option(1.0, "--speed", help="Real-time factor."),
+    lockstep: bool = typer.Option(False, "--lockstep", help="Advance physics only as the ground station's setpoints arrive."),
+    no_payload: bool = typer.Option(False, "--no-payload", help="Vehicles without the bar."),
+    mission: Optional[Path] = typer.Option(None, "--mission", help="Place the bar below this mission's first pose."),
+    natnet: bool = typer.Option(True, "--natnet/--no-natnet", help="Stream simulated mocap as NatNet on 127.0.0.1:1510/1511."),
+    seed: int = typer.Option(0, "--seed", help="Physics and noise seed."),
+    duration: Optional[float] = typer.Option(None, "--duration", help="Stop after this much simulated time [s]."),
+) -> None:
+    """Run the software vehicles as two PX4 SITL instances (UDP 14580+i -> 14540+i, GCS 18570+i -> 14550)."""
+    import asyncio
+    import math as _math
+
+    from groundstation.config import DEFAULT_LIVE_CONFIG, load_pair_config
+    from groundstation.mission import load_mission, load_scenario
+    from groundstation.sitl_service import SitlServiceOptions, serve_sitl
+
+    if lockstep and speed != 1.0:
+        _fail("--speed and --lockstep exclude each other")
+    if not (_math.isfinite(speed) and speed > 0):
+        _fail(f"--speed: must be a positive number, got {speed}")
+    try:
+        cfg = load_pair_config(config if config is not None else DEFAULT_LIVE_CONFIG)
+        sc = load_scenario(scenario) if scenario is not None else None
+        centre, yaw = (0.0, 0.0, 0.0), 0.0
+        if mission is not None:
+            first = load_mission(mission).trajectory.sample(0.0)
+            centre, yaw = (float(first.pos_m[0]), float(first.pos_m[1]), 0.0), float(first.yaw_rad)
+    except InputError as exc:
+        _fail(str(exc))
+        return
+    opts = SitlServiceOptions(config=cfg, scenario=sc, speed=speed, lockstep=lockstep, no_payload=no_payload,
+                              bar_centre_m=centre, bar_yaw_rad=yaw, natnet=natnet, seed=seed, duration_s=duration)
+
+    def ready(server: Any) -> None:
+        console.print(f"[bold]groundstation sitl[/]: {cfg.name}; "
+                      f"{'lockstep' if lockstep else f'{speed:g}x real time'}"
+                      f"{', no payload' if no_payload else ''}")
+        for i, v in enumerate(cfg.vehicles):
+            console.print(f"  vehicle {i} ({v.name}): sysid {i + 1}, API udp 127.0.0.1:{14580 + i} -> {14540 + i}, "
+                          f"GCS {18570 + i} -> 14550")
+        if natnet:
+            console.print("  motion capture: NatNet on 127.0.0.1:1510/1511, bodies 1 vehicle0, 2 vehicle1, 3 payload "
+                          "(y-up, east = +x)")
+        console.print("Ctrl-C to stop.")
+
+    try:
+        asyncio.run(serve_sitl(opts, on_ready=ready))
+    except KeyboardInterrupt:
+        console.print("stopped")
+    except OSError as exc:
+        _fail(f"cannot open the simulator's ports: {exc}")
 
 
 def main() -> None:

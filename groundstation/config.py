@@ -11,20 +11,27 @@ out of range is an :class:`~groundstation.errors.InputError` naming the file and
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from enum import Enum
+from typing import Any
 
 from groundstation import schema
 from groundstation.core.estimator import VelocityEstimatorParams
 from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
 from groundstation.errors import InputError
 from groundstation.flightplan import FlightPlanParams
+from groundstation.mocap.natnet_source import NatNetConfig
+from groundstation.mocap.transform import FramePreset, MocapFrameConfig, RigidBodyConfig
 from sitl.params import WorldParams
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 """The repository's ``configs/`` folder (the project is installed from a checkout)."""
 DEFAULT_PAIR_CONFIG = CONFIG_DIR / "bebop2-pair.yaml"
 DEFAULT_CONTROLLERS = CONFIG_DIR / "controllers.yaml"
+DEFAULT_LIVE_CONFIG = CONFIG_DIR / "px4-pair.yaml"
+"""``fly`` and ``sitl`` default to a PX4-class pair on the standard PX4 SITL ports."""
 CONTROLLER_NAMES = ("paper", "adaptive", "pid")
 
 
@@ -95,6 +102,54 @@ class SimulationConfig:
 
 
 @dataclass(frozen=True)
+class MocapInputConfig:
+    """Motion capture for a live flight (OptiTrack NatNet).
+
+    Attributes:
+        natnet: server address, ports, unicast/multicast, timestamps.
+        frame: how mocap axes map to our ENU world (configured, never guessed; OptiTrack streams
+            y-up).
+        bodies: streamed rigid bodies by id, named ``vehicle0``, ``vehicle1`` and (optional)
+            ``payload``.
+        forward_rate_hz: each vehicle's pose is sent to it as VISION_POSITION_ESTIMATE at this rate
+            (PX4's EKF2 wants 30-50 Hz); 0 switches forwarding off.
+    """
+
+    natnet: NatNetConfig = field(default_factory=NatNetConfig)
+    frame: MocapFrameConfig = field(default_factory=lambda: MocapFrameConfig(FramePreset.OPTITRACK_YUP, east_axis="+x"))
+    bodies: tuple[RigidBodyConfig, ...] = (
+        RigidBodyConfig(1, "vehicle0"), RigidBodyConfig(2, "vehicle1"), RigidBodyConfig(3, "payload"))
+    forward_rate_hz: float = 30.0
+
+    def __post_init__(self) -> None:
+        names = {b.name for b in self.bodies}
+        if not {"vehicle0", "vehicle1"} <= names:
+            raise ValueError("bodies: need rigid bodies named vehicle0 and vehicle1 (and optionally payload)")
+        if self.forward_rate_hz and not 1.0 <= self.forward_rate_hz <= 200.0:
+            raise ValueError(f"forward_rate_hz: 0 (off) or 1..200, got {self.forward_rate_hz}")
+
+
+@dataclass(frozen=True)
+class LinksConfig:
+    """How the live ground station reaches the vehicles and their states.
+
+    Attributes:
+        vehicle_urls: MAVLink connection string of vehicle 0 and vehicle 1 (PX4 SITL instance i
+            sends to 14540+i).
+        state_source: ``odometry`` (each vehicle's ODOMETRY / LOCAL_POSITION_NED) or ``mocap``.
+        mocap: the motion-capture input used with ``state_source: mocap``.
+    """
+
+    vehicle_urls: tuple[str, str] = ("udpin:0.0.0.0:14540", "udpin:0.0.0.0:14541")
+    state_source: str = "odometry"
+    mocap: MocapInputConfig = field(default_factory=MocapInputConfig)
+
+    def __post_init__(self) -> None:
+        if self.state_source not in ("odometry", "mocap"):
+            raise ValueError(f"state_source: 'odometry' or 'mocap', got {self.state_source!r}")
+
+
+@dataclass(frozen=True)
 class PairConfig:
     """A vehicle-pair configuration file.
 
@@ -107,6 +162,7 @@ class PairConfig:
         estimator: velocity estimation from motion capture.
         flight_plan: take-off / lift / set-down / landing durations.
         simulation: the simulated truth.
+        links: MAVLink and motion capture for live flights.
     """
 
     name: str = "Parrot Bebop 2 pair"
@@ -120,6 +176,7 @@ class PairConfig:
     estimator: VelocityEstimatorParams = field(default_factory=VelocityEstimatorParams)
     flight_plan: FlightPlanParams = field(default_factory=FlightPlanParams)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    links: LinksConfig = field(default_factory=LinksConfig)
 
     def __post_init__(self) -> None:
         if len(self.vehicles) != 2:
@@ -178,3 +235,16 @@ def load_controller(name: str | None = None, path: str | Path | None = None) -> 
         raise InputError(f"controller {key!r} is not a preset; choose one of {', '.join(sorted(presets))}",
                          str(path or DEFAULT_CONTROLLERS))
     return presets[key]
+
+
+def plain_data(obj: Any) -> Any:
+    """Dataclasses, enums and tuples as plain YAML-safe data (to store a resolved config)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: plain_data(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (list, tuple)):
+        return [plain_data(v) for v in obj]
+    if isinstance(obj, dict):
+        return {str(k): plain_data(v) for k, v in obj.items()}
+    if isinstance(obj, Enum):
+        return obj.value
+    return obj

@@ -24,6 +24,7 @@ The same plan is flown by ``groundstation sim`` and by the live ground station.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from enum import Enum
 
@@ -41,6 +42,11 @@ class Phase(str, Enum):
     LANDED = "landed"
 
 
+LIFT_MAX_SPEED_M_S = 0.4
+LIFT_MAX_ACC_M_S2 = 0.3
+LIFT_MAX_ANGULAR_RATE_RAD_S = math.radians(20.0)
+"""Limits of the lift when the bar starts away from the mission's first pose (at least ``lift_s``)."""
+
 NEAR_GROUND_M = 0.3
 """Below this commanded vehicle height the vehicles may touch the floor: adaptation is held."""
 
@@ -55,7 +61,8 @@ class FlightPlanParams:
     Attributes:
         takeoff_s: vehicles climb from the floor until the cables are just taut.
         settle_s: pause with the cables taut and the bar still on the floor.
-        lift_s: payload from the floor to the mission's first pose.
+        lift_s: payload from the floor to the mission's first pose (at least; longer when the bar
+            starts away from below that pose).
         hold_s: hold at the mission's last pose.
         setdown_s: payload from the last pose down to the floor.
         land_s: vehicles descend to the floor beside the bar.
@@ -116,7 +123,11 @@ def _smoothstep5(tau: float) -> tuple[float, float]:
 class FlightPlan:
     """A mission wrapped in take-off, lift, hold, set-down and landing (see module docstring)."""
 
-    def __init__(self, mission_trajectory: Trajectory, cable_length_m: float, params: FlightPlanParams | None = None) -> None:
+    def __init__(self, mission_trajectory: Trajectory, cable_length_m: float, params: FlightPlanParams | None = None,
+                 *, bar_start: Pose | None = None) -> None:
+        """``bar_start``: where the bar lies on the floor before take-off (position of its centre
+        and yaw; default: right below the mission's first pose). A live flight starts from where
+        the bar really is; the lift then also carries it to the mission's first pose."""
         self.params = params or FlightPlanParams()
         p = self.params
         if not cable_length_m > 0.0:
@@ -125,14 +136,19 @@ class FlightPlan:
         self.cable_length_m = float(cable_length_m)
         start = Pose.of(mission_trajectory.sample(0.0))
         end = Pose.of(mission_trajectory.sample(mission_trajectory.duration_s))
-        self.floor_start = Pose((start.position_m[0], start.position_m[1], p.bar_rest_height_m), start.yaw_rad, 0.0)
+        if bar_start is None:
+            bar_start = Pose((start.position_m[0], start.position_m[1], p.bar_rest_height_m), start.yaw_rad, 0.0)
+        self.floor_start = Pose((bar_start.position_m[0], bar_start.position_m[1], p.bar_rest_height_m), bar_start.yaw_rad, 0.0)
         self.floor_end = Pose((end.position_m[0], end.position_m[1], p.bar_rest_height_m), end.yaw_rad, 0.0)
         self._ground_offset_m = -(self.cable_length_m + p.bar_rest_height_m)
 
         self._takeoff = hold(p.takeoff_s + p.settle_s, position_m=self.floor_start.position_m, previous=self.floor_start)
-        self._lift = goto(
-            start.position_m, previous=self.floor_start, duration_s=p.lift_s, yaw_rad=start.yaw_rad, pitch_rad=start.pitch_rad
-        )
+        self._lift = goto(start.position_m, previous=self.floor_start, max_speed_m_s=LIFT_MAX_SPEED_M_S,
+                          max_acc_m_s2=LIFT_MAX_ACC_M_S2, max_angular_rate_rad_s=LIFT_MAX_ANGULAR_RATE_RAD_S,
+                          yaw_rad=start.yaw_rad, pitch_rad=start.pitch_rad)
+        if self._lift.duration_s < p.lift_s:
+            self._lift = goto(start.position_m, previous=self.floor_start, duration_s=p.lift_s,
+                              yaw_rad=start.yaw_rad, pitch_rad=start.pitch_rad)
         self._hold: Segment | None = hold(p.hold_s, previous=end) if p.hold_s > 0.0 else None
         self._setdown = goto(
             self.floor_end.position_m, previous=end, duration_s=p.setdown_s, yaw_rad=end.yaw_rad, pitch_rad=0.0
@@ -140,7 +156,7 @@ class FlightPlan:
         self._land = hold(p.land_s, previous=self.floor_end)
 
         self.lift_start_s = p.takeoff_s + p.settle_s
-        self.mission_start_s = self.lift_start_s + p.lift_s
+        self.mission_start_s = self.lift_start_s + self._lift.duration_s
         self.mission_end_s = self.mission_start_s + mission_trajectory.duration_s
         self.setdown_start_s = self.mission_end_s + p.hold_s
         self.land_start_s = self.setdown_start_s + p.setdown_s

@@ -18,7 +18,6 @@ puts it) with the desired pose over the mission's evaluation window.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -29,7 +28,7 @@ import numpy as np
 import yaml
 
 from groundstation import metrics as M
-from groundstation.config import PairConfig
+from groundstation.config import PairConfig, plain_data
 from groundstation.core.controller import ControlOutput, FormationController
 from groundstation.core.estimator import VelocityEstimator
 from groundstation.core.geometry import yaw_from_quat
@@ -295,21 +294,8 @@ def _write_inputs(log: FlightLog, setup: SimulationSetup) -> None:
         log.write_file("mission.yaml", Path(setup.mission.source).read_text(encoding="utf-8"))
     except OSError:
         pass
-    log.write_file("config.yaml", yaml.safe_dump(_plain(setup.config), sort_keys=False))
-    log.write_file("controller.yaml", yaml.safe_dump(_plain(setup.controller), sort_keys=False))
-
-
-def _plain(obj: Any) -> Any:
-    """Dataclasses/enums/tuples as plain YAML-safe data."""
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if hasattr(obj, "value") and obj.__class__.__module__ != "builtins" and isinstance(getattr(obj, "value"), str):
-        return obj.value
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    return obj
+    log.write_file("config.yaml", yaml.safe_dump(plain_data(setup.config), sort_keys=False))
+    log.write_file("controller.yaml", yaml.safe_dump(plain_data(setup.controller), sort_keys=False))
 
 
 def _metrics(setup: SimulationSetup, series: dict[str, np.ndarray], crash: Any, theta_initial: list[np.ndarray],

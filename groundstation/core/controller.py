@@ -34,7 +34,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from groundstation.core.adaptive import adapt, initial_theta, regressor, virtual_command, world_to_body
+from groundstation.core.adaptive import (
+    adapt,
+    body_to_world,
+    initial_theta,
+    regressor,
+    virtual_command,
+    world_to_body,
+)
 from groundstation.core.command_mapping import map_command
 from groundstation.core.formation import (
     FormationReference,
@@ -54,6 +61,7 @@ from groundstation.core.params import (
     VehicleModel,
 )
 from groundstation.core.pid import PidState, pid_command
+from groundstation.core.predictor import CommandHistory, advance_reference, lag_taus, predict, push_command
 from groundstation.core.shaping import shaped_formation_reference
 from groundstation.core.types import (
     AutopilotKind,
@@ -99,12 +107,14 @@ class ControllerState:
         cycle: number of steps taken.
         vehicles: per-vehicle memory (index 0 = the paper's vehicle 1).
         accel_filter: memory of the filtered-difference ``x_ddot_ref`` (when selected).
+        history: commands sent, for the delay-compensation predictor (empty when it is off).
     """
 
     t_s: float | None
     cycle: int
     vehicles: tuple[VehicleControllerState, VehicleControllerState]
     accel_filter: DifferenceFilterState
+    history: CommandHistory = field(default_factory=CommandHistory)
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,6 +141,10 @@ class ControlTelemetry:
         saturated: per vehicle, whether any command axis hit a limit.
         hover_thrust: per vehicle hover-thrust estimate, None for climb-rate autopilots.
         dt_s: integration step used this cycle [s].
+        predicted_pos_m, predicted_vel_m_s: with delay compensation, the predicted vehicle
+            positions and velocities (6,) the controller acted on (``q`` stays the measured
+            formation; ``q_tilde`` and ``velocity_error`` are then those of the prediction
+            against the advanced reference); None without.
     """
 
     t_s: float
@@ -152,6 +166,8 @@ class ControlTelemetry:
     saturated: tuple[bool, bool] = (False, False)
     hover_thrust: tuple[float | None, float | None] = (None, None)
     dt_s: float = 0.0
+    predicted_pos_m: np.ndarray | None = None
+    predicted_vel_m_s: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,6 +253,7 @@ class FormationController:
         self._b_nom = tuple(np.array(v.identified_b, dtype=float) for v in self.vehicles)
         self._adaptive = params.compensator is CompensatorKind.ADAPTIVE
         self._thrust_any = any(v.autopilot is AutopilotKind.THRUST for v in self.vehicles)
+        self._lag_taus = lag_taus(params.delay_compensation.attitude_tau_s)
         if params.parameter_bounds is ParameterBounds.PROJECTION and self._adaptive:
             lo, hi = np.array(params.theta_min), np.array(params.theta_max)
             for i, v in enumerate(self.vehicles):
@@ -250,6 +267,23 @@ class FormationController:
                     )
         names = params.theta_names if self._adaptive else THETA_NAMES + PID_INTEGRAL_NAMES
         self.theta_names: tuple[str, ...] = names + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
+
+    def _model_vectors(self, state: ControllerState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The compensator's current model eq. (15), both vehicles stacked: ``a``, ``b``, ``c`` (6,).
+
+        Adaptive: the adapted ``Theta`` (bias terms as ``c``, else 0); PID: the fixed nominal
+        A, B and no bias. ``a`` is floored at 0.05 (a prediction divides by it).
+        """
+        a = np.empty(6)
+        b = np.empty(6)
+        c = np.zeros(6)
+        for i, vs in enumerate(state.vehicles):
+            th = vs.theta
+            a[3 * i:3 * i + 3] = th[0:6:2]
+            b[3 * i:3 * i + 3] = th[1:6:2]
+            if self._adaptive and self.params.bias_terms:
+                c[3 * i:3 * i + 3] = th[6:9]
+        return np.maximum(a, 0.05), b, c
 
     def initial_state(self) -> ControllerState:
         """State before the first measurement: identified parameters, empty filters."""
@@ -318,8 +352,26 @@ class FormationController:
 
         x_dot = np.concatenate((vel[0], vel[1]))
         q = formation_from_positions(pos[0], pos[1])  # eq. (4)
+        dc = p.delay_compensation
+        predicted: tuple[np.ndarray, np.ndarray] | None = None
+        if dc.enabled and len(state.history) > 0:
+            # Delay compensation (not in the paper): act on the state the vehicles will have when
+            # this command takes effect, predicted through the commands already sent.
+            a_m, b_m, c_m = self._model_vectors(state)
+            x_pred, v_pred = predict(
+                state.history, t, np.concatenate((pos[0], pos[1])), x_dot, a_m, b_m, c_m,
+                latency_s=dc.latency_s, horizon_s=dc.horizon_s, velocity_lag_s=dc.velocity_lag_s,
+                taus=self._lag_taus, substep_s=dc.substep_s,
+            )
+            predicted = (x_pred, v_pred)
+            x_dot = v_pred
+            q_ctrl = formation_from_positions(x_pred[:3], x_pred[3:])
+            reference = advance_reference(reference, dc.horizon_s)
+            lift = lift + lift_rate * dc.horizon_s
+        else:
+            q_ctrl = q
         fref = self.formation_reference(reference, lift, lift_rate)
-        kin = kinematic_reference(q, x_dot, fref, self._k1, self._k2)  # eqs. (3), (5)
+        kin = kinematic_reference(q_ctrl, x_dot, fref, self._k1, self._k2)  # eqs. (3), (5)
         accel_state = state.accel_filter
         if p.acceleration_reference is AccelerationReference.FILTERED_DIFFERENCE:
             x_ddot_ref, accel_state = filtered_difference(
@@ -336,6 +388,7 @@ class FormationController:
         ws = []
         sats = []
         hovers: list[float | None] = []
+        w_sent = np.zeros(6)
         for i in range(2):
             model = self.vehicles[i]
             vs = state.vehicles[i]
@@ -365,6 +418,7 @@ class FormationController:
             if self._thrust_any:
                 theta_tel = np.concatenate((theta_tel, [mapped.hover_thrust if thrust_kind else math.nan]))
             commands.append(mapped.command)
+            w_sent[3 * i:3 * i + 3] = body_to_world(mapped.command.u_normalized, yaw_tilt)
             new_vs.append(VehicleControllerState(
                 theta=theta, theta_nominal=vs.theta_nominal, hover_thrust=mapped.hover_thrust, pid=pid_state,
                 saturated_axes=mapped.saturated_axes, thrust_saturation=mapped.thrust_saturation, last_w=w,
@@ -377,8 +431,12 @@ class FormationController:
 
         # an older (out-of-order) measurement does not move the integration clock back
         t_clock = t if state.t_s is None or t > state.t_s else state.t_s
+        history = state.history
+        if dc.enabled:
+            history = push_command(history, t, w_sent, self._lag_taus,
+                                   keep_s=dc.latency_s + dc.velocity_lag_s + 0.05)
         new_state = ControllerState(t_s=t_clock, cycle=state.cycle + 1, vehicles=(new_vs[0], new_vs[1]),
-                                    accel_filter=accel_state)
+                                    accel_filter=accel_state, history=history)
         telemetry = ControlTelemetry(
             t_s=t,
             q=q,
@@ -399,5 +457,7 @@ class FormationController:
             saturated=(sats[0], sats[1]),
             hover_thrust=(hovers[0], hovers[1]),
             dt_s=dt_int,
+            predicted_pos_m=None if predicted is None else predicted[0],
+            predicted_vel_m_s=None if predicted is None else predicted[1],
         )
         return ControlOutput(commands=(commands[0], commands[1]), state=new_state, telemetry=telemetry)

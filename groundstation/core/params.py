@@ -246,6 +246,43 @@ class ThrustEmulation:
 
 
 @dataclass(frozen=True)
+class DelayCompensation:
+    """Model-based state prediction across the loop delay (``predictor.py``); not in the paper.
+
+    The controller runs on the vehicles' state predicted ``horizon_s`` ahead of the measurement
+    time, from the measured state and the commands already sent, through the model eq. (15)
+    with the compensator's current parameters, and tracks the payload reference advanced by the
+    same time.
+
+    Attributes:
+        enabled: predict (True) or use the measurements as they are (False, the paper).
+        latency_s: measurement (capture) time -> setpoint acting on the autopilot [s]: mocap
+            latency + wait for the control tick + command link.
+        horizon_s: how far ahead of the measurement time the state is predicted [s].
+        attitude_tau_s: first-order model of the autopilot's roll/pitch response [s] (0: none).
+        velocity_lag_s: age of the velocity estimate relative to the position [s] (linear fit:
+            half its window).
+        substep_s: largest integration substep of the prediction [s].
+    """
+
+    enabled: bool = False
+    latency_s: float = 0.05
+    horizon_s: float = 0.05
+    attitude_tau_s: float = 0.15
+    velocity_lag_s: float = 0.025
+    substep_s: float = 0.01
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise ValueError("enabled: must be true or false")
+        for name in ("latency_s", "horizon_s", "attitude_tau_s", "velocity_lag_s"):
+            _non_negative(name, getattr(self, name))
+            if getattr(self, name) > 1.0:
+                raise ValueError(f"{name}: must be <= 1 s, got {getattr(self, name)}")
+        _positive("substep_s", self.substep_s)
+
+
+@dataclass(frozen=True)
 class ControllerParams:
     """One controller preset (``configs/controllers.yaml``: 'paper', 'adaptive', 'pid').
 
@@ -272,6 +309,7 @@ class ControllerParams:
         max_dt_s: longest interval integrated in one step [s] (longer gaps are not integrated).
         pid: PID baseline gains (used when ``compensator`` is pid).
         thrust: climb-rate emulation for THRUST autopilots.
+        delay_compensation: state prediction across the loop delay (off in the paper).
     """
 
     name: str = "paper"
@@ -294,6 +332,7 @@ class ControllerParams:
     max_dt_s: float = 0.2
     pid: PidGains = field(default_factory=PidGains)
     thrust: ThrustEmulation = field(default_factory=ThrustEmulation)
+    delay_compensation: DelayCompensation = field(default_factory=DelayCompensation)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -338,6 +377,8 @@ class ControllerParams:
             raise ValueError("pid: must be a PID gains mapping")
         if not isinstance(self.thrust, ThrustEmulation):
             raise ValueError("thrust: must be a thrust-emulation mapping")
+        if not isinstance(self.delay_compensation, DelayCompensation):
+            raise ValueError("delay_compensation: must be a delay-compensation mapping")
 
     @property
     def n_theta(self) -> int:

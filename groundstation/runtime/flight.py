@@ -1,0 +1,488 @@
+"""``groundstation fly``: the live ground station for two PX4 OFFBOARD vehicles carrying a bar.
+
+The flight sequence for the pair (px4-mavlink.md):
+
+1. connect both links (heartbeats from the configured system ids, never the first one heard);
+2. pre-flight checks: the mission (limits; simulation-only events refused), both links alive,
+   distinct ids, PX4 autopilots, fresh states from the chosen source, both vehicles on the ground
+   and as far apart as the bar is long; ``--dry-run`` stops here;
+3. stream idle setpoints (proof of life), switch both to OFFBOARD, arm both;
+4. fly the flight plan (take-off, lift with cables going from slack to taut, the mission, hold,
+   set-down, landing) with the pure control core, one cycle per new measurement (at most at the
+   configured rate, at least at that rate with the latest measurement as keep-alive);
+5. on touchdown, disarm both.
+
+Anything unexpected in flight (a link lost, a vehicle leaving OFFBOARD, stale measurements, a
+non-finite input, Ctrl-C) lands both vehicles with AUTO.LAND. The flight log is written as the
+flight goes and closed whatever happens.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import yaml
+
+from groundstation.config import PairConfig, plain_data
+from groundstation.core.controller import ControlOutput, FormationController
+from groundstation.core.geometry import euler_from_quat
+from groundstation.core.params import ControllerParams
+from groundstation.core.types import NonFiniteInputError, VehicleCommand, VehicleState
+from groundstation.flightlog import FlightLog
+from groundstation.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
+from groundstation.link.connection import MavConnection
+from groundstation.link.errors import CommandError, LinkError, SetpointError, VehicleTimeout
+from groundstation.link.px4 import LandedState
+from groundstation.link.vehicle import VehicleLink, VehicleLinkConfig, VehicleTimeBase
+from groundstation.mission import Mission, MissionLimits, Pose, check_mission
+from groundstation.records import BodyRecord, control_columns, control_row
+from groundstation.runtime.sources import MocapStateSource, OdometrySource, StateSource
+
+MAV_AUTOPILOT_PX4 = 12
+BAR_LENGTH_TOLERANCE_M = 0.35
+"""Pre-flight: the vehicles' distance may differ this much from the bar length [m]."""
+MAX_START_HEIGHT_M = 0.3
+"""Pre-flight: both vehicles must be below this height (on the floor) [m]."""
+
+
+class FlightAborted(Exception):
+    """The flight could not start (connection, pre-flight check, OFFBOARD or arming refused)."""
+
+
+@dataclass(frozen=True)
+class FlyOptions:
+    """Everything a live flight depends on.
+
+    Attributes:
+        mission, config, controller: what to fly, with which vehicles and gains.
+        vehicle_urls: MAVLink connection string of each vehicle (may be the same for both).
+        mocap: motion-capture input (None: the vehicles' own odometry).
+        log_dir: flight log directory (None: no log).
+        dry_run: connect and check, do not arm.
+        vehicle_clock: use the vehicles' own clock as the control clock (lockstep simulation);
+            default: vehicle stamps mapped onto the ground station's monotonic clock.
+        connect_timeout_s: wait this long for both heartbeats and states.
+        state_timeout_s: in flight, measurements older than this (wall clock) trigger a landing.
+        idle_stream_s: idle setpoints streamed before OFFBOARD is requested.
+        landing_timeout_s: how long the vehicles may take to touch down after the plan ends.
+    """
+
+    mission: Mission
+    config: PairConfig
+    controller: ControllerParams
+    vehicle_urls: tuple[str, str] = ("udpin:0.0.0.0:14540", "udpin:0.0.0.0:14541")
+    mocap: Any = None
+    log_dir: Path | None = None
+    dry_run: bool = False
+    vehicle_clock: bool = False
+    connect_timeout_s: float = 10.0
+    state_timeout_s: float = 0.5
+    idle_stream_s: float = 1.0
+    landing_timeout_s: float = 30.0
+
+
+@dataclass
+class CycleSnapshot:
+    """What the dashboard shows after a control cycle (plain values, copied)."""
+
+    t_s: float
+    mission_t_s: float
+    phase: str
+    q_tilde: np.ndarray
+    payload_error_m: float
+    vehicles: list[dict[str, Any]]
+    theta_names: tuple[str, ...]
+    theta: tuple[np.ndarray, np.ndarray]
+    cycles: int
+    loop_rate_hz: float
+
+
+@dataclass
+class FlightReport:
+    """How a live flight ended.
+
+    Attributes:
+        outcome: ``checked`` (dry run passed), ``landed``, ``failsafe`` (landed by AUTO.LAND after a
+            problem) or ``aborted`` (never took off).
+        reason: why it was not a plain landing.
+        checks: pre-flight check lines (``ok: ...`` / ``FAIL: ...``).
+        cycles: control cycles run.
+        log_dir: the flight log, if any.
+    """
+
+    outcome: str
+    reason: str | None = None
+    checks: list[str] = field(default_factory=list)
+    cycles: int = 0
+    log_dir: Path | None = None
+
+
+class LiveFlight:
+    """One live flight of the pair; see the module docstring. Use :func:`fly`."""
+
+    def __init__(self, options: FlyOptions, *, on_message: Callable[[str], None] | None = None,
+                 on_cycle: Callable[[CycleSnapshot], None] | None = None) -> None:
+        self.options = options
+        self.cfg = options.config
+        self.on_message = on_message or (lambda text: None)
+        self.on_cycle = on_cycle
+        self.rate_hz = self.cfg.control_rate_hz
+        self.controller = FormationController(options.controller, self.cfg.vehicle_models, self.cfg.payload)
+        self.links: tuple[VehicleLink, VehicleLink] | None = None
+        self.connections: list[MavConnection] = []
+        self.source: StateSource | None = None
+        self.log: FlightLog | None = None
+        self.plan: FlightPlan | None = None
+        self.cycles = 0
+        self._t0: float | None = None
+        self._last_t: float = -math.inf
+        self._last_commands: tuple[VehicleCommand, VehicleCommand] | None = None
+        self._loop_times: list[float] = []
+        self._log_opened = time.monotonic()
+
+    # -- messages ----------------------------------------------------------------------------
+
+    def say(self, text: str) -> None:
+        """Tell the operator, and log it at the plan time (negative before take-off: wall seconds)."""
+        self.on_message(text)
+        if self.log is not None:
+            t = self._last_t - self._t0 if self._t0 is not None else time.monotonic() - self._log_opened
+            self.log.event(t, text)
+
+    # -- connection and checks ---------------------------------------------------------------
+
+    async def connect(self) -> None:
+        opts = self.options
+        by_url: dict[str, MavConnection] = {}
+        for url in opts.vehicle_urls:
+            if url not in by_url:
+                try:
+                    by_url[url] = await MavConnection.open(url)
+                except (LinkError, OSError, ValueError) as exc:
+                    raise FlightAborted(f"cannot open link {url}: {exc}") from exc
+        self.connections = list(by_url.values())
+        time_base = VehicleTimeBase.VEHICLE if opts.vehicle_clock else VehicleTimeBase.GROUND
+        links = []
+        for i, vc in enumerate(self.cfg.vehicles):
+            lc = VehicleLinkConfig(system_id=vc.sysid, name=vc.name, time_base=time_base)
+            links.append(VehicleLink(by_url[opts.vehicle_urls[i]], lc,
+                                     on_statustext=lambda st, name=vc.name: self.say(f"{name}: {st}"),
+                                     on_connection_change=lambda up, name=vc.name: self.say(
+                                         f"{name}: link {'up' if up else 'LOST'}")))
+        self.links = (links[0], links[1])
+        results = await asyncio.gather(*(link.wait_connected(opts.connect_timeout_s) for link in self.links),
+                                       return_exceptions=True)
+        problems = [f"{self.cfg.vehicles[i].name} (sysid {self.cfg.vehicles[i].sysid}) on {opts.vehicle_urls[i]}: "
+                    f"no heartbeat within {opts.connect_timeout_s:g} s" for i, r in enumerate(results)
+                    if isinstance(r, BaseException)]
+        if problems:
+            raise FlightAborted("; ".join(problems))
+        self.say("both vehicles connected")
+        # One state message per control cycle: the loop runs on new measurements (and a lockstep
+        # simulator advances on our setpoints). Best effort: PX4 may refuse.
+        for link in self.links:
+            with contextlib.suppress(CommandError, LinkError, asyncio.TimeoutError):
+                await link.set_message_interval("ODOMETRY", self.rate_hz)
+        if opts.mocap is None:
+            self.source = OdometrySource(self.links)
+        else:
+            self.source = await _open_mocap(opts.mocap, self.links, self.cfg)
+        deadline = time.monotonic() + opts.connect_timeout_s
+        while any(s is None for s in self.source.states()):
+            if time.monotonic() > deadline:
+                missing = [self.cfg.vehicles[i].name for i, s in enumerate(self.source.states()) if s is None]
+                raise FlightAborted(f"no state from {self.source.description} for {', '.join(missing)} "
+                                    f"within {opts.connect_timeout_s:g} s")
+            await asyncio.sleep(0.05)
+
+    def preflight(self) -> list[str]:
+        """Run the pre-flight checks; lines start with ``ok:`` or ``FAIL:``."""
+        assert self.links is not None and self.source is not None
+        lines: list[str] = []
+
+        def check(ok: bool, text: str) -> None:
+            lines.append(("ok: " if ok else "FAIL: ") + text)
+
+        mission, cfg = self.options.mission, self.cfg
+        limits = MissionLimits(max_tilt_deg=min(v.model.max_tilt_deg for v in cfg.vehicles),
+                               bar_length_m=cfg.payload.bar_length_m, cable_length_m=cfg.payload.cable_length_m)
+        errors = [f for f in check_mission(mission, limits, real_flight=True) if f.severity == "error"]
+        check(not errors, "mission " + (f"{mission.name} passes its checks" if not errors
+                                        else "; ".join(f.message for f in errors)))
+        ids = [v.sysid for v in cfg.vehicles]
+        check(len(set(ids)) == 2, f"distinct system ids {ids}")
+        for link in self.links:
+            check(link.connected, f"{link.who}: link alive (heartbeat {link.heartbeat_age_s:.1f} s ago)")
+            check(link.autopilot == MAV_AUTOPILOT_PX4, f"{link.who}: PX4 autopilot (MAV_AUTOPILOT {link.autopilot})")
+            check(link.armed is False, f"{link.who}: disarmed")
+            check(link.landed_state in (None, LandedState.ON_GROUND), f"{link.who}: landed state "
+                  f"{link.landed_state.name if link.landed_state is not None else 'unknown'}")
+        age = self.source.age_s()
+        check(age < 0.5, f"{self.source.description} fresh ({age * 1000:.0f} ms old)")
+        states = self.source.states()
+        if all(s is not None for s in states):
+            p0, p1 = (np.asarray(s.pos_m) for s in states)  # type: ignore[union-attr]
+            finite = bool(np.all(np.isfinite(p0)) and np.all(np.isfinite(p1)))
+            check(finite, "states finite")
+            if finite:
+                for i, p in enumerate((p0, p1)):
+                    check(p[2] < MAX_START_HEIGHT_M, f"{cfg.vehicles[i].name} on the floor (z = {p[2]:.2f} m)")
+                d = float(np.linalg.norm((p1 - p0)[:2]))
+                check(abs(d - cfg.payload.bar_length_m) < BAR_LENGTH_TOLERANCE_M,
+                      f"vehicles {d:.2f} m apart for a {cfg.payload.bar_length_m:.2f} m bar (place them at the bar ends)")
+        return lines
+
+    def _bar_start(self) -> Pose:
+        states = self.source.states()  # type: ignore[union-attr]
+        p0, p1 = (np.asarray(s.pos_m, dtype=float) for s in states)  # type: ignore[union-attr]
+        mid = 0.5 * (p0 + p1)
+        yaw = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
+        return Pose((float(mid[0]), float(mid[1]), 0.0), yaw, 0.0)
+
+    # -- flight ------------------------------------------------------------------------------
+
+    def _idle_commands(self, t_s: float) -> tuple[VehicleCommand, VehicleCommand]:
+        cmds = []
+        for v in self.cfg.vehicles:
+            yaw = math.radians(v.model.yaw_deg)
+            if v.model.autopilot.value == "thrust":
+                cmds.append(VehicleCommand(t_s, 0.0, 0.0, yaw, thrust=0.0))
+            else:
+                cmds.append(VehicleCommand(t_s, 0.0, 0.0, yaw, climb_rate_m_s=-0.2))
+        return (cmds[0], cmds[1])
+
+    def _send(self, cmds: tuple[VehicleCommand, VehicleCommand]) -> None:
+        assert self.links is not None
+        for i, link in enumerate(self.links):
+            link.send_attitude_setpoint(cmds[i], self.cfg.vehicles[i].model.autopilot)
+
+    async def _stream_idle(self, duration_s: float) -> None:
+        end = time.monotonic() + duration_s
+        while time.monotonic() < end:
+            self._send(self._idle_commands(0.0))
+            await asyncio.sleep(1.0 / self.rate_hz)
+
+    async def start(self) -> None:
+        """Idle stream, OFFBOARD, arm (both, or neither)."""
+        assert self.links is not None
+        stream = asyncio.get_running_loop().create_task(self._stream_idle(1e9))
+        try:
+            await asyncio.sleep(self.options.idle_stream_s)
+            try:
+                await asyncio.gather(*(link.set_mode("OFFBOARD") for link in self.links))
+                self.say("both in OFFBOARD")
+                await asyncio.gather(*(link.arm() for link in self.links))
+                self.say("both armed")
+            except (CommandError, VehicleTimeout, LinkError) as exc:
+                await asyncio.gather(*(link.disarm(confirm=False) for link in self.links), return_exceptions=True)
+                raise FlightAborted(f"could not start: {exc}") from exc
+        finally:
+            stream.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await stream
+
+    def _problem(self) -> str | None:
+        """A reason to land now, or None."""
+        assert self.links is not None and self.source is not None
+        for link in self.links:
+            if not link.connected:
+                return f"{link.who}: link lost"
+            if link.mode is not None and link.mode != "OFFBOARD":
+                return f"{link.who}: left OFFBOARD (now {link.mode})"
+            if link.armed is False:
+                return f"{link.who}: disarmed in flight"
+        age = self.source.age_s()
+        if age > self.options.state_timeout_s:
+            return f"{self.source.description}: no fresh measurement for {age:.2f} s"
+        return None
+
+    async def run(self) -> str | None:
+        """The control loop; returns None after a touchdown, or the reason for a failsafe landing."""
+        assert self.links is not None and self.source is not None
+        cfg, opts = self.cfg, self.options
+        self.plan = FlightPlan(opts.mission.trajectory, cfg.payload.cable_length_m, cfg.flight_plan,
+                               bar_start=self._bar_start())
+        plan = self.plan
+        state = self.controller.initial_state()
+        touchdown = TouchdownDetector()
+        period = 1.0 / self.rate_hz
+        source = self.source
+        landed_since: float | None = None
+        while True:
+            with contextlib.suppress(asyncio.TimeoutError):
+                await asyncio.wait_for(source.updated.wait(), timeout=period)
+            source.updated.clear()
+            problem = self._problem()
+            if problem is not None:
+                return problem
+            s0, s1 = source.states()
+            if s0 is None or s1 is None:
+                continue
+            t_meas = min(s0.t_s, s1.t_s)
+            if t_meas - self._last_t < 0.9 * period:
+                if self._last_commands is not None and time.monotonic() - self._loop_times[-1] > 0.9 * period:
+                    self._send(self._last_commands)  # keep-alive with the last setpoints
+                    self._loop_times.append(time.monotonic())
+                continue
+            if self._t0 is None:
+                self._t0 = t_meas
+            ps = plan.sample(t_meas - self._t0)
+            states = (s0, s1)
+            try:
+                out = self.controller.step(states, ps.reference, state, lift_offset_m=ps.lift_offset_m,
+                                           lift_offset_rate_m_s=ps.lift_offset_rate_m_s,
+                                           hold_adaptation=ps.near_ground)
+                self._send(out.commands)
+            except (NonFiniteInputError, SetpointError) as exc:
+                return f"control: {exc}"
+            state = out.state
+            self._last_t = t_meas
+            self._last_commands = out.commands
+            self._loop_times.append(time.monotonic())
+            self.cycles += 1
+            self._record(ps, out, states)
+            if ps.phase is Phase.LANDED:
+                down = touchdown.update(t_meas, (float(s0.pos_m[2]), float(s1.pos_m[2])),
+                                        (_vz(s0), _vz(s1)))
+                landed = all(link.landed_state == LandedState.ON_GROUND for link in self.links)
+                if down or landed:
+                    return None
+                if landed_since is None:
+                    landed_since = time.monotonic()
+                elif time.monotonic() - landed_since > opts.landing_timeout_s:
+                    return f"no touchdown within {opts.landing_timeout_s:g} s after the plan ended"
+
+    def _record(self, ps: PlanSample, out: ControlOutput, states: tuple[VehicleState, VehicleState]) -> None:
+        payload = self.source.payload() if self.source is not None else None
+        if self.log is not None:
+            vehicles = tuple(BodyRecord(s.pos_m, s.vel_m_s, euler_from_quat(s.quat_wxyz) if s.quat_wxyz is not None
+                                        else (math.nan, math.nan, s.yaw_rad)) for s in states)
+            self.log.append(control_row(ps, out.telemetry, out.commands, vehicles, payload))  # type: ignore[arg-type]
+        if self.on_cycle is not None and self.links is not None:
+            times = self._loop_times[-50:]
+            rate = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
+            err = (float(np.linalg.norm(np.asarray(ps.reference.pos_m) - np.asarray(payload.pos_m)))
+                   if payload is not None else math.nan)
+            self.on_cycle(CycleSnapshot(
+                t_s=ps.t_s, mission_t_s=ps.mission_t_s, phase=ps.phase.value,
+                q_tilde=np.array(out.telemetry.q_tilde if out.telemetry.q_tilde is not None else np.full(6, np.nan)),
+                payload_error_m=err,
+                vehicles=[{"name": self.cfg.vehicles[i].name, "mode": link.mode, "armed": link.armed,
+                           "link_age_s": link.heartbeat_age_s, "pos_m": np.array(states[i].pos_m),
+                           "command": out.commands[i]} for i, link in enumerate(self.links)],
+                theta_names=self.controller.theta_names, theta=(np.array(out.telemetry.theta[0]), np.array(out.telemetry.theta[1])),
+                cycles=self.cycles, loop_rate_hz=rate))
+
+    async def failsafe(self, reason: str) -> None:
+        """Land both vehicles (AUTO.LAND), stop streaming, wait for them to be down."""
+        assert self.links is not None
+        self.say(f"FAILSAFE: {reason} -> landing both vehicles")
+        await asyncio.gather(*(link.set_mode("AUTO.LAND", confirm=False) for link in self.links if link.connected),
+                             return_exceptions=True)
+        deadline = time.monotonic() + self.options.landing_timeout_s
+        while time.monotonic() < deadline:
+            if all(link.landed_state == LandedState.ON_GROUND or link.armed is False or not link.connected
+                   for link in self.links):
+                break
+            await asyncio.sleep(0.1)
+
+    async def disarm(self) -> None:
+        assert self.links is not None
+        results = await asyncio.gather(*(link.disarm() for link in self.links), return_exceptions=True)
+        for link, r in zip(self.links, results):
+            if isinstance(r, BaseException):
+                self.say(f"{link.who}: disarm failed: {r}")
+        self.say("both disarmed")
+
+    async def close(self) -> None:
+        if self.source is not None:
+            await self.source.close()
+        if self.links is not None:
+            for link in self.links:
+                await link.close()
+        for conn in self.connections:
+            await conn.close()
+        if self.log is not None:
+            self.log.close()
+
+    def open_log(self) -> None:
+        if self.options.log_dir is None:
+            return
+        self.log = FlightLog(self.options.log_dir, control_columns(self.controller.theta_names, truth=False))
+        self._log_opened = time.monotonic() + self.options.idle_stream_s
+        with contextlib.suppress(OSError):
+            self.log.write_file("mission.yaml", Path(self.options.mission.source).read_text(encoding="utf-8"))
+        self.log.write_file("config.yaml", yaml.safe_dump(plain_data(self.cfg), sort_keys=False))
+        self.log.write_file("controller.yaml", yaml.safe_dump(plain_data(self.options.controller), sort_keys=False))
+
+
+def _vz(s: VehicleState) -> float:
+    v = float(s.vel_m_s[2])
+    return v if math.isfinite(v) else 0.0
+
+
+async def _open_mocap(mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: PairConfig) -> MocapStateSource:
+    from groundstation.mocap import MocapConnectError, NatNetSource
+
+    try:
+        source = await NatNetSource.connect(mocap.natnet, mocap.frame, mocap.bodies)
+    except MocapConnectError as exc:
+        raise FlightAborted(f"motion capture: {exc}") from exc
+    return MocapStateSource(source, links, estimator=cfg.estimator, forward_rate_hz=mocap.forward_rate_hz)
+
+
+async def fly(options: FlyOptions, *, on_message: Callable[[str], None] | None = None,
+              on_cycle: Callable[[CycleSnapshot], None] | None = None) -> FlightReport:
+    """Run one live flight (or a dry run) and report how it ended. Never leaves a vehicle armed
+    in the air without commands: every path after arming ends in a landing or a failsafe landing."""
+    flight = LiveFlight(options, on_message=on_message, on_cycle=on_cycle)
+    report = FlightReport("aborted", log_dir=options.log_dir)
+    armed = False
+    try:
+        await flight.connect()
+        report.checks = flight.preflight()
+        failed = [c for c in report.checks if c.startswith("FAIL")]
+        if failed:
+            report.reason = "pre-flight checks failed: " + "; ".join(c[6:] for c in failed)
+            return report
+        if options.dry_run:
+            report.outcome = "checked"
+            return report
+        flight.open_log()
+        await flight.start()
+        armed = True
+        reason = await flight.run()
+        report.cycles = flight.cycles
+        if reason is None:
+            flight.say("touchdown")
+            await flight.disarm()
+            report.outcome = "landed"
+        else:
+            await flight.failsafe(reason)
+            report.outcome, report.reason = "failsafe", reason
+        armed = False
+        return report
+    except FlightAborted as exc:
+        report.reason = str(exc)
+        return report
+    except (asyncio.CancelledError, KeyboardInterrupt):
+        if armed and flight.links is not None:
+            await asyncio.shield(flight.failsafe("operator interrupt"))
+            report.outcome, report.reason = "failsafe", "operator interrupt"
+        raise
+    except Exception as exc:  # a bug must still land the vehicles
+        if armed and flight.links is not None:
+            await flight.failsafe(f"internal error: {exc!r}")
+            report.outcome, report.reason = "failsafe", f"internal error: {exc!r}"
+            return report
+        raise
+    finally:
+        report.cycles = flight.cycles
+        await flight.close()

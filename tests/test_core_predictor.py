@@ -1,0 +1,234 @@
+"""Delay compensation (``groundstation.core.predictor``): reference preview, command history,
+state prediction against a brute-force integration of the same model, and the closed loop on a
+plant with latency and attitude lag (where the paper's gain limit-cycles without prediction)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from groundstation.core.adaptive import body_to_world
+from groundstation.core.controller import FormationController
+from groundstation.core.formation import positions_from_formation
+from groundstation.core.params import ControllerParams, DelayCompensation, PayloadGeometry, VehicleModel
+from groundstation.core.predictor import (
+    CommandHistory,
+    advance_reference,
+    lag_taus,
+    predict,
+    push_command,
+)
+from groundstation.core.types import PayloadReference, VehicleState
+
+TAUS = lag_taus(0.15)
+
+
+def _poly_ref(t: float) -> PayloadReference:
+    """Quartic position, quadratic angles: the Taylor preview is exact for these."""
+    c = np.array([[0.3, -0.2, 0.5], [0.1, 0.4, -0.3], [0.05, -0.1, 0.2], [0.02, 0.03, -0.01], [0.004, -0.002, 0.001]])
+    pos = c[0] + c[1] * t + c[2] * t**2 + c[3] * t**3 + c[4] * t**4
+    vel = c[1] + 2 * c[2] * t + 3 * c[3] * t**2 + 4 * c[4] * t**3
+    acc = 2 * c[2] + 6 * c[3] * t + 12 * c[4] * t**2
+    jerk = 6 * c[3] + 24 * c[4] * t
+    snap = 24 * c[4]
+    return PayloadReference(
+        t_s=t, pos_m=pos, vel_m_s=vel, acc_m_s2=acc, jerk_m_s3=jerk, snap_m_s4=snap,
+        yaw_rad=0.2 + 0.3 * t + 0.05 * t * t, yaw_rate_rad_s=0.3 + 0.1 * t, yaw_acc_rad_s2=0.1,
+        pitch_rad=-0.1 + 0.02 * t - 0.01 * t * t, pitch_rate_rad_s=0.02 - 0.02 * t, pitch_acc_rad_s2=-0.02,
+    )
+
+
+@pytest.mark.parametrize("h", [0.0, 0.05, 0.2, 1.0])
+def test_advance_reference_is_exact_for_polynomials(h: float) -> None:
+    got, want = advance_reference(_poly_ref(1.3), h), _poly_ref(1.3 + h)
+    assert got.t_s == pytest.approx(want.t_s)
+    for name in ("pos_m", "vel_m_s", "acc_m_s2", "jerk_m_s3", "snap_m_s4"):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), atol=1e-12)
+    for name in ("yaw_rad", "yaw_rate_rad_s", "yaw_acc_rad_s2", "pitch_rad", "pitch_rate_rad_s", "pitch_acc_rad_s2"):
+        assert getattr(got, name) == pytest.approx(getattr(want, name), abs=1e-12)
+
+
+def test_push_command_keeps_what_the_next_prediction_needs() -> None:
+    h = CommandHistory()
+    for k in range(20):
+        h = push_command(h, 0.033 * k, np.full(6, float(k)), TAUS, keep_s=0.1)
+    # entries newer than t - keep, plus the newest older one (in force at the window start)
+    assert h.t_s[0] <= 0.033 * 19 - 0.1 < h.t_s[1]
+    assert h.w.shape == h.y.shape == (len(h), 6)
+    assert all(b > a for a, b in zip(h.t_s, h.t_s[1:]))
+    # a repeated time replaces the last command
+    h2 = push_command(h, h.t_s[-1], np.full(6, -1.0), TAUS, keep_s=0.1)
+    assert len(h2) == len(h) and h2.w[-1, 0] == -1.0 and h2.t_s == h.t_s
+
+
+def test_push_command_propagates_the_attitude_lag_exactly() -> None:
+    h = push_command(CommandHistory(), 0.0, np.zeros(6), TAUS, keep_s=1.0)
+    h = push_command(h, 0.1, np.ones(6), TAUS, keep_s=1.0)
+    h = push_command(h, 0.3, np.ones(6), TAUS, keep_s=1.0)
+    # from 0.1 to 0.3 the lag moves from 0 towards 1 (x, y); z has no lag and equals its command
+    assert h.y[2, 0] == pytest.approx(1.0 - math.exp(-0.2 / 0.15))
+    assert h.y[2, 2] == 1.0 and h.y[1, 2] == 1.0
+
+
+def test_predict_without_history_returns_the_measurement() -> None:
+    x, v = predict(CommandHistory(), 1.0, np.arange(6.0), np.ones(6), np.full(6, 0.4), np.full(6, 0.2), np.zeros(6),
+                   latency_s=0.05, horizon_s=0.1, velocity_lag_s=0.025, taus=TAUS)
+    np.testing.assert_array_equal(x, np.arange(6.0))
+    np.testing.assert_array_equal(v, np.ones(6))
+
+
+def test_predict_in_steady_state_is_constant_velocity() -> None:
+    a, b, c = np.full(6, 0.4), np.full(6, 0.2), np.full(6, 0.05)
+    w = np.array([0.25, -0.15, 0.3, 0.1, 0.0, -0.2])
+    v_ss = (w - c) / b
+    h = CommandHistory()
+    for k in range(30):
+        h = push_command(h, 0.033 * k, w, TAUS, keep_s=1.0)
+    t = 0.033 * 29
+    x, v = predict(h, t, np.zeros(6), v_ss, a, b, c, latency_s=0.05, horizon_s=0.12, velocity_lag_s=0.025, taus=TAUS)
+    np.testing.assert_allclose(v, v_ss, atol=1e-9)
+    np.testing.assert_allclose(x, v_ss * 0.12, atol=1e-9)
+
+
+def _brute_force(times, ws, t0, pos, vel, a, b, c, latency, horizon, vlag, tau, dt=1e-5):
+    """Fine explicit integration of the same model (lag state started settled on the first command)."""
+    y = ws[0].copy()
+    x, v = pos.copy(), vel.copy()
+    lagged = np.array([tau > 0, tau > 0, False] * 2)
+    s = times[0] + latency
+    s0, s_end = t0 - vlag, t0 + horizon
+    while s < s_end - 1e-12:
+        k = max(i for i in range(len(times)) if times[i] + latency <= s + 1e-12)
+        w = ws[k]
+        y = np.where(lagged, y + dt * (w - y) / tau, w)
+        if s >= s0 - 1e-12:
+            acc = (y - b * v - c) / a
+            if s >= t0 - 1e-12:
+                x = x + dt * v + 0.5 * dt * dt * acc
+            v = v + dt * acc
+        s += dt
+    return x, v
+
+
+def test_predict_matches_a_brute_force_integration_of_the_model() -> None:
+    rng = np.random.default_rng(7)
+    times = [0.033 * k + 0.004 * rng.random() for k in range(25)]
+    ws = [rng.uniform(-1, 1, 6) for _ in times]
+    h = CommandHistory()
+    for t, w in zip(times, ws):
+        h = push_command(h, t, w, TAUS, keep_s=5.0)   # keep everything: the brute force starts at the first
+    a = np.array([0.39, 0.40, 0.25, 0.45, 0.41, 0.3])
+    b = np.array([0.21, 0.20, 1.01, 0.25, 0.0, 0.9])   # b = 0 exercises the drag-free branch
+    c = np.array([0.01, -0.02, 0.03, 0.0, 0.0, -0.01])
+    pos, vel = rng.normal(0, 1, 6), rng.normal(0, 0.5, 6)
+    t0 = times[-1] + 0.01
+    for horizon, vlag in ((0.1, 0.025), (0.2, 0.0), (0.03, 0.025)):
+        got = predict(h, t0, pos, vel, a, b, c, latency_s=0.05, horizon_s=horizon, velocity_lag_s=vlag, taus=TAUS,
+                      substep_s=0.002)
+        want = _brute_force(times, ws, t0, pos, vel, a, b, c, 0.05, horizon, vlag, 0.15)
+        np.testing.assert_allclose(got[0], want[0], atol=2e-5)
+        np.testing.assert_allclose(got[1], want[1], atol=2e-4)
+
+
+# --- closed loop on a plant with the latency and the lag the predictor models ------------------
+
+GEOM = PayloadGeometry()
+
+
+def _circle_ref(t: float, period: float = 9.0) -> PayloadReference:
+    w = 2 * math.pi / period
+    s, c = math.sin(w * t), math.cos(w * t)
+    return PayloadReference(
+        t_s=t, pos_m=np.array([s, c, 0.55]), vel_m_s=np.array([w * c, -w * s, 0.0]),
+        acc_m_s2=np.array([-w * w * s, -w * w * c, 0.0]), jerk_m_s3=np.array([-w**3 * c, w**3 * s, 0.0]),
+        snap_m_s4=np.array([w**4 * s, w**4 * c, 0.0]),
+    )
+
+
+def _delayed_plant_run(params: ControllerParams, latency: float = 0.05, duration: float = 20.0,
+                       wn: float = 9.5, zeta: float = 0.7, velocity_lag: float = 0.025) -> float:
+    """Eq. (15) per vehicle behind a command latency and a second-order attitude response (x, y;
+    the predictor models it as a first-order lag), the velocity measured ``velocity_lag`` late,
+    control at 30 Hz. Returns the largest payload-estimate error after 8 s [m]."""
+    v = VehicleModel()
+    ctrl = FormationController(params, (v, v), GEOM)
+    a = np.array(v.identified_a * 2)
+    b = np.array(v.identified_b * 2)
+    x1, x2 = positions_from_formation(ctrl.formation_reference(_circle_ref(0.0)).q_des)
+    x, xd = np.concatenate((x1, x2)), np.zeros(6)
+    y, yd = np.zeros(6), np.zeros(6)
+    dt_ctrl, h = 1.0 / 30.0, 0.001
+    n_lag = int(round(velocity_lag / h))
+    past_v = [xd.copy()] * (n_lag + 1)
+    pending: list[tuple[float, np.ndarray]] = []
+    w_act = np.zeros(6)
+    state = ctrl.initial_state()
+    errs = []
+    lagged = np.array([True, True, False] * 2)
+    for k in range(int(duration / dt_ctrl)):
+        t = k * dt_ctrl
+        vm = past_v[0]
+        vs = (VehicleState(t, x[:3].copy(), vm[:3].copy()), VehicleState(t, x[3:].copy(), vm[3:].copy()))
+        out = ctrl.step(vs, _circle_ref(t), state)
+        state = out.state
+        w = np.concatenate([body_to_world(c.u_normalized, 0.0) for c in out.commands])
+        pending.append((t + latency, w))
+        if t > 8.0:
+            errs.append(np.abs(out.telemetry.payload_estimate_pos_m - _circle_ref(t).pos_m).max())
+        for j in range(int(round(dt_ctrl / h))):
+            s = t + j * h
+            while pending and pending[0][0] <= s + 1e-12:
+                w_act = pending.pop(0)[1]
+            ydd = wn * wn * (w_act - y) - 2 * zeta * wn * yd
+            yd = np.where(lagged, yd + h * ydd, 0.0)
+            y = np.where(lagged, y + h * yd, w_act)
+            acc = (y - b * xd) / a
+            x = x + h * xd
+            xd = xd + h * acc
+            past_v = past_v[1:] + [xd.copy()]
+    return float(np.max(errs))
+
+
+def test_prediction_removes_the_limit_cycle_of_the_paper_gain() -> None:
+    """kappa_D = 2.7 (the paper) behind 50 ms, a ~0.15 s attitude response and a 25 ms velocity lag
+    has no phase margin left; the predictor (first-order model of the attitude response, so not a
+    perfect model) restores tracking of the circle."""
+    paper = ControllerParams()
+    pred = dataclasses.replace(paper, delay_compensation=DelayCompensation(
+        enabled=True, latency_s=0.05, horizon_s=0.1, attitude_tau_s=0.15, velocity_lag_s=0.025))
+    err_plain = _delayed_plant_run(paper)
+    err_pred = _delayed_plant_run(pred)
+    print(f"\nlargest error after 8 s: paper {err_plain:.3f} m, with prediction {err_pred:.3f} m")
+    assert err_pred < 0.05
+    assert err_pred < 0.5 * err_plain
+
+
+def test_controller_state_carries_the_history_only_when_enabled() -> None:
+    v = VehicleModel()
+    paper = ControllerParams()
+    pred = dataclasses.replace(paper, delay_compensation=DelayCompensation(enabled=True))
+
+    def states(t: float) -> tuple[VehicleState, VehicleState]:
+        return (VehicleState(t, np.array([-0.7, 0.0, 1.3]), np.zeros(3)),
+                VehicleState(t, np.array([0.7, 0.0, 1.3]), np.zeros(3)))
+
+    for params, enabled in ((paper, False), (pred, True)):
+        ctrl = FormationController(params, (v, v), GEOM)
+        out = ctrl.step(states(0.0), _circle_ref(0.0), ctrl.initial_state())
+        assert len(out.state.history) == (1 if enabled else 0)
+        assert out.telemetry.predicted_pos_m is None   # first step: nothing sent yet to predict from
+        out = ctrl.step(states(0.033), _circle_ref(0.033), out.state)
+        assert (out.telemetry.predicted_pos_m is not None) is enabled
+        assert len(out.state.history) == (2 if enabled else 0)
+
+
+def test_delay_compensation_validation() -> None:
+    with pytest.raises(ValueError, match="horizon_s"):
+        DelayCompensation(horizon_s=-0.1)
+    with pytest.raises(ValueError, match="latency_s"):
+        DelayCompensation(latency_s=2.0)
+    with pytest.raises(ValueError, match="substep_s"):
+        DelayCompensation(substep_s=0.0)

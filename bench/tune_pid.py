@@ -40,11 +40,11 @@ from compare_presets import run_many  # noqa: E402
 MAX_ORIENTATION_DEG = 10.0
 
 GRIDS: dict[str, tuple[float, ...]] = {
-    "kp_xy": (0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.3, 1.7, 2.2, 2.7),
-    "k1_xy": (0.6, 0.8, 1.0, 1.2, 1.5, 1.8, 2.2, 2.5, 3.0),
-    "ki_xy": (0.0, 0.1, 0.2, 0.4, 0.8, 1.2, 1.6),
+    "kp_xy": (0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.3, 1.7, 2.2, 2.7),
+    "k1_xy": (0.6, 0.8, 1.0, 1.2, 1.5, 1.8, 2.2, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
+    "ki_xy": (0.0, 0.1, 0.2, 0.4, 0.8, 1.2, 1.6, 2.4, 3.2),
     "kd_xy": (0.0, 0.025, 0.05, 0.1, 0.2),
-    "k1_shape": (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0),
+    "k1_shape": (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0),
     "kp_z": (1.0, 1.5, 2.0, 3.0, 4.0, 5.0),
     "ki_z": (0.0, 0.2, 0.4, 0.8, 1.6),
     "kd_z": (0.0, 0.025, 0.05, 0.1),
@@ -52,9 +52,9 @@ GRIDS: dict[str, tuple[float, ...]] = {
 }
 START = {"kp_xy": 2.7, "k1_xy": 2.5, "ki_xy": 0.8, "kd_xy": 0.1, "k1_shape": 2.0,
          "kp_z": 3.0, "ki_z": 0.8, "kd_z": 0.05, "k1_z": 3.0}   # the preset before the search
-COARSE_KP = (0.4, 0.5, 0.6, 0.8, 1.0, 1.3, 2.7)
-COARSE_K1 = (1.2, 1.8, 2.5, 3.0)
-COARSE_SHAPE = (0.5, 1.0, 2.0)
+COARSE_KP = (0.2, 0.3, 0.4, 0.6, 0.8, 1.0, 1.3, 2.7)
+COARSE_K1 = (1.2, 1.8, 2.5, 3.0, 4.0)
+COARSE_SHAPE = (0.5, 2.0)
 ORDER = ("kp_xy", "k1_xy", "ki_xy", "kd_xy", "k1_shape", "kp_z", "ki_z", "kd_z", "k1_z")
 
 
@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--task", default="task1")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=4)
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     s = Search(a.task, a.seed, a.jobs)

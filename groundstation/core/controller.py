@@ -61,7 +61,14 @@ from groundstation.core.params import (
     VehicleModel,
 )
 from groundstation.core.pid import PidState, pid_command
-from groundstation.core.predictor import CommandHistory, advance_reference, lag_taus, predict, push_command
+from groundstation.core.predictor import (
+    CommandHistory,
+    PendingRegressor,
+    advance_reference,
+    lag_taus,
+    predict,
+    push_command,
+)
 from groundstation.core.shaping import shaped_formation_reference
 from groundstation.core.types import (
     AutopilotKind,
@@ -108,6 +115,8 @@ class ControllerState:
         vehicles: per-vehicle memory (index 0 = the paper's vehicle 1).
         accel_filter: memory of the filtered-difference ``x_ddot_ref`` (when selected).
         history: commands sent, for the delay-compensation predictor (empty when it is off).
+        pending_regressors: regressors waiting for the measurement of their prediction target
+            (delayed-regressor adaptation with delay compensation; empty otherwise).
     """
 
     t_s: float | None
@@ -115,6 +124,7 @@ class ControllerState:
     vehicles: tuple[VehicleControllerState, VehicleControllerState]
     accel_filter: DifferenceFilterState
     history: CommandHistory = field(default_factory=CommandHistory)
+    pending_regressors: tuple[PendingRegressor, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -351,8 +361,22 @@ class FormationController:
         dt_int = dt if 0.0 < dt <= p.max_dt_s and not hold_adaptation else 0.0
 
         x_dot = np.concatenate((vel[0], vel[1]))
+        x_dot_measured = x_dot
         q = formation_from_positions(pos[0], pos[1])  # eq. (4)
         dc = p.delay_compensation
+        delayed_adaptation = dc.enabled and dc.delayed_adaptation and self._adaptive
+        # Delayed-regressor adaptation: the regressor and velocity reference of the cycle whose
+        # prediction target is the time the measured velocity is valid, paired with that velocity.
+        pending = state.pending_regressors
+        due: PendingRegressor | None = None
+        if delayed_adaptation:
+            t_v = t - dc.velocity_lag_s + 1e-9
+            k_due = 0
+            while k_due < len(pending) and pending[k_due].target_t_s <= t_v:
+                k_due += 1
+            if k_due:
+                due = pending[k_due - 1]
+                pending = pending[k_due:]
         predicted: tuple[np.ndarray, np.ndarray] | None = None
         if dc.enabled and len(state.history) > 0:
             # Delay compensation (not in the paper): act on the state the vehicles will have when
@@ -389,6 +413,7 @@ class FormationController:
         sats = []
         hovers: list[float | None] = []
         w_sent = np.zeros(6)
+        gs: list[np.ndarray] = []
         for i in range(2):
             model = self.vehicles[i]
             vs = state.vehicles[i]
@@ -396,8 +421,17 @@ class FormationController:
             xdd, xd, v = x_ddot_ref[sl], x_dot[sl], v_all[sl]
             if self._adaptive:
                 g = regressor(xdd, xd, p.bias_terms)  # eq. (18)
-                frozen = vs.saturated_axes if p.freeze_adaptation_when_saturated else (False, False, False)
-                theta = adapt(vs.theta, g, v, dt_int, p, vs.theta_nominal, frozen)  # eq. (19)
+                if delayed_adaptation:
+                    if due is not None:
+                        frozen = due.saturated[i] if p.freeze_adaptation_when_saturated else (False, False, False)
+                        v_true = due.x_ref_dot[sl] - x_dot_measured[sl]
+                        theta = adapt(vs.theta, due.g[i], v_true, dt_int, p, vs.theta_nominal, frozen)  # eq. (19)
+                    else:
+                        theta = vs.theta
+                else:
+                    frozen = vs.saturated_axes if p.freeze_adaptation_when_saturated else (False, False, False)
+                    theta = adapt(vs.theta, g, v, dt_int, p, vs.theta_nominal, frozen)  # eq. (19)
+                gs.append(g)
                 w = virtual_command(theta, g, v, self._kd)  # eq. (17)
                 pid_state = vs.pid
                 theta_tel = theta
@@ -435,8 +469,13 @@ class FormationController:
         if dc.enabled:
             history = push_command(history, t, w_sent, self._lag_taus,
                                    keep_s=dc.latency_s + dc.velocity_lag_s + 0.05)
+        if delayed_adaptation:
+            sat = (new_vs[0].saturated_axes, new_vs[1].saturated_axes)
+            pending = pending + (PendingRegressor(t + dc.horizon_s, (gs[0], gs[1]), kin.x_ref_dot, sat),)
+            if len(pending) > 64:   # never grows without bound (e.g. a clock running backwards)
+                pending = pending[-64:]
         new_state = ControllerState(t_s=t_clock, cycle=state.cycle + 1, vehicles=(new_vs[0], new_vs[1]),
-                                    accel_filter=accel_state, history=history)
+                                    accel_filter=accel_state, history=history, pending_regressors=pending)
         telemetry = ControlTelemetry(
             t_s=t,
             q=q,

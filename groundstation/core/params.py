@@ -263,6 +263,9 @@ class DelayCompensation:
         velocity_lag_s: age of the velocity estimate relative to the position [s] (linear fit:
             half its window).
         substep_s: largest integration substep of the prediction [s].
+        delayed_adaptation: adapt (eq. (19)) with each cycle's regressor and velocity reference
+            paired with the velocity later *measured* for its prediction target (True), or
+            with the predicted velocity error of the cycle itself (False).
     """
 
     enabled: bool = False
@@ -271,10 +274,13 @@ class DelayCompensation:
     attitude_tau_s: float = 0.15
     velocity_lag_s: float = 0.025
     substep_s: float = 0.01
+    delayed_adaptation: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
             raise ValueError("enabled: must be true or false")
+        if not isinstance(self.delayed_adaptation, bool):
+            raise ValueError("delayed_adaptation: must be true or false")
         for name in ("latency_s", "horizon_s", "attitude_tau_s", "velocity_lag_s"):
             _non_negative(name, getattr(self, name))
             if getattr(self, name) > 1.0:

@@ -60,6 +60,30 @@ class CommandHistory:
         return len(self.t_s)
 
 
+@dataclass(frozen=True, eq=False)
+class PendingRegressor:
+    """One cycle's adaptation data, waiting for the measurement of its prediction target.
+
+    With delay compensation the command of a cycle is computed for the predicted state at
+    ``target_t_s``; whether it was right shows only in the velocity measured for that time. The
+    adaptation eq. (19) then pairs this cycle's regressor and velocity reference with that
+    measured velocity (the error ``v`` of eq. (13) *as it happened*), which is what the
+    Lyapunov argument of eq. (20) needs: pairing the regressor with the predicted error instead
+    would adapt on the model's own prediction.
+
+    Attributes:
+        target_t_s: measurement time + horizon [s].
+        g: per vehicle the regressor eq. (18) used for the command.
+        x_ref_dot: the velocity references (6,) [m/s].
+        saturated: per vehicle and world axis whether the command was clipped.
+    """
+
+    target_t_s: float
+    g: tuple[np.ndarray, np.ndarray]
+    x_ref_dot: np.ndarray
+    saturated: tuple[tuple[bool, bool, bool], tuple[bool, bool, bool]]
+
+
 def _lag_factor(dt: float, taus: np.ndarray) -> np.ndarray:
     """``exp(-dt / tau)`` per axis, 0 where ``tau`` is 0 (no lag)."""
     out = np.zeros(6)

@@ -349,15 +349,26 @@ class LiveFlight:
             self.cycles += 1
             self._record(ps, out, states)
             if ps.phase is Phase.LANDED:
-                down = touchdown.update(t_meas, (float(s0.pos_m[2]), float(s1.pos_m[2])),
-                                        (_vz(s0), _vz(s1)))
-                landed = all(link.landed_state == LandedState.ON_GROUND for link in self.links)
-                if down or landed:
-                    return None
+                if touchdown.update(t_meas, (float(s0.pos_m[2]), float(s1.pos_m[2])), (_vz(s0), _vz(s1))):
+                    return await self._settle()
                 if landed_since is None:
                     landed_since = time.monotonic()
                 elif time.monotonic() - landed_since > opts.landing_timeout_s:
                     return f"no touchdown within {opts.landing_timeout_s:g} s after the plan ended"
+
+    async def _settle(self, timeout_s: float = 5.0) -> str | None:
+        """After touchdown: idle setpoints (motors to minimum) until both autopilots say landed."""
+        assert self.links is not None
+        self.say("touchdown: motors to idle")
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self._send(self._idle_commands(self._last_t))
+            if all(link.landed_state == LandedState.ON_GROUND for link in self.links):
+                return None
+            await asyncio.sleep(1.0 / self.rate_hz)
+        not_landed = [link.who for link in self.links if link.landed_state != LandedState.ON_GROUND]
+        self.say(f"{', '.join(not_landed)}: autopilot does not report landed after touchdown; disarming anyway")
+        return None
 
     def _record(self, ps: PlanSample, out: ControlOutput, states: tuple[VehicleState, VehicleState]) -> None:
         payload = self.source.payload() if self.source is not None else None
@@ -393,13 +404,30 @@ class LiveFlight:
                 break
             await asyncio.sleep(0.1)
 
-    async def disarm(self) -> None:
+    async def disarm(self, attempts: int = 3) -> bool:
+        """Disarm both (retrying a refusal while the land detector settles); if a vehicle still
+        refuses, hand it to AUTO.LAND, which disarms after landing. True if both are disarmed."""
         assert self.links is not None
-        results = await asyncio.gather(*(link.disarm() for link in self.links), return_exceptions=True)
-        for link, r in zip(self.links, results):
-            if isinstance(r, BaseException):
-                self.say(f"{link.who}: disarm failed: {r}")
-        self.say("both disarmed")
+        pending = list(self.links)
+        for attempt in range(attempts):
+            results = await asyncio.gather(*(link.disarm() for link in pending), return_exceptions=True)
+            pending = [link for link, r in zip(pending, results) if isinstance(r, BaseException)]
+            if not pending:
+                self.say("both disarmed")
+                return True
+            for link in pending:
+                self._send_idle_to(link)
+            await asyncio.sleep(0.5)
+        for link in pending:
+            self.say(f"{link.who}: still armed after {attempts} disarm attempts -> AUTO.LAND (disarms when landed)")
+            with contextlib.suppress(CommandError, LinkError, VehicleTimeout):
+                await link.set_mode("AUTO.LAND", confirm=False)
+        return False
+
+    def _send_idle_to(self, link: VehicleLink) -> None:
+        assert self.links is not None
+        i = self.links.index(link)
+        link.send_attitude_setpoint(self._idle_commands(self._last_t)[i], self.cfg.vehicles[i].model.autopilot)
 
     async def close(self) -> None:
         if self.source is not None:
@@ -461,9 +489,10 @@ async def fly(options: FlyOptions, *, on_message: Callable[[str], None] | None =
         reason = await flight.run()
         report.cycles = flight.cycles
         if reason is None:
-            flight.say("touchdown")
-            await flight.disarm()
-            report.outcome = "landed"
+            if await flight.disarm():
+                report.outcome = "landed"
+            else:
+                report.outcome, report.reason = "failsafe", "a vehicle refused to disarm; handed to AUTO.LAND"
         else:
             await flight.failsafe(reason)
             report.outcome, report.reason = "failsafe", reason

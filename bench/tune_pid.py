@@ -1,6 +1,6 @@
 """Documented gain search for the PID baseline on paper task 1 (then fixed for every task).
 
-    python bench/tune_pid.py              # the search as documented in docs/tuning.md (~6 min CPU)
+    python bench/tune_pid.py              # the search as documented in docs/tuning.md (~5 min CPU, ~3 min wall with 2 jobs)
     python bench/tune_pid.py --jobs 1     # sequential
 
 What is tuned (the PID shares the formation and kinematic layers, so their gains are tuned too):
@@ -9,7 +9,8 @@ What is tuned (the PID shares the formation and kinematic layers, so their gains
     kp_z,  ki_z,  kd_z    vertical axis
     k1_xy                 kappa_1 of eq. (3) for x_F, y_F
     k1_z                  kappa_1 for z_F
-    k1_shape              kappa_1 for alpha_F, beta_F, rho_F (one common value)
+    k1_shape              kappa_1 for alpha_F and rho_F (one common value)
+    k1_beta               kappa_1 for beta_F (equal to k1_shape in the coarse grid)
 
 kappa_2 stays I6 (it only sets where tanh saturates), the integral limit (0.3 / 0.5 normalized
 command) and the derivative filter (50 ms) stay as they are.
@@ -40,28 +41,29 @@ from compare_presets import run_many  # noqa: E402
 MAX_ORIENTATION_DEG = 10.0
 
 GRIDS: dict[str, tuple[float, ...]] = {
-    "kp_xy": (0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.3, 1.7, 2.2, 2.7),
+    "kp_xy": (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.3, 1.7, 2.2, 2.7),
     "k1_xy": (0.6, 0.8, 1.0, 1.2, 1.5, 1.8, 2.2, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
     "ki_xy": (0.0, 0.1, 0.2, 0.4, 0.8, 1.2, 1.6, 2.4, 3.2),
     "kd_xy": (0.0, 0.025, 0.05, 0.1, 0.2),
     "k1_shape": (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0),
+    "k1_beta": (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0),
     "kp_z": (1.0, 1.5, 2.0, 3.0, 4.0, 5.0),
     "ki_z": (0.0, 0.2, 0.4, 0.8, 1.6),
     "kd_z": (0.0, 0.025, 0.05, 0.1),
     "k1_z": (1.0, 1.5, 2.0, 3.0, 4.0),
 }
-START = {"kp_xy": 2.7, "k1_xy": 2.5, "ki_xy": 0.8, "kd_xy": 0.1, "k1_shape": 2.0,
+START = {"kp_xy": 2.7, "k1_xy": 2.5, "ki_xy": 0.8, "kd_xy": 0.1, "k1_shape": 2.0, "k1_beta": 2.0,
          "kp_z": 3.0, "ki_z": 0.8, "kd_z": 0.05, "k1_z": 3.0}   # the preset before the search
-COARSE_KP = (0.2, 0.3, 0.4, 0.6, 0.8, 1.0, 1.3, 2.7)
-COARSE_K1 = (1.2, 1.8, 2.5, 3.0, 4.0)
+COARSE_KP = (0.0, 0.1, 0.2, 0.4, 0.8, 1.3, 2.7)
+COARSE_K1 = (1.8, 2.5, 3.0, 4.0)
 COARSE_SHAPE = (0.5, 2.0)
-ORDER = ("kp_xy", "k1_xy", "ki_xy", "kd_xy", "k1_shape", "kp_z", "ki_z", "kd_z", "k1_z")
+ORDER = ("kp_xy", "k1_xy", "ki_xy", "kd_xy", "k1_shape", "k1_beta", "kp_z", "ki_z", "kd_z", "k1_z")
 
 
 def overrides(g: dict[str, float]) -> dict:
     s = g["k1_shape"]
     return {
-        "kappa_1": [g["k1_xy"], g["k1_xy"], g["k1_z"], s, s, s],
+        "kappa_1": [g["k1_xy"], g["k1_xy"], g["k1_z"], s, g["k1_beta"], s],
         "pid": {"kp": [g["kp_xy"], g["kp_xy"], g["kp_z"]],
                 "ki": [g["ki_xy"], g["ki_xy"], g["ki_z"]],
                 "kd": [g["kd_xy"], g["kd_xy"], g["kd_z"]]},
@@ -124,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"start (the preset before the search): {fmt(START)}")
     s.evaluate([START])
     print(f"stage 1: coarse grid kp_xy x k1_xy x k1_shape = {COARSE_KP} x {COARSE_K1} x {COARSE_SHAPE}")
-    grid = [dict(START, kp_xy=kp, k1_xy=k1, k1_shape=sh) for sh in COARSE_SHAPE for kp in COARSE_KP for k1 in COARSE_K1]
+    grid = [dict(START, kp_xy=kp, k1_xy=k1, k1_shape=sh, k1_beta=sh)
+            for sh in COARSE_SHAPE for kp in COARSE_KP for k1 in COARSE_K1]
     vals = s.evaluate(grid)
     n1 = len(COARSE_K1)
     for m, sh in enumerate(COARSE_SHAPE):

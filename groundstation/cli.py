@@ -227,6 +227,8 @@ def fly(
     no_dashboard: bool = typer.Option(False, "--no-dashboard", help="Plain messages instead of the live dashboard."),
     vehicle_clock: bool = typer.Option(False, "--vehicle-clock", help="Use the vehicles' clock (lockstep simulator)."),
     connect_timeout: float = typer.Option(10.0, "--connect-timeout", help="Seconds to wait for both vehicles."),
+    simulator_events: bool = typer.Option(False, "--simulator-events", help="Only against groundstation sitl --mission "
+                                          "of the same file: the simulator applies its simulation events, fly ignores them."),
 ) -> None:
     """Fly MISSION with two real (or SITL) PX4 vehicles in OFFBOARD: take off, lift the bar, fly, land."""
     import asyncio
@@ -239,7 +241,9 @@ def fly(
     try:
         m = load_mission(mission)
         blocking = [it for it in simulation_only_items(m) if it.blocking]
-        if blocking:
+        if blocking and simulator_events:
+            console.print(f"[yellow]{len(blocking)} simulation events left to the simulator (--simulator-events)[/]")
+        elif blocking:
             first = blocking[0]
             where = f"{first.source}:{first.line}: " if first.line else f"{first.source}: "
             raise InputError(f"{where}{first.description}: simulation-only events cannot be flown "
@@ -255,7 +259,8 @@ def fly(
         return
     log_dir = None if no_log or dry_run else (log or Path("logs") / f"{m.name}-{_time.strftime('%Y%m%d-%H%M%S')}")
     options = FlyOptions(mission=m, config=cfg, controller=ctrl, vehicle_urls=(urls[0], urls[1]), mocap=mocap_cfg,
-                         log_dir=log_dir, dry_run=dry_run, vehicle_clock=vehicle_clock, connect_timeout_s=connect_timeout)
+                         log_dir=log_dir, dry_run=dry_run, vehicle_clock=vehicle_clock, connect_timeout_s=connect_timeout,
+                         simulator_events=simulator_events)
     console.print(f"[bold]groundstation fly[/] {m.source} — controller [cyan]{ctrl.name}[/], "
                   f"{'motion capture' if mocap_cfg else 'vehicle odometry'}, vehicles {urls[0]} / {urls[1]}"
                   + (" [yellow](dry run)[/]" if dry_run else ""))
@@ -288,7 +293,8 @@ def sitl(
     speed: float = typer.Option(1.0, "--speed", help="Real-time factor."),
     lockstep: bool = typer.Option(False, "--lockstep", help="Advance physics only as the ground station's setpoints arrive."),
     no_payload: bool = typer.Option(False, "--no-payload", help="Vehicles without the bar."),
-    mission: Optional[Path] = typer.Option(None, "--mission", help="Place the bar below this mission's first pose."),
+    mission: Optional[Path] = typer.Option(None, "--mission", help="Take this mission's start pose, cables and simulation "
+                                           "events (applied at mission time after arming; fly it with --simulator-events)."),
     natnet: bool = typer.Option(True, "--natnet/--no-natnet", help="Stream simulated mocap as NatNet on 127.0.0.1:1510/1511."),
     seed: int = typer.Option(0, "--seed", help="Physics and noise seed."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Stop after this much simulated time [s]."),
@@ -308,15 +314,12 @@ def sitl(
     try:
         cfg = load_pair_config(config if config is not None else DEFAULT_LIVE_CONFIG)
         sc = load_scenario(scenario) if scenario is not None else None
-        centre, yaw = (0.0, 0.0, 0.0), 0.0
-        if mission is not None:
-            first = load_mission(mission).trajectory.sample(0.0)
-            centre, yaw = (float(first.pos_m[0]), float(first.pos_m[1]), 0.0), float(first.yaw_rad)
+        m = load_mission(mission) if mission is not None else None
     except InputError as exc:
         _fail(str(exc))
         return
-    opts = SitlServiceOptions(config=cfg, scenario=sc, speed=speed, lockstep=lockstep, no_payload=no_payload,
-                              bar_centre_m=centre, bar_yaw_rad=yaw, natnet=natnet, seed=seed, duration_s=duration)
+    opts = SitlServiceOptions(config=cfg, scenario=sc, mission=m, speed=speed, lockstep=lockstep, no_payload=no_payload,
+                              natnet=natnet, seed=seed, duration_s=duration)
 
     def ready(server: Any) -> None:
         console.print(f"[bold]groundstation sitl[/]: {cfg.name}; "

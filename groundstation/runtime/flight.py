@@ -23,7 +23,7 @@ import asyncio
 import contextlib
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -66,12 +66,15 @@ class FlyOptions:
         mocap: motion-capture input (None: the vehicles' own odometry).
         log_dir: flight log directory (None: no log).
         dry_run: connect and check, do not arm.
-        vehicle_clock: use the vehicles' own clock as the control clock (lockstep simulation);
-            default: vehicle stamps mapped onto the ground station's monotonic clock.
+        vehicle_clock: use the vehicles' (and the mocap server's) own clock as the control clock
+            (lockstep simulation, where simulated time is the clock); default: their stamps mapped
+            onto the ground station's monotonic clock.
         connect_timeout_s: wait this long for both heartbeats and states.
         state_timeout_s: in flight, measurements older than this (wall clock) trigger a landing.
         idle_stream_s: idle setpoints streamed before OFFBOARD is requested.
         landing_timeout_s: how long the vehicles may take to touch down after the plan ends.
+        simulator_events: the mission's simulation events are applied by the simulator
+            (``groundstation sitl --mission``): accept them; never for real vehicles.
     """
 
     mission: Mission
@@ -86,6 +89,7 @@ class FlyOptions:
     state_timeout_s: float = 0.5
     idle_stream_s: float = 1.0
     landing_timeout_s: float = 30.0
+    simulator_events: bool = False
 
 
 @dataclass
@@ -130,7 +134,10 @@ class LiveFlight:
     def __init__(self, options: FlyOptions, *, on_message: Callable[[str], None] | None = None,
                  on_cycle: Callable[[CycleSnapshot], None] | None = None) -> None:
         self.options = options
-        self.cfg = options.config
+        cfg = options.config
+        if options.mission.payload is not None:  # e.g. task 5 flies 1.15 m cables
+            cfg = replace(cfg, payload=options.mission.payload.apply(cfg.payload))  # type: ignore[arg-type]
+        self.cfg = cfg
         self.on_message = on_message or (lambda text: None)
         self.on_cycle = on_cycle
         self.rate_hz = self.cfg.control_rate_hz
@@ -193,7 +200,7 @@ class LiveFlight:
         if opts.mocap is None:
             self.source = OdometrySource(self.links)
         else:
-            self.source = await _open_mocap(opts.mocap, self.links, self.cfg)
+            self.source = await _open_mocap(opts.mocap, self.links, self.cfg, server_clock=opts.vehicle_clock)
         deadline = time.monotonic() + opts.connect_timeout_s
         while any(s is None for s in self.source.states()):
             if time.monotonic() > deadline:
@@ -213,7 +220,8 @@ class LiveFlight:
         mission, cfg = self.options.mission, self.cfg
         limits = MissionLimits(max_tilt_deg=min(v.model.max_tilt_deg for v in cfg.vehicles),
                                bar_length_m=cfg.payload.bar_length_m, cable_length_m=cfg.payload.cable_length_m)
-        errors = [f for f in check_mission(mission, limits, real_flight=True) if f.severity == "error"]
+        real = not self.options.simulator_events
+        errors = [f for f in check_mission(mission, limits, real_flight=real) if f.severity == "error"]
         check(not errors, "mission " + (f"{mission.name} passes its checks" if not errors
                                         else "; ".join(f.message for f in errors)))
         ids = [v.sysid for v in cfg.vehicles]
@@ -313,6 +321,7 @@ class LiveFlight:
         state = self.controller.initial_state()
         touchdown = TouchdownDetector()
         period = 1.0 / self.rate_hz
+        keep_alive_s = max(2.0 * period, 0.05)
         source = self.source
         landed_since: float | None = None
         while True:
@@ -327,8 +336,8 @@ class LiveFlight:
                 continue
             t_meas = min(s0.t_s, s1.t_s)
             if t_meas - self._last_t < 0.9 * period:
-                if self._last_commands is not None and time.monotonic() - self._loop_times[-1] > 0.9 * period:
-                    self._send(self._last_commands)  # keep-alive with the last setpoints
+                if self._last_commands is not None and time.monotonic() - self._loop_times[-1] > keep_alive_s:
+                    self._send(self._last_commands)  # proof of life while measurements are late
                     self._loop_times.append(time.monotonic())
                 continue
             if self._t0 is None:
@@ -456,11 +465,13 @@ def _vz(s: VehicleState) -> float:
     return v if math.isfinite(v) else 0.0
 
 
-async def _open_mocap(mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: PairConfig) -> MocapStateSource:
-    from groundstation.mocap import MocapConnectError, NatNetSource
+async def _open_mocap(mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: PairConfig, *,
+                      server_clock: bool) -> MocapStateSource:
+    from groundstation.mocap import MocapConnectError, MocapTimestamps, NatNetSource
 
+    natnet = replace(mocap.natnet, timestamps=MocapTimestamps.SERVER) if server_clock else mocap.natnet
     try:
-        source = await NatNetSource.connect(mocap.natnet, mocap.frame, mocap.bodies)
+        source = await NatNetSource.connect(natnet, mocap.frame, mocap.bodies)
     except MocapConnectError as exc:
         raise FlightAborted(f"motion capture: {exc}") from exc
     return MocapStateSource(source, links, estimator=cfg.estimator, forward_rate_hz=mocap.forward_rate_hz)

@@ -47,6 +47,10 @@ LIFT_MAX_ACC_M_S2 = 0.3
 LIFT_MAX_ANGULAR_RATE_RAD_S = math.radians(20.0)
 """Limits of the lift when the bar starts away from the mission's first pose (at least ``lift_s``)."""
 
+TOUCHDOWN_DESCENT_M_S = 0.2
+TOUCHDOWN_DEPTH_M = 0.5
+"""After the plan, the vehicles' reference keeps sinking at this speed, to this depth below the floor."""
+
 NEAR_GROUND_M = 0.3
 """Below this commanded vehicle height the vehicles may touch the floor: adaptation is held."""
 
@@ -168,9 +172,11 @@ class FlightPlan:
         return self.floor_start
 
     def sample(self, t_s: float) -> PlanSample:
-        """The plan at plan time ``t_s`` (clamped to the plan)."""
+        """The plan at plan time ``t_s`` (clamped to the plan, except that after its end the
+        vehicles' reference keeps sinking into the floor until touchdown: ``Phase.LANDED``)."""
         p = self.params
-        t = min(max(float(t_s), 0.0), self.duration_s)
+        t_raw = float(t_s)
+        t = min(max(t_raw, 0.0), self.duration_s)
         offset, offset_rate = 0.0, 0.0
         if t < self.lift_start_s:
             phase = Phase.TAKEOFF
@@ -193,6 +199,14 @@ class FlightPlan:
             s, ds = _smoothstep5(tl / p.land_s)
             offset = self._ground_offset_m * s
             offset_rate = self._ground_offset_m * ds / p.land_s
+            if t_raw > self.duration_s:
+                # Landed phase: keep descending slowly into the floor until touchdown is detected
+                # (as PX4's land mode does), whatever the hover estimate: a vehicle that floats a
+                # few cm up (lighter without the bar) is pushed down.
+                extra = min(TOUCHDOWN_DESCENT_M_S * (t_raw - self.duration_s), TOUCHDOWN_DEPTH_M)
+                offset -= extra
+                offset_rate = -TOUCHDOWN_DESCENT_M_S if extra < TOUCHDOWN_DEPTH_M else 0.0
+                t = t_raw
         ref = _retime(ref, t)
         height = float(ref.pos_m[2]) + self.cable_length_m + offset
         return PlanSample(t, t - self.mission_start_s, phase, ref, offset, offset_rate, height)

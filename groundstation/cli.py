@@ -265,13 +265,18 @@ def fly(
                   f"{'motion capture' if mocap_cfg else 'vehicle odometry'}, vehicles {urls[0]} / {urls[1]}"
                   + (" [yellow](dry run)[/]" if dry_run else ""))
     use_dashboard = not no_dashboard and not dry_run and console.is_terminal
-    if use_dashboard:
-        from groundstation.dashboard import Dashboard
+    try:
+        if use_dashboard:
+            from groundstation.dashboard import Dashboard
 
-        with Dashboard(console) as dash:
-            report = asyncio.run(run_flight(options, on_message=dash.message, on_cycle=dash.update))
-    else:
-        report = asyncio.run(run_flight(options, on_message=lambda text: console.print(text, highlight=False)))
+            with Dashboard(console) as dash:
+                report = asyncio.run(run_flight(options, on_message=dash.message, on_cycle=dash.update))
+        else:
+            report = asyncio.run(run_flight(options, on_message=lambda text: console.print(text, highlight=False)))
+    except KeyboardInterrupt:
+        console.print("[bold red]interrupted[/]: if the vehicles were armed, both were commanded to AUTO.LAND"
+                      + (f"; flight log: {log_dir}/" if log_dir is not None else ""))
+        raise typer.Exit(130)
     for line in report.checks:
         colour = "green" if line.startswith("ok") else "red"
         console.print(f"[{colour}]{line}[/]", highlight=False)

@@ -173,8 +173,11 @@ class LiveFlight:
                 try:
                     by_url[url] = await MavConnection.open(url)
                 except (LinkError, OSError, ValueError) as exc:
-                    raise FlightAborted(f"cannot open link {url}: {exc}") from exc
-        self.connections = list(by_url.values())
+                    who = ", ".join(f"{v.name} (sysid {v.sysid})" for v, u in zip(self.cfg.vehicles, opts.vehicle_urls)
+                                    if u == url)
+                    raise FlightAborted(f"{who}: cannot open link {url}: {exc}") from exc
+                # Known at once, so that close() also closes the links opened before one that fails.
+                self.connections.append(by_url[url])
         time_base = VehicleTimeBase.VEHICLE if opts.vehicle_clock else VehicleTimeBase.GROUND
         links = []
         for i, vc in enumerate(self.cfg.vehicles):
@@ -187,8 +190,8 @@ class LiveFlight:
         results = await asyncio.gather(*(link.wait_connected(opts.connect_timeout_s) for link in self.links),
                                        return_exceptions=True)
         problems = [f"{self.cfg.vehicles[i].name} (sysid {self.cfg.vehicles[i].sysid}) on {opts.vehicle_urls[i]}: "
-                    f"no heartbeat within {opts.connect_timeout_s:g} s" for i, r in enumerate(results)
-                    if isinstance(r, BaseException)]
+                    f"no heartbeat within {opts.connect_timeout_s:g} s{_heard_hint(self.links[i])}"
+                    for i, r in enumerate(results) if isinstance(r, BaseException)]
         if problems:
             raise FlightAborted("; ".join(problems))
         self.say("both vehicles connected")
@@ -404,7 +407,9 @@ class LiveFlight:
         """Land both vehicles (AUTO.LAND), stop streaming, wait for them to be down."""
         assert self.links is not None
         self.say(f"FAILSAFE: {reason} -> landing both vehicles")
-        await asyncio.gather(*(link.set_mode("AUTO.LAND", confirm=False) for link in self.links if link.connected),
+        # Every vehicle, also one whose link is "lost": that only means we no longer hear it (a dead
+        # downlink); it may still hear us, and AUTO.LAND beats its offboard-loss action (Hold by default).
+        await asyncio.gather(*(link.set_mode("AUTO.LAND", confirm=False) for link in self.links),
                              return_exceptions=True)
         deadline = time.monotonic() + self.options.landing_timeout_s
         while time.monotonic() < deadline:
@@ -460,6 +465,13 @@ class LiveFlight:
         self.log.write_file("controller.yaml", yaml.safe_dump(plain_data(self.options.controller), sort_keys=False))
 
 
+def _heard_hint(link: VehicleLink) -> str:
+    """What a silent vehicle's connection does hear: nothing (wrong port, vehicle off) or other
+    system ids (wrong ``sysid`` in the config, or the other vehicle's URL)."""
+    others = sorted(s for s in link.connection.heard_from() if s != link.config.system_id)
+    return f" (this link hears sysid(s) {others})" if others else " (nothing heard on this link)"
+
+
 def _vz(s: VehicleState) -> float:
     v = float(s.vel_m_s[2])
     return v if math.isfinite(v) else 0.0
@@ -511,6 +523,8 @@ async def fly(options: FlyOptions, *, on_message: Callable[[str], None] | None =
         return report
     except FlightAborted as exc:
         report.reason = str(exc)
+        if flight.log is not None:  # opened once the checks passed: say in it why nothing flew
+            flight.say(f"ABORTED: {exc}")
         return report
     except (asyncio.CancelledError, KeyboardInterrupt):
         if armed and flight.links is not None:

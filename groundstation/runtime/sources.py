@@ -90,13 +90,18 @@ class MocapStateSource:
         self._states: list[VehicleState | None] = [None, None]
         self._payload: BodyRecord | None = None
         self._rx = [-math.inf, -math.inf]
+        self.bad_frames = 0
         self.forwarder = (MocapForwarder({VEHICLE_BODIES[i]: links[i] for i in range(2)}, rate_hz=forward_rate_hz)
                           if forward_rate_hz else None)
         self._task = asyncio.get_running_loop().create_task(self._run(), name="mocap states")
 
     async def _run(self) -> None:
         async for frame in self.source:
-            self.on_frame(frame)
+            try:
+                self.on_frame(frame)
+            except Exception as exc:  # one bad frame must not end the reader; name it instead
+                self.bad_frames += 1
+                self.description = f"motion capture (last frame rejected: {exc})"
 
     def on_frame(self, frame: MocapFrame) -> None:
         """Use one frame (also callable directly, e.g. from a replay)."""

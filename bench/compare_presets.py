@@ -3,6 +3,7 @@
     python bench/compare_presets.py                  # all tasks x paper/adaptive/pid, seed 0
     python bench/compare_presets.py --seeds 0 1 2    # several seeds (mean over seeds, worst crash)
     python bench/compare_presets.py --tasks task1 task3 --presets adaptive pid --jobs 2
+    python bench/compare_presets.py --ablations      # `adaptive` with each departure turned off
 
 Prints one row per (task, preset): payload error norm RMS / p95 / max [m], yaw and pitch error
 RMS [deg], crash, task-5 recovery times [s] and how far the adapted parameters moved. Runs the
@@ -108,7 +109,7 @@ def print_table(rows: list[dict[str, Any]], out=sys.stdout) -> None:
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault((r["task"], r["preset"]), []).append(r)
-    hdr = (f"| {'task':12s} | {'preset':8s} | {'seeds':>5s} | {'RMS m':>6s} | {'p95 m':>6s} | {'max m':>6s} | "
+    hdr = (f"| {'task':12s} | {'preset':13s} | {'seeds':>5s} | {'RMS m':>6s} | {'p95 m':>6s} | {'max m':>6s} | "
            f"{'yaw deg':>7s} | {'pitch deg':>9s} | crash | recovery s | parameters moved (seed 0) |")
     print(hdr, file=out)
     print("|" + "|".join("-" * (len(c)) for c in hdr.split("|")[1:-1]) + "|", file=out)
@@ -124,9 +125,31 @@ def print_table(rows: list[dict[str, Any]], out=sys.stdout) -> None:
                 vals = [r["recovery"][k] for r in rs if len(r["recovery"]) > k]
                 worst.append(None if any(v is None for v in vals) else max(vals))
             rec_s = "/".join("never" if x is None else f"{x:.1f}" for x in worst) + " (worst)"
-        print(f"| {task:12s} | {preset:8s} | {n:5d} | {mean('rms'):6.3f} | {mean('p95'):6.3f} | {mean('max'):6.3f} | "
+        print(f"| {task:12s} | {preset:13s} | {n:5d} | {mean('rms'):6.3f} | {mean('p95'):6.3f} | {mean('max'):6.3f} | "
               f"{mean('yaw_rms'):7.2f} | {mean('pitch_rms'):9.2f} | {('%d/%d' % (crash, n)) if crash else 'no':5s} | "
               f"{rec_s:10s} | {_moved(rs[0])} |", file=out)
+
+
+def ablations() -> dict[str, dict[str, Any]]:
+    """Each departure of the `adaptive` preset from the paper turned off (overrides of the preset)."""
+    from groundstation.config import load_controller
+    from groundstation.core.params import PAPER_KAPPA_1, PAPER_KAPPA_D, ParameterBounds, ReferenceShaping
+
+    base = load_controller("adaptive")
+    kt = list(base.kappa_theta)
+    c3_on = list(kt)
+    c3_on[8] = 0.4
+    return {
+        "adaptive": {},
+        "-delay comp": {"delay_compensation": {"enabled": False}},
+        "-shaping": {"shaping": ReferenceShaping.NONE},
+        "-adaptation": {"kappa_theta": [0.0] * len(kt)},
+        "-bias terms": {"bias_terms": False, "kappa_theta": kt[:6], "theta_min": list(base.theta_min[:6]),
+                        "theta_max": list(base.theta_max[:6])},
+        "-projection": {"parameter_bounds": ParameterBounds.NONE},
+        "paper gains": {"kappa_1": list(PAPER_KAPPA_1), "kappa_d": list(PAPER_KAPPA_D)},
+        "c3 adapts": {"kappa_theta": c3_on},
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -136,10 +159,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", nargs="+", type=int, default=[0])
     ap.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
     ap.add_argument("--json", help="also write all rows to this file")
+    ap.add_argument("--ablations", action="store_true",
+                    help="instead of the presets: `adaptive` with each of its departures turned off")
     a = ap.parse_args(argv)
-    jobs = [(t, p, s) for t in a.tasks for p in a.presets for s in a.seeds]
     t0 = time.perf_counter()
-    rows = run_many(jobs, a.jobs)
+    if a.ablations:
+        abl = ablations()
+        jobs = [(t, "adaptive", s, abl[name]) for t in a.tasks for name in abl for s in a.seeds]
+        rows = run_many(jobs, a.jobs)
+        names = [name for t in a.tasks for name in abl for s in a.seeds]
+        for r, name in zip(rows, names):
+            r["preset"] = name
+    else:
+        jobs = [(t, p, s) for t in a.tasks for p in a.presets for s in a.seeds]
+        rows = run_many(jobs, a.jobs)
     print_table(rows)
     cpu = sum(r["cpu_s"] for r in rows)
     print(f"\n{len(rows)} simulations, {cpu:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall")

@@ -16,7 +16,8 @@ Coordinates (each on a fixed grid; x and y share every gain):
 
 Start: the `adaptive` preset as it is in configs/controllers.yaml. Coordinate search: each
 coordinate in turn moves to its grid neighbours, the best of (current, neighbours) is kept, and it
-keeps walking while that improves; rounds repeat until a whole round changes nothing.
+keeps walking while that improves; rounds repeat until a whole round changes nothing (seed 0).
+Then the four best distinct candidates fly seeds 1 and 2 too, and the best worst-seed RMS wins.
 
 Objective: task-1 RMS payload position error; a crash, an unfinished evaluation window or an
 orientation error above 10 deg at any time rejects the candidate (exactly as bench/tune_pid.py).
@@ -83,6 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--top", type=int, default=4, help="candidates re-flown on the check seeds")
+    ap.add_argument("--check-seeds", type=int, nargs="+", default=[1, 2])
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     best, base = from_preset()
@@ -127,8 +130,23 @@ def main(argv: list[str] | None = None) -> int:
         print(f"round {rnd}: best {fmt(best)}  RMS {best_val:.4f}")
         if not changed:
             break
+    # stage 2: the best distinct candidates again on the check seeds (as bench/tune_pid.py)
+    ranked = sorted((v, k) for k, (v, _) in cache.items() if v < float("inf"))[:a.top]
+    cands = [dict(zip(ORDER, k)) for _, k in ranked]
+    print(f"robustness: the {len(cands)} best candidates on seeds {a.check_seeds}")
+    rows = run_many([(a.task, "adaptive", seed, overrides(g, base)) for g in cands for seed in a.check_seeds], a.jobs)
+    n_extra = len(rows)
+    best_val = float("inf")
+    for n, g in enumerate(cands):
+        rs = [cache[tuple(g[k] for k in ORDER)][1]] + rows[n * len(a.check_seeds):(n + 1) * len(a.check_seeds)]
+        cpu += sum(r["cpu_s"] for r in rs[1:])
+        worst = max(objective(r) for r in rs)
+        print(f"  {fmt(g)}  ->  RMS per seed " + " ".join(f"{r['rms']:.4f}" for r in rs) + f"  worst {worst:.4f}")
+        if worst < best_val:
+            best, best_val = g, worst
+    print(f"winner (worst-seed RMS {best_val:.4f}): {fmt(best)}")
     r = cache[tuple(best[k] for k in ORDER)][1]
-    print(f"\nRESULT ({len(cache)} simulations, {cpu:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall)")
+    print(f"\nRESULT ({len(cache) + n_extra} simulations, {cpu:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall)")
     print(f"  {fmt(best)}")
     print(f"  task-1 {describe(r)}")
     o = overrides(best, base)

@@ -18,8 +18,10 @@ command) and the derivative filter (50 ms) stay as they are.
 Method: (1) a coarse grid over the dominant gains (kp_xy, k1_xy, k1_shape) with the other gains at
 their start values; (2) coordinate search from the best grid point: each gain in turn is moved to its
 neighbours on a fixed per-gain grid, the best of (current, neighbours) is kept; rounds repeat until
-a whole round changes nothing (at most ``--rounds``). One seed (seed 0): seeds 0-2 differ by about
-1 mm RMS on task 1, far less than the steps between grid points.
+a whole round changes nothing (at most ``--rounds``); stages 1-2 fly seed 0; (3) the eight best
+distinct candidates are flown again on seeds 1 and 2 and the winner is the best worst-seed RMS
+among those that pass the constraints on every seed (a candidate near the twist-mode stability
+edge can be lucky on one seed).
 
 Objective: RMS of the payload position error norm over task 1's evaluation window. A candidate is
 rejected (objective = inf) if it crashes, does not fly the whole window, or lets the bar's
@@ -55,7 +57,7 @@ GRIDS: dict[str, tuple[float, ...]] = {
 START = {"kp_xy": 2.7, "k1_xy": 2.5, "ki_xy": 0.8, "kd_xy": 0.1, "k1_shape": 2.0, "k1_beta": 2.0,
          "kp_z": 3.0, "ki_z": 0.8, "kd_z": 0.05, "k1_z": 3.0}   # the preset before the search
 COARSE_KP = (0.0, 0.1, 0.2, 0.4, 0.8, 1.3, 2.7)
-COARSE_K1 = (1.8, 2.5, 3.0, 4.0)
+COARSE_K1 = (2.5, 3.0, 4.0)
 COARSE_SHAPE = (0.5, 2.0)
 ORDER = ("kp_xy", "k1_xy", "ki_xy", "kd_xy", "k1_shape", "k1_beta", "kp_z", "ki_z", "kd_z", "k1_z")
 
@@ -82,7 +84,12 @@ class Search:
     def __init__(self, task: str, seed: int, jobs: int) -> None:
         self.task, self.seed, self.jobs = task, seed, jobs
         self.cache: dict[tuple, tuple[float, dict]] = {}
+        self.extra: dict[tuple, tuple[float, dict]] = {}   # (candidate key, seed) -> result, other seeds
         self.cpu = 0.0
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.cache) + len(self.extra)
 
     def key(self, g: dict[str, float]) -> tuple:
         return tuple(g[k] for k in ORDER)
@@ -96,6 +103,32 @@ class Search:
             self.cpu += r["cpu_s"]
             print(f"  {fmt(g)}  ->  {describe(r)}", flush=True)
         return [self.cache[self.key(g)][0] for g in cands]
+
+
+def robustness_stage(s: Search, top: int, seeds: list[int]) -> dict[str, float]:
+    """Stage 3: the ``top`` best distinct candidates of stages 1-2 flown again on ``seeds``; the
+    winner is the best worst-seed RMS among those that pass the constraints on every seed.
+
+    Why: near the stability edge of the bar's twist mode one seed can be lucky (measured: a
+    candidate at 0.023 m on seed 0 gave 0.057-0.068 m and a 10.6 deg twist on seeds 1-2)."""
+    ranked = sorted((v, k) for k, (v, _) in s.cache.items() if v < float("inf"))[:top]
+    cands = [dict(zip(ORDER, k)) for _, k in ranked]
+    print(f"stage 3: the {len(cands)} best candidates on seeds {seeds}")
+    jobs = [(s.task, "pid", seed, overrides(g)) for g in cands for seed in seeds]
+    rows = run_many(jobs, s.jobs)
+    best, best_val = cands[0], float("inf")
+    for n, g in enumerate(cands):
+        rs = [s.cache[s.key(g)][1]] + rows[n * len(seeds):(n + 1) * len(seeds)]
+        for seed, r in zip(seeds, rs[1:]):
+            s.extra[(s.key(g), seed)] = (objective(r), r)
+            s.cpu += r["cpu_s"]
+        worst = max(objective(r) for r in rs)
+        print(f"  {fmt(g)}  ->  RMS per seed " + " ".join(f"{r['rms']:.4f}" for r in rs)
+              + f"  worst {worst:.4f}" + ("" if worst < float("inf") else " (rejected on some seed)"))
+        if worst < best_val:
+            best, best_val = g, worst
+    print(f"stage 3 winner (worst-seed RMS {best_val:.4f}): {fmt(best)}")
+    return best
 
 
 def fmt(g: dict[str, float]) -> str:
@@ -119,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument("--top", type=int, default=8, help="candidates re-flown on the check seeds")
+    ap.add_argument("--check-seeds", type=int, nargs="+", default=[1, 2])
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     s = Search(a.task, a.seed, a.jobs)
@@ -166,8 +201,9 @@ def main(argv: list[str] | None = None) -> int:
         if not changed:
             break
 
+    best = robustness_stage(s, a.top, a.check_seeds)
     r = s.cache[s.key(best)][1]
-    print(f"\nRESULT ({len(s.cache)} simulations, {s.cpu:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall)")
+    print(f"\nRESULT ({s.n_runs} simulations, {s.cpu:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall)")
     print(f"  {fmt(best)}")
     print(f"  task-1 {describe(r)}")
     o = overrides(best)

@@ -32,47 +32,54 @@ presets:
     max_dt_s: 0.2
 
   # ---------------------------------------------------------------------------------------
-  # Default: the paper's structure (eqs. (2)-(6), (3), (16)-(19)) with the departures below.
-  # Initial values from the analysis in design.md section 7; the lead tunes them from
-  # simulation measurements.
+  # Default: the paper's structure (eqs. (2)-(6), (3), (16)-(19)) with the departures marked
+  # DEPARTURE below. Each is measured in docs/tuning.md (ablation table: the departure turned
+  # off, everything else kept, all paper tasks). Gains: bench/tune_adaptive.py on task 1 finds a
+  # flat optimum (kappa_D 1.2, kappa_b 1.0, kappa_c 0.1: 8.5 mm vs 11 mm with these values) that
+  # is fragile on task 5 (1.15 m cables: 36 mm RMS, recovery 5.7 s, b1 driven into its bound);
+  # the values here are the search's start point, kept because they hold on every task.
   adaptive:
     name: adaptive
-    kappa_1: [2.5, 2.5, 3.0, 2.0, 2.0, 2.0]      # paper (no departure)
+    # DEPARTURE (gains): kappa_1 and kappa_D re-tuned for the loop delay (~0.2 s from capture to
+    # tilt). The paper's kappa_D = 2.7 is a velocity-loop crossover of kappa_D / a1 ~ 7 rad/s,
+    # which has no phase margin left behind that delay (limit cycle at ~1 Hz, design.md
+    # section 7). Lower kappa_D and higher kappa_1 on x_F, y_F; low gains on alpha_F and rho_F,
+    # which excite the bar's twist mode (bifilar pendulum, ~1.3 Hz) when high; beta_F keeps the
+    # paper's gain (it carries the vehicle-to-vehicle height difference, task 5's unbalanced load).
+    #         x_F  y_F  z_F  alpha beta  rho
+    kappa_1: [3.0, 3.0, 3.0, 0.5,  2.0,  0.5]
     kappa_2: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]      # paper (no departure)
     compensator: adaptive
-    kappa_d: [2.7, 2.7, 3.0]                     # paper (no departure)
+    kappa_d: [0.8, 0.8, 3.0]
     # DEPARTURE: bias terms c1..c3 (constant regressor columns). At hover x_ddot_ref = x_dot = 0,
-    # so eq. (18) cannot produce any steady command: the payload's weight share, trim errors and
-    # steady wind / drag-plate forces otherwise stay as a steady velocity error of c / kappa_D.
+    # so eq. (18) cannot produce any steady command: trim errors and steady wind / drag-plate
+    # forces otherwise stay as a steady velocity error of c / kappa_D.
     bias_terms: true
     # DEPARTURE: gains that actually adapt. With the paper's per-second gains Theta moves
     # ~1e-4 per second (design.md section 7): over a one-minute task it is a fixed compensator.
-    # Sizing: the update is kappa * regressor * v, and v shrinks as tracking improves; with
-    # |x_ddot_ref| ~ 1 m/s^2 and |v| ~ 0.05 m/s, a 20 % change of a_i (~0.08) in ~10 s needs
-    # kappa_a ~ 0.2; b_i likewise with |x_dot| ~ 1 m/s. Measured on the ideal plant eq. (15)
-    # with A 20 % high and B 20 % low (tests/test_core_controller.py set-up, circle T = 6 s):
-    # a1 went 0.39 -> 0.45 (true 0.47) in 40 s; position error 30-40 s: 0.6 cm vs 1.4 cm (paper).
-    # z gains are lower: vertical excitation is small and a3/b3 describe the autopilot's own loop.
-    # The bias gains make an integral on v with a slow pole at ~kappa_c / kappa_D ~ 0.15 1/s
-    # (overdamped with A ~ 0.4); raise them for faster weight/wind rejection. Noise note: the
-    # analytic x_ddot_ref and v share the measured velocity noise, which biases a_i downwards
-    # by about kappa_a * kappa_1 * kappa_2 * sigma_v^2 per second (2e-4 /s at sigma_v = 2 cm/s).
-    # (For comparison: the paper's gains read per sample at 30 Hz are 3e-2 diag(1, .1, 1, .1, 2, 5)
-    # per second.)
-    #             a1   b1   a2   b2   a3   b3   c1   c2   c3
-    kappa_theta: [0.2, 0.1, 0.2, 0.1, 0.1, 0.1, 0.4, 0.4, 0.4]
+    # Measured (docs/tuning.md): a1, a2 = 1 / (g tan(max tilt)) do not depend on the payload (the
+    # autopilot's vertical loop scales the thrust with the load), b1, b2 = drag / ((m_vehicle +
+    # its share of the payload) g max_tilt) do: 0.21 -> 0.16 expected with 335 g (measured
+    # 0.21 -> 0.13-0.16), 0.13-0.14 with task 5's 575 g. So b adapts fastest, a slowly (it still
+    # moves towards task 2's 20 % error), c1, c2 like an integral; c3 = 0: a climb-rate
+    # autopilot already integrates the weight, and a second integrator on the same error winds
+    # up and unwinds slowly (task 5 recovery 12 s instead of 4.5 s with 0.4).
+    #             a1    b1   a2    b2   a3   b3   c1   c2   c3
+    kappa_theta: [0.05, 0.3, 0.05, 0.3, 0.1, 0.1, 0.4, 0.4, 0.0]
     adaptation_time_base: per_second
     # DEPARTURE: projection onto intervals. Eq. (19) alone drifts under noise and unmodelled
-    # swing; the box keeps A positive (the control law divides nothing, but a non-positive a_i
-    # inverts the feed-forward) and bounds what misidentification (+-20 %, task 2), payload
-    # mass (a_i grows with M) and drag plates (b_i) can require. Generous on purpose.
+    # swing: after task5-abrupt's step halt the pendulum swing drives b1 down (to 0.03 without
+    # the box; with kappa_a = 0.2 a1 ran from 0.39 to 0.85). a1, a2 within about +-40 % of
+    # 1 / (g tan 15 deg) = 0.39; b1, b2 from a quarter to 2.5 times the identified drag term
+    # (payload mass lowers b, drag plates raise it); z and c generous.
     parameter_bounds: projection
-    #          a1    b1   a2    b2   a3    b3   c1    c2    c3
-    theta_min: [0.15, 0.0, 0.15, 0.0, 0.10, 0.5, -0.3, -0.3, -0.5]
-    theta_max: [1.20, 0.8, 1.20, 0.8, 0.80, 2.0, 0.3, 0.3, 0.5]
-    # DEPARTURE: hold an axis' parameters while its command saturates: eq. (15) does not hold
-    # when the command is clipped, so adapting then only winds the parameters up.
-    freeze_adaptation_when_saturated: true
+    #          a1    b1    a2    b2    a3    b3   c1    c2    c3
+    theta_min: [0.25, 0.05, 0.25, 0.05, 0.15, 0.5, -0.3, -0.3, -0.5]
+    theta_max: [0.55, 0.5,  0.55, 0.5,  0.5,  2.0, 0.3,  0.3,  0.5]
+    # Not used: holding an axis' parameters while its command saturates
+    # (freeze_adaptation_when_saturated) changed nothing measurable on any paper task (the
+    # commands of this preset do not saturate); the projection box is what bounds the parameters.
+    freeze_adaptation_when_saturated: false
     acceleration_reference: analytic             # paper's intent, computed exactly
     acceleration_filter_tau_s: 0.05
     # DEPARTURE: reference shaping through the cable directions (pendulum flatness). The
@@ -80,6 +87,23 @@ presets:
     # 1.6 m/s^2 with l = 0.8 m), which no feedback on the vehicles can remove.
     shaping: cable_flatness
     max_dt_s: 0.2
+    # DEPARTURE: delay compensation (groundstation/core/predictor.py). The controller acts on the
+    # vehicle state predicted `horizon_s` ahead through the commands already sent (model eq. (15)
+    # with the adapted parameters, the link latency and a first-order attitude lag) and tracks
+    # the payload reference previewed by the same time. Eq. (19) stays as published, on the
+    # controller's own (predicted) signals: pairing each regressor with the velocity measured
+    # later for its prediction target (delayed_adaptation: true) measured no different.
+    # latency_s: mocap latency 10 ms + mean frame age at the control tick ~4 ms + command link
+    # 30 ms + mean jitter 5 ms (the simulated paper set-up; measure it on a real system).
+    # attitude_tau_s: 2 zeta / omega_n of the autopilot's attitude response (0.147 / 0.16 s).
+    # velocity_lag_s: half the 50 ms linear-fit window of the velocity estimator.
+    delay_compensation:
+      enabled: true
+      latency_s: 0.05
+      horizon_s: 0.1
+      attitude_tau_s: 0.15
+      velocity_lag_s: 0.025
+      delayed_adaptation: false
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover
     # thrust integral absorbs the payload weight and its task-5 changes.
@@ -93,13 +117,20 @@ presets:
   # ---------------------------------------------------------------------------------------
   # PID baseline the paper compares against: same formation + kinematic layers as 'paper', a
   # FIXED compensator with the nominal identified A, B (never adapted, so task 2's
-  # misidentification hurts it as the paper says) plus PID on the velocity error v, per axis.
-  # Initial gains: kp = kappa_D of the paper (so that with ki = kd = 0 it is exactly the
-  # paper's compensator with frozen parameters); the lead runs a gain search.
-  # Shaping is off, as in the paper's comparison; turn it on to compare shaped controllers.
+  # misidentification hurts it as the paper says) plus PID on the velocity error v, per axis:
+  #   w = A_nom x_ddot_ref + B_nom x_dot + kp v + ki int(v dt) + kd dv/dt   (groundstation/core/pid.py)
+  # Gains: bench/tune_pid.py on paper task 1 (87 simulations, docs/tuning.md): a coarse grid
+  # (kp_xy x kappa_1 xy x kappa_1 shape, 42 points), a coordinate search over all ten gains, and
+  # the 8 best re-flown on two more seeds; best worst-seed task-1 RMS payload error with no
+  # crash and the bar's orientation error under 10 deg; then fixed for every task. Since v = e_dot + kappa_1 e on each axis, this is a PID on the position
+  # error e with P = kp kappa_1 + ki, I = ki kappa_1, D = kp (+ the a kappa_1 e_dot damping that
+  # A_nom x_ddot_ref carries): the search moved the damping from kp to kappa_1 (kp 2.7 -> 0.1,
+  # kappa_1 2.5 -> 4). Lower alpha_F / rho_F gains keep the bar's twist mode (~1.3 Hz) damped.
+  # Shaping and delay compensation are off, as in the paper's comparison.
   pid:
     name: pid
-    kappa_1: [2.5, 2.5, 3.0, 2.0, 2.0, 2.0]
+    #         x_F  y_F  z_F  alpha beta rho
+    kappa_1: [4.0, 4.0, 3.0, 0.75, 0.5, 0.75]
     kappa_2: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     compensator: pid
     kappa_d: [2.7, 2.7, 3.0]                     # unused by the PID compensator
@@ -110,7 +141,7 @@ presets:
     shaping: none
     max_dt_s: 0.2
     pid:
-      kp: [2.7, 2.7, 3.0]              # [normalized command per m/s]
+      kp: [0.1, 0.1, 3.0]              # [normalized command per m/s]
       ki: [0.8, 0.8, 0.8]              # [per m] on int(v dt), an integral position-offset correction
       kd: [0.1, 0.1, 0.05]             # [per m/s^2] on filtered dv/dt
       integral_limit: [0.3, 0.3, 0.5]  # anti-windup: |ki int v| <= this [normalized command]

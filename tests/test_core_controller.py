@@ -110,6 +110,17 @@ def _simulate(ctrl: FormationController, ref_fn, duration: float, dt: float = 0.
     return log, state
 
 
+def _ideal_plant(params: ControllerParams) -> ControllerParams:
+    """The preset as it must be configured for the delay-free ideal plant of ``_simulate``: a
+    preset's delay compensation describes the delays of the real loop (latency, attitude lag,
+    velocity-estimation lag), and this plant has none (tests/test_core_predictor.py flies the
+    predictor against a plant with them)."""
+    if not params.delay_compensation.enabled:
+        return params
+    return dataclasses.replace(params, delay_compensation=dataclasses.replace(
+        params.delay_compensation, latency_s=0.0, horizon_s=0.0, attitude_tau_s=0.0, velocity_lag_s=0.0))
+
+
 def _snapshot(state: ControllerState) -> list[np.ndarray]:
     out = [state.accel_filter.value]
     for vs in state.vehicles:
@@ -233,8 +244,17 @@ def test_hover_converges_from_offset() -> None:
 @pytest.mark.parametrize("preset", ["paper", "adaptive", "pid"])
 @pytest.mark.parametrize("yaw_deg", [0.0, 60.0])
 def test_circle_tracking_on_the_ideal_plant(preset: str, yaw_deg: float) -> None:
-    """Paper eq. (27), T = 9 s, on the model eq. (15) itself: the formation tracks within a few mm."""
-    ctrl = FormationController(PRESETS[preset], _vehicles(yaw_deg=yaw_deg), GEOM)
+    """Paper eq. (27), T = 9 s, on the model eq. (15) itself: the formation tracks within a few mm.
+
+    For the PID the structure is checked with the paper's gains (kp = kappa_D, kappa_1 of the
+    paper): the preset's searched gains (bench/tune_pid.py) suit the delayed loop of the paper's
+    set-up, and on this delay-free plant their velocity-error dynamics are underdamped
+    (kp = 0.1: ~8 cm here), which says nothing about the structure."""
+    params = _ideal_plant(PRESETS[preset])
+    if params.compensator is CompensatorKind.PID:
+        params = dataclasses.replace(params, kappa_1=PRESETS["paper"].kappa_1,
+                                     pid=dataclasses.replace(params.pid, kp=PRESETS["paper"].kappa_d))
+    ctrl = FormationController(params, _vehicles(yaw_deg=yaw_deg), GEOM)
     log, _ = _simulate(ctrl, _circle_ref, 15.0)
     errs = [np.abs(out.telemetry.q_tilde).max() for t, out, _ in log if t > 5.0]
     assert max(errs) < 0.01
@@ -242,17 +262,23 @@ def test_circle_tracking_on_the_ideal_plant(preset: str, yaw_deg: float) -> None
 
 def test_adaptive_preset_recovers_from_misidentification() -> None:
     """Task-2-like: true A, B 20 % off the identified ones. The adapted estimate moves towards them
-    and the formation error after adaptation is smaller than with the fixed (paper-gain) law."""
+    and the formation error after adaptation is smaller than with the same preset's parameters
+    frozen (kappa_Theta = 0). (The preset's gains are tuned for the delayed loop of the paper's
+    set-up, so on this delay-free plant the paper's high gains track better still: that
+    comparison belongs to the simulation, docs/tuning.md.)"""
     a_true = 1.2 * np.array(VehicleModel().identified_a)
     b_true = 0.8 * np.array(VehicleModel().identified_b)
+    adaptive = _ideal_plant(PRESETS["adaptive"])
+    frozen = dataclasses.replace(adaptive, kappa_theta=tuple(0.0 for _ in adaptive.kappa_theta))
     results = {}
-    for preset in ("paper", "adaptive"):
-        ctrl = FormationController(PRESETS[preset], _vehicles(), GEOM)
+    for name, params in (("frozen", frozen), ("adaptive", adaptive)):
+        ctrl = FormationController(params, _vehicles(), GEOM)
         log, state = _simulate(ctrl, lambda t: _circle_ref(t, period=6.0), 40.0, a_true=a_true, b_true=b_true)
-        results[preset] = (max(np.abs(out.telemetry.q_tilde[:3]).max() for t, out, _ in log if t > 30.0), state)
-    assert results["adaptive"][0] <= results["paper"][0]
+        results[name] = (max(np.abs(out.telemetry.q_tilde[:3]).max() for t, out, _ in log if t > 30.0), state)
+    assert results["adaptive"][0] <= 0.7 * results["frozen"][0]
     th = results["adaptive"][1].vehicles[0].theta
     assert th[0] > VehicleModel().identified_a[0]  # a1 grew towards the true 1.2 a1
+    assert th[1] < VehicleModel().identified_b[0]  # b1 fell towards the true 0.8 b1
 
 
 def test_duplicate_timestamp_integrates_nothing() -> None:
@@ -303,8 +329,12 @@ def test_lift_offset_moves_the_formation_reference() -> None:
 
 
 def test_pid_anti_windup_in_controller() -> None:
-    """Vehicles held far from the reference for 30 s: the integral stays within its limit."""
-    p = PRESETS["pid"]
+    """Vehicles held far from the reference for 30 s: the integral stays within its limit.
+
+    With kp = kappa_D of the paper, so that the held error saturates the horizontal commands (the
+    searched kp = 0.1 of the preset never saturates a static error: kp kappa_1 + the integral
+    limit < 1) and the conditional-integration path is exercised."""
+    p = dataclasses.replace(PRESETS["pid"], pid=dataclasses.replace(PRESETS["pid"].pid, kp=PRESETS["paper"].kappa_d))
     ctrl = FormationController(p, _vehicles(), GEOM)
     x = np.array([-3.0, -3.0, 0.5, -1.6, -3.0, 0.5])
     state = ctrl.initial_state()

@@ -126,11 +126,10 @@ def test_predict_matches_a_brute_force_integration_of_the_model() -> None:
     pos, vel = rng.normal(0, 1, 6), rng.normal(0, 0.5, 6)
     t0 = times[-1] + 0.01
     for horizon, vlag in ((0.1, 0.025), (0.2, 0.0), (0.03, 0.025)):
-        got = predict(h, t0, pos, vel, a, b, c, latency_s=0.05, horizon_s=horizon, velocity_lag_s=vlag, taus=TAUS,
-                      substep_s=0.002)
+        got = predict(h, t0, pos, vel, a, b, c, latency_s=0.05, horizon_s=horizon, velocity_lag_s=vlag, taus=TAUS)
         want = _brute_force(times, ws, t0, pos, vel, a, b, c, 0.05, horizon, vlag, 0.15)
-        np.testing.assert_allclose(got[0], want[0], atol=2e-5)
-        np.testing.assert_allclose(got[1], want[1], atol=2e-4)
+        np.testing.assert_allclose(got[0], want[0], atol=1e-5)
+        np.testing.assert_allclose(got[1], want[1], atol=1e-4)
 
 
 # --- closed loop on a plant with the latency and the lag the predictor models ------------------
@@ -149,14 +148,15 @@ def _circle_ref(t: float, period: float = 9.0) -> PayloadReference:
 
 
 def _delayed_plant_run(params: ControllerParams, latency: float = 0.05, duration: float = 20.0,
-                       wn: float = 9.5, zeta: float = 0.7, velocity_lag: float = 0.025) -> float:
+                       wn: float = 9.5, zeta: float = 0.7, velocity_lag: float = 0.025,
+                       b_scale: float = 1.0, with_state: bool = False):
     """Eq. (15) per vehicle behind a command latency and a second-order attitude response (x, y;
     the predictor models it as a first-order lag), the velocity measured ``velocity_lag`` late,
     control at 30 Hz. Returns the largest payload-estimate error after 8 s [m]."""
     v = VehicleModel()
     ctrl = FormationController(params, (v, v), GEOM)
     a = np.array(v.identified_a * 2)
-    b = np.array(v.identified_b * 2)
+    b = np.array(v.identified_b * 2) * b_scale
     x1, x2 = positions_from_formation(ctrl.formation_reference(_circle_ref(0.0)).q_des)
     x, xd = np.concatenate((x1, x2)), np.zeros(6)
     y, yd = np.zeros(6), np.zeros(6)
@@ -189,6 +189,10 @@ def _delayed_plant_run(params: ControllerParams, latency: float = 0.05, duration
             x = x + h * xd
             xd = xd + h * acc
             past_v = past_v[1:] + [xd.copy()]
+        if with_state:
+            assert len(state.pending_regressors) <= 5   # ~horizon / period + 1, never accumulates
+    if with_state:
+        return float(np.max(errs)), state
     return float(np.max(errs))
 
 
@@ -204,6 +208,23 @@ def test_prediction_removes_the_limit_cycle_of_the_paper_gain() -> None:
     print(f"\nlargest error after 8 s: paper {err_plain:.3f} m, with prediction {err_pred:.3f} m")
     assert err_pred < 0.05
     assert err_pred < 0.5 * err_plain
+
+
+@pytest.mark.parametrize("delayed", [False, True])
+def test_adaptation_with_prediction_moves_b_towards_the_truth(delayed: bool) -> None:
+    """Drag term 30 % below the identified one (as a heavier payload share does): with the
+    predictor, eq. (19) on the predicted signals and the delayed-regressor pairing both move b1
+    down from the identified value, and the pending queue stays bounded."""
+    base = ControllerParams(
+        kappa_1=(3.0, 3.0, 3.0, 0.5, 2.0, 0.5), kappa_d=(0.8, 0.8, 3.0), bias_terms=True,
+        kappa_theta=(0.05, 0.3, 0.05, 0.3, 0.1, 0.1, 0.4, 0.4, 0.0),
+        delay_compensation=DelayCompensation(enabled=True, horizon_s=0.1, delayed_adaptation=delayed),
+    )
+    err, state = _delayed_plant_run(base, b_scale=0.7, duration=30.0, with_state=True)
+    b1 = state.vehicles[0].theta[1]
+    assert b1 < 0.95 * VehicleModel().identified_b[0]
+    assert err < 0.05
+    assert (len(state.pending_regressors) > 0) is delayed
 
 
 def test_controller_state_carries_the_history_only_when_enabled() -> None:
@@ -230,5 +251,5 @@ def test_delay_compensation_validation() -> None:
         DelayCompensation(horizon_s=-0.1)
     with pytest.raises(ValueError, match="latency_s"):
         DelayCompensation(latency_s=2.0)
-    with pytest.raises(ValueError, match="substep_s"):
-        DelayCompensation(substep_s=0.0)
+    with pytest.raises(ValueError, match="delayed_adaptation"):
+        DelayCompensation(delayed_adaptation=1)  # type: ignore[arg-type]

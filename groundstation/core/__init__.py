@@ -3,7 +3,9 @@
 Modules: ``geometry`` (angles, rotations), ``formation`` (eqs. (1)-(6)), ``kinematic`` (eq. (3)),
 ``adaptive`` (eqs. (15)-(20)), ``pid`` (the baseline), ``shaping`` (cable-flatness references),
 ``command_mapping`` (u -> attitude + climb rate / thrust), ``estimator`` (velocity from
-positions), ``params`` (configuration), ``controller`` (the step), ``types`` (shared types).
+positions), ``predictor`` (delay compensation: state prediction through the commands already
+sent, reference preview), ``params`` (configuration), ``controller`` (the step), ``types``
+(shared types).
 """
 
 from groundstation.core.controller import (
@@ -27,6 +29,7 @@ from groundstation.core.params import (
     AdaptationTimeBase,
     CompensatorKind,
     ControllerParams,
+    DelayCompensation,
     ParameterBounds,
     PayloadGeometry,
     PidGains,
@@ -53,6 +56,7 @@ __all__ = [
     "ControlTelemetry",
     "ControllerParams",
     "ControllerState",
+    "DelayCompensation",
     "FormationController",
     "FormationReference",
     "NonFiniteInputError",

@@ -2,6 +2,9 @@
 
 Data flow of :meth:`FormationController.step` (design.md section 1):
 
+0. with ``delay_compensation`` enabled (``predictor.py``, not in the paper): the measured state
+   is replaced by the state predicted ``horizon_s`` ahead through the commands already sent,
+   and the payload reference by the reference ``horizon_s`` later;
 1. measured positions -> ``q`` (eq. (4));
 2. payload reference -> formation reference ``q_des, q_des_dot, q_des_ddot``: eq. (2) inverted
    (paper Section VI) or, with ``shaping: cable_flatness``, through the cable directions that
@@ -24,7 +27,9 @@ commands act in the current body heading.
 
 Cost (2-core shared x86_64 machine, Python 3.11, numpy 2.4, median / p99 per step): 'paper'
 about 90 / 180-220 us, 'pid' about 110 / 230-330 us, 'adaptive' (shaping, 9 parameters) about
-130-145 / 270-300 us; ``tests/test_core_controller.py::test_step_cost`` prints it.
+130-145 / 270-300 us without delay compensation; the predictor adds about 50-150 us (more
+segments at higher control rates: ~290 us median at 250 Hz with thrust emulation);
+``tests/test_core_controller.py::test_step_cost`` prints it.
 """
 
 from __future__ import annotations
@@ -385,7 +390,7 @@ class FormationController:
             x_pred, v_pred = predict(
                 state.history, t, np.concatenate((pos[0], pos[1])), x_dot, a_m, b_m, c_m,
                 latency_s=dc.latency_s, horizon_s=dc.horizon_s, velocity_lag_s=dc.velocity_lag_s,
-                taus=self._lag_taus, substep_s=dc.substep_s,
+                taus=self._lag_taus,
             )
             predicted = (x_pred, v_pred)
             x_dot = v_pred

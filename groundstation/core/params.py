@@ -262,7 +262,6 @@ class DelayCompensation:
         attitude_tau_s: first-order model of the autopilot's roll/pitch response [s] (0: none).
         velocity_lag_s: age of the velocity estimate relative to the position [s] (linear fit:
             half its window).
-        substep_s: largest integration substep of the prediction [s].
         delayed_adaptation: adapt (eq. (19)) with each cycle's regressor and velocity reference
             paired with the velocity later *measured* for its prediction target (True), or
             with the predicted velocity error of the cycle itself (False).
@@ -270,11 +269,10 @@ class DelayCompensation:
 
     enabled: bool = False
     latency_s: float = 0.05
-    horizon_s: float = 0.05
+    horizon_s: float = 0.1
     attitude_tau_s: float = 0.15
     velocity_lag_s: float = 0.025
-    substep_s: float = 0.01
-    delayed_adaptation: bool = True
+    delayed_adaptation: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
@@ -285,7 +283,6 @@ class DelayCompensation:
             _non_negative(name, getattr(self, name))
             if getattr(self, name) > 1.0:
                 raise ValueError(f"{name}: must be <= 1 s, got {getattr(self, name)}")
-        _positive("substep_s", self.substep_s)
 
 
 @dataclass(frozen=True)

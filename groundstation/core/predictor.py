@@ -23,9 +23,8 @@ attitude response (``attitude_tau_s``; 0 = none).
 Prediction: the measured velocity is ``velocity_lag_s`` old (linear-fit estimator: half its
 window), the measured position is current. From the measured state the model is integrated to
 ``t + horizon_s`` through the commands already sent; commands that would act after the last one
-sent are taken equal to it. Integration: per command segment, exact for ``y``, exponential
-(exact for the segment-average ``y``) for the velocity, trapezoidal for the position, in
-substeps of at most ``substep_s``. The controller then runs on the predicted state against the
+sent are taken equal to it. Integration: exact, command segment by command segment (each axis
+is a linear system with a piecewise-constant input). The controller then runs on the predicted state against the
 payload reference advanced by the same ``horizon_s`` (:func:`advance_reference`, Taylor series
 through snap, exact for polynomials of degree 4).
 
@@ -127,6 +126,41 @@ def push_command(history: CommandHistory, t_s: float, w: np.ndarray, taus: np.nd
     return CommandHistory(tuple(times[first:]), ws[first:], ys[first:])
 
 
+def _segment(x0: float, v0: float, y0: float, w: float, lam: float, k: float, c: float, mu: float, t: float,
+             move_x: bool) -> tuple[float, float, float]:
+    """Exact solution over ``t`` of ``v' = k (y - c) - lam v``, ``x' = v``, ``y' = mu (w - y)``
+    (``mu = 0``: no lag, ``y = w``). Returns ``(x, v, y)`` at the end; ``x`` stays put unless
+    ``move_x``."""
+    lt = lam * t
+    if abs(lt) < 1e-6:
+        e = 1.0 - lt
+        big_e = t - 0.5 * lam * t * t
+        big_f = 0.5 * t * t - lam * t ** 3 / 6.0
+    else:
+        e = math.exp(-lt)
+        big_e = (1.0 - e) / lam
+        big_f = (t - big_e) / lam
+    drive = k * (w - c)
+    v1 = v0 * e + drive * big_e
+    x1 = x0 + v0 * big_e + drive * big_f if move_x else x0
+    if mu > 0.0 and y0 != w:
+        g = math.exp(-mu * t)
+        e_mu = (1.0 - g) / mu
+        d = lam - mu
+        if abs(d * t) < 1e-9:   # lam == mu: the limits of the two quotients below
+            big_d = t * g
+            int_d = (1.0 - g * (1.0 + mu * t)) / (mu * mu)
+        else:
+            big_d = (g - e) / d
+            int_d = (e_mu - big_e) / d
+        amp = k * (y0 - w)
+        v1 += amp * big_d
+        if move_x:
+            x1 += amp * int_d
+        return x1, v1, w + (y0 - w) * g
+    return x1, v1, w
+
+
 def predict(
     history: CommandHistory,
     t_s: float,
@@ -140,9 +174,11 @@ def predict(
     horizon_s: float,
     velocity_lag_s: float,
     taus: np.ndarray,
-    substep_s: float = 0.01,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Predicted positions and velocities (6,) at ``t_s + horizon_s``.
+
+    Integrated exactly, command segment by command segment (each axis is linear with a
+    piecewise-constant input).
 
     Args:
         history: commands sent so far (see :func:`push_command`); empty: no prediction.
@@ -154,55 +190,43 @@ def predict(
         horizon_s: how far ahead of ``t_s`` to predict [s].
         velocity_lag_s: age of ``vel`` relative to ``pos`` [s].
         taus: per-axis lag time constants (6,) (:func:`lag_taus`).
-        substep_s: largest integration substep [s].
     """
-    x = np.array(pos, dtype=float)
-    v = np.array(vel, dtype=float)
     if len(history) == 0 or (horizon_s <= 0.0 and velocity_lag_s <= 0.0):
-        return x, v
-    a = np.asarray(a, dtype=float)
-    lam = np.asarray(b, dtype=float) / a
-    inv_a = 1.0 / a
-    c = np.asarray(c, dtype=float)
-    lagged = taus > 0.0
+        return np.array(pos, dtype=float), np.array(vel, dtype=float)
+    xs = [float(q) for q in pos]
+    vs = [float(q) for q in vel]
+    ks = [1.0 / float(q) for q in a]
+    lams = [float(bb) * kk for bb, kk in zip(b, ks)]
+    cs = [float(q) for q in c]
+    mus = [1.0 / float(q) if q > 0.0 else 0.0 for q in taus]
     times = history.t_s
     n = len(times)
     s0 = t_s - velocity_lag_s
     s_end = t_s + horizon_s
     # the segment in force at s0: the last command activated at or before s0 (or the first)
-    k = 0
-    while k + 1 < n and times[k + 1] + latency_s <= s0:
-        k += 1
-    act = times[k] + latency_s
-    w = history.w[k]
-    y = history.y[k]
+    j = 0
+    while j + 1 < n and times[j + 1] + latency_s <= s0:
+        j += 1
+    ws = history.w[j].tolist()
+    ys = history.y[j].tolist()
+    act = times[j] + latency_s
     if s0 > act:
-        y = np.where(lagged, w + (y - w) * _lag_factor(s0 - act, taus), w)
+        ys = [w + (y - w) * math.exp(-mu * (s0 - act)) if mu > 0.0 else w for w, y, mu in zip(ws, ys, mus)]
     s = s0
     while s < s_end - 1e-12:
-        nxt = times[k + 1] + latency_s if k + 1 < n else math.inf
+        nxt = times[j + 1] + latency_s if j + 1 < n else math.inf
         seg_end = min(nxt, s_end, t_s if s < t_s - 1e-12 else math.inf)
         span = seg_end - s
         if span > 1e-12:
             move_x = s >= t_s - 1e-12  # before the measurement time only the velocity catches up
-            m = max(1, int(math.ceil(span / substep_s - 1e-9)))
-            h = span / m
-            f_y = _lag_factor(h, taus)
-            e_l = np.exp(-lam * h)
-            small = np.abs(lam * h) < 1e-9
-            phi = np.where(small, h, (1.0 - e_l) / np.where(small, 1.0, lam))
-            for _ in range(m):
-                y_next = np.where(lagged, w + (y - w) * f_y, w)
-                v_next = v * e_l + (0.5 * (y + y_next) - c) * inv_a * phi
-                if move_x:
-                    x = x + 0.5 * h * (v + v_next)
-                v, y = v_next, y_next
+            for i in range(6):
+                xs[i], vs[i], ys[i] = _segment(xs[i], vs[i], ys[i], ws[i], lams[i], ks[i], cs[i], mus[i], span, move_x)
         s = seg_end
-        if k + 1 < n and s >= nxt - 1e-12:
-            k += 1
-            w = history.w[k]
-            y = np.where(lagged, y, w)   # an axis without lag follows its command at once
-    return x, v
+        if j + 1 < n and s >= nxt - 1e-12:
+            j += 1
+            ws = history.w[j].tolist()
+            ys = [y if mu > 0.0 else w for y, w, mu in zip(ys, ws, mus)]  # no lag: follows at once
+    return np.array(xs), np.array(vs)
 
 
 def advance_reference(ref: PayloadReference, h_s: float) -> PayloadReference:

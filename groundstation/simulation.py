@@ -209,12 +209,14 @@ def run_simulation(
             # --- control cycle at this tick --------------------------------------------------
             t = tick / rate
             apply_due(t)
-            for frame in mocap.pop_available(t):
-                for i, body in enumerate(VEHICLE_BODIES):
-                    pose = frame.bodies.get(body)
-                    if pose is not None:
-                        vel = estimators[i].update(frame.t_capture_s, pose.pos_m)
-                        latest[body] = VehicleState(frame.t_capture_s, pose.pos_m, vel, yaw_from_quat(pose.quat_wxyz), pose.quat_wxyz)
+            frames = mocap.pop_available(t)
+            for i, body in enumerate(VEHICLE_BODIES):
+                seen = [(f.t_capture_s, f.bodies[body]) for f in frames if body in f.bodies]
+                for k, (t_capture, pose) in enumerate(seen):  # the fit only once, on the newest frame
+                    vel = estimators[i].update(t_capture, pose.pos_m, fit=k == len(seen) - 1)
+                if seen:
+                    t_capture, pose = seen[-1]
+                    latest[body] = VehicleState(t_capture, pose.pos_m, vel, yaw_from_quat(pose.quat_wxyz), pose.quat_wxyz)
             if motors_off_tick is not None:
                 if last_commands is not None:
                     delay.push(t, None)  # stop the motors (disarm)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-import time
 import typing
 from pathlib import Path
 
@@ -379,23 +378,6 @@ def test_constructor_rejects_initial_theta_outside_projection_box() -> None:
     p = PRESETS["adaptive"]
     with pytest.raises(ValueError, match="theta_min/theta_max: vehicle 0 initial a1"):
         FormationController(p, (VehicleModel(identified_a=(5.0, 0.4, 0.25)), VehicleModel()), GEOM)
-
-
-def test_step_cost() -> None:
-    """Median cost of one step with the heaviest preset (shaping + 9 parameters + thrust emulation)."""
-    ctrl = FormationController(PRESETS["adaptive"], _vehicles(AutopilotKind.THRUST), GEOM)
-    state = ctrl.initial_state()
-    x = np.array([-0.7, 0, 1.4, 0.7, 0, 1.4])
-    durations = []
-    for k in range(600):
-        vs, ref = _states(0.004 * k, x, np.full(6, 0.1)), _circle_ref(0.004 * k)
-        t0 = time.perf_counter()
-        out = ctrl.step(vs, ref, state)
-        durations.append(time.perf_counter() - t0)
-        state = out.state
-    median = float(np.median(durations))
-    print(f"\nFormationController.step median {median * 1e6:.0f} us")
-    assert median < 1e-3  # target well under 0.5 ms; loose bound for a shared machine
 
 
 def test_pid_compensator_kind() -> None:

@@ -105,3 +105,20 @@ def test_non_finite_raises() -> None:
         update_velocity(VelocityEstimatorParams(), VelocityEstimatorState(), float("inf"), P0)
     with pytest.raises(ValueError, match="max_samples"):
         VelocityEstimatorParams(max_samples=1)
+
+
+def test_batch_feeding_without_intermediate_fits_gives_the_same_estimate() -> None:
+    """Feeding frames with fit=False and fitting on the last one equals fitting every frame."""
+    from groundstation.core.estimator import VelocityEstimator
+
+    rng = np.random.default_rng(4)
+    every, batched = VelocityEstimator(), VelocityEstimator()
+    t = 0.0
+    for k in range(60):
+        t += 1.0 / 120.0 + rng.uniform(0, 1e-3)
+        p = np.array([np.sin(t), 0.3 * t, np.cos(2 * t)]) + rng.normal(0, 1e-3, 3)
+        v_every = every.update(t, p)
+        v_batched = batched.update(t, p, fit=k % 4 == 3)
+        if k % 4 == 3:
+            assert np.allclose(v_every, v_batched)
+    assert every.valid and batched.valid

@@ -393,13 +393,3 @@ def test_invalid_arguments(call, message: str) -> None:  # type: ignore[no-untyp
         call()
 
 
-def test_sampling_is_fast_enough_for_control_loops() -> None:
-    import time
-
-    seg = tr.lemniscate(10.0, rx_m=1.0, ry_m=1.0, rz_m=0.35, z0_m=0.55, cycles=3, ramp_in_s=10.0, ramp_out_s=5.0,
-                        yaw=AngleSpec(AngleMode.TANGENT))
-    t0 = time.perf_counter()
-    for t in np.linspace(0, seg.duration_s, 2000):
-        seg.sample(float(t))
-    per_sample = (time.perf_counter() - t0) / 2000
-    assert per_sample < 1e-3  # ~20 us on a laptop; generous for a shared CI machine

@@ -102,9 +102,15 @@ def _linear_fit(times: tuple[float, ...], positions: np.ndarray) -> np.ndarray:
 
 
 def update_velocity(
-    params: VelocityEstimatorParams, state: VelocityEstimatorState, t_s: float, pos_m: np.ndarray
+    params: VelocityEstimatorParams, state: VelocityEstimatorState, t_s: float, pos_m: np.ndarray,
+    *, fit: bool = True,
 ) -> tuple[np.ndarray, VelocityEstimatorState]:
-    """Add one timestamped position sample; return ``(velocity [m/s], new state)``."""
+    """Add one timestamped position sample; return ``(velocity [m/s], new state)``.
+
+    With ``fit=False`` (linear fit only) the sample is stored but the fit is not recomputed: the
+    returned velocity is the previous estimate. Feed a batch of frames with ``fit=False`` and the
+    last one with ``fit=True`` to get the same result at a fraction of the cost.
+    """
     p = np.array(pos_m, dtype=float).reshape(3)
     if not math.isfinite(t_s):
         raise NonFiniteInputError("t_s is not finite")
@@ -134,6 +140,9 @@ def update_velocity(
             first += 1
         times = times[first:]
         positions = positions[first:]
+        if not fit:
+            new = VelocityEstimatorState(times, positions, p, state.vel_m_s, state.valid and len(times) >= 2)
+            return state.vel_m_s, new
         if len(times) >= 2:
             vel, valid = _linear_fit(times, positions), True
         else:
@@ -164,9 +173,9 @@ class VelocityEstimator:
         self.params = params or VelocityEstimatorParams()
         self.state = VelocityEstimatorState()
 
-    def update(self, t_s: float, pos_m: np.ndarray) -> np.ndarray:
-        """Add a sample, return the velocity estimate [m/s]."""
-        vel, self.state = update_velocity(self.params, self.state, t_s, pos_m)
+    def update(self, t_s: float, pos_m: np.ndarray, *, fit: bool = True) -> np.ndarray:
+        """Add a sample, return the velocity estimate [m/s] (see :func:`update_velocity` for ``fit``)."""
+        vel, self.state = update_velocity(self.params, self.state, t_s, pos_m, fit=fit)
         return vel
 
     @property

@@ -1,0 +1,78 @@
+"""Speed figures: control-core step cost, trajectory sampling cost, and how much faster than real
+time ``groundstation sim`` flies each paper task (issue 2 asks for at least 20x).
+
+    python bench/bench_speed.py            # all paper tasks, adaptive, default (Bebop, 30 Hz) config
+    python bench/bench_speed.py --config configs/px4-pair.yaml --controller pid
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from groundstation.config import load_controller, load_pair_config
+from groundstation.core.controller import FormationController
+from groundstation.core.types import VehicleState
+from groundstation.mission import load_mission
+from groundstation.simulation import effective_setup, run_simulation
+
+ROOT = Path(__file__).resolve().parent.parent
+TASKS = ("task1", "task1-fast", "task2", "task3", "task4", "task5")
+
+
+def step_cost_us(preset: str, cfg, n: int = 1000) -> tuple[float, float]:  # noqa: ANN001
+    """Median and p99 of FormationController.step along task 4's reference [us]."""
+    mission = load_mission(ROOT / "missions" / "paper" / "task4.yaml")
+    ctrl = FormationController(load_controller(preset), cfg.vehicle_models, cfg.payload)
+    state = ctrl.initial_state()
+    durations = []
+    for k in range(n):
+        t = 0.01 * k
+        ref = mission.trajectory.sample(t)
+        x0 = ref.pos_m + np.array([-0.7, 0.0, 0.8])
+        x1 = ref.pos_m + np.array([0.7, 0.0, 0.8])
+        states = (VehicleState(t, x0, ref.vel_m_s, 0.0), VehicleState(t, x1, ref.vel_m_s, 0.0))
+        t0 = time.perf_counter()
+        out = ctrl.step(states, ref, state)
+        durations.append(time.perf_counter() - t0)
+        state = out.state
+    return statistics.median(durations) * 1e6, float(np.percentile(durations, 99)) * 1e6
+
+
+def sample_cost_us(n: int = 5000) -> float:
+    traj = load_mission(ROOT / "missions" / "paper" / "task4.yaml").trajectory
+    t0 = time.perf_counter()
+    for t in np.linspace(0.0, traj.duration_s, n):
+        traj.sample(float(t))
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=None)
+    ap.add_argument("--controller", default="adaptive")
+    ap.add_argument("--tasks", nargs="*", default=list(TASKS))
+    args = ap.parse_args()
+    cfg = load_pair_config(args.config)
+    for preset in ("paper", "adaptive", "pid"):
+        med, p99 = step_cost_us(preset, cfg)
+        print(f"controller step ({preset:8s}): median {med:6.0f} us, p99 {p99:6.0f} us")
+    print(f"trajectory sample (task 4, tangent yaw): {sample_cost_us():.1f} us")
+    print(f"\ngroundstation sim, controller {args.controller}, config {cfg.name}, {cfg.control_rate_hz:g} Hz control")
+    print(f"{'task':12s} {'sim s':>7s} {'wall s':>7s} {'x real time':>12s}")
+    factors = []
+    for task in args.tasks:
+        m = load_mission(ROOT / "missions" / "paper" / f"{task}.yaml")
+        r = run_simulation(effective_setup(m, cfg, load_controller(args.controller), 0))
+        f = r.metrics["sim_time_s"] / r.metrics["wall_time_s"]
+        factors.append(f)
+        print(f"{task:12s} {r.metrics['sim_time_s']:7.1f} {r.metrics['wall_time_s']:7.2f} {f:12.1f}")
+    print(f"slowest: {min(factors):.1f}x real time")
+
+
+if __name__ == "__main__":
+    main()

@@ -43,6 +43,9 @@ from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 VEHICLE_BODIES = ("vehicle0", "vehicle1")
 LANDED_EXTRA_S = 1.0
 """Simulated time after the motors stop before the run ends [s]."""
+RECOVERY_FLOOR_M = 0.02
+"""Recovery after a mass event: back below the pre-event p95 error (10 s before), or this [m]
+if that is smaller (so an accurate controller is not failed for a sub-2-cm residual)."""
 TOUCHDOWN_TIMEOUT_S = 15.0
 """How long after the plan ends the vehicles may take to touch down before the run gives up [s]."""
 
@@ -340,7 +343,7 @@ def _metrics(setup: SimulationSetup, series: dict[str, np.ndarray], crash: Any, 
         if isinstance(ev, AddMass) and t_mission.size:
             before = (t_mission >= ev.t_s - 10.0) & (t_mission < ev.t_s)
             if np.any(before):
-                baseline = M.error_stats(series["payload_error_norm_m"][before]).p95
+                baseline = max(M.error_stats(series["payload_error_norm_m"][before]).p95, RECOVERY_FLOOR_M)
                 rec = M.recovery_time_s(t_mission, series["payload_error_norm_m"], ev.t_s, baseline)
                 recoveries.append({"t_s": ev.t_s, "mass_kg": ev.mass_kg, "baseline_p95_m": round(baseline, 4),
                                    "recovery_s": None if math.isinf(rec) else round(rec, 2)})

@@ -59,6 +59,26 @@ def test_pid_flies_every_task_and_reports(task: str) -> None:
     assert m["crashed"] or math.isfinite(m["payload_error_norm_m"]["rms"])
 
 
+@pytest.mark.parametrize("task", PAPER_TASKS)
+def test_adaptive_beats_the_published_law_and_the_tuned_pid(task: str) -> None:
+    """Our controller against the paper's law and the PID tuned on task 1, side by side (seed 0).
+
+    Measured margins (docs/tuning.md): at least 2x on every task, so a 1.3x bound holds with room.
+    """
+    ours = flight(task, "adaptive").metrics["payload_error_norm_m"]["rms"]
+    for other in ("paper", "pid"):
+        m = flight(task, other).metrics
+        theirs = math.inf if m["crashed"] else m["payload_error_norm_m"]["rms"]
+        assert 1.3 * ours < theirs, (task, other, ours, theirs)
+
+
+def test_adapted_parameters_move() -> None:
+    """The adaptive preset's drag terms follow the payload share (b falls by > 10 % on task 1)."""
+    m = flight("task1", "adaptive").metrics
+    for p0, p1 in zip(m["params_initial"], m["params_final"]):
+        assert p1["b1"] < 0.9 * p0["b1"] and p1["b2"] < 0.9 * p0["b2"], (p0, p1)
+
+
 def test_task4_orientation_within_10_deg() -> None:
     m = flight("task4", "adaptive").metrics
     assert m["payload_yaw_error_deg"]["rms"] < GOOD_TRACKING_ORIENTATION_DEG, m["payload_yaw_error_deg"]

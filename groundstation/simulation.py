@@ -37,7 +37,7 @@ from groundstation.core.types import VehicleCommand, VehicleState
 from groundstation.flightlog import Column, FlightLog
 from groundstation.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
 from groundstation.records import BodyRecord, control_columns, control_row
-from groundstation.mission import AddMass, DragPlates, Mission, SetWind, max_acceleration
+from groundstation.mission import AddMass, Mission, max_acceleration
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 
 VEHICLE_BODIES = ("vehicle0", "vehicle1")
@@ -136,13 +136,7 @@ def run_simulation(
     world = World(physics, seed=seed, bar_centre_m=(start.position_m[0], start.position_m[1], 0.0), bar_yaw_rad=start.yaw_rad)
     scenario = mission.scenario
     if scenario is not None:
-        for pm in scenario.extra_masses:
-            world.add_point_mass(pm.offset_m, pm.mass_kg)
-        if scenario.wind is not None:
-            world.set_wind(scenario.wind.velocity_m_s, scenario.wind.gust_std_m_s)
-        if scenario.drag_plates is not None:
-            ps = scenario.drag_plates
-            world.set_drag_plates(True, area_m2=ps.area_m2, drag_coefficient=ps.drag_coefficient, mass_kg=ps.mass_kg)
+        scenario.apply_start(world)
     rate = physics.physics_rate_hz
     mocap = MocapModel(sim.mocap.rate_hz, sim.mocap.latency_s, sim.mocap.pos_noise_m, sim.mocap.att_noise_rad,
                        seed=seed + 1, physics_rate_hz=rate)
@@ -194,12 +188,7 @@ def run_simulation(
         nonlocal next_event
         while next_event < len(event_ticks) and event_ticks[next_event][0] <= tick:
             ev = event_ticks[next_event][1]
-            if isinstance(ev, AddMass):
-                world.add_point_mass(ev.offset_m, ev.mass_kg)
-            elif isinstance(ev, SetWind):
-                world.set_wind(ev.velocity_m_s, ev.gust_std_m_s)
-            elif isinstance(ev, DragPlates):
-                world.set_drag_plates(ev.enabled, area_m2=ev.area_m2, drag_coefficient=ev.drag_coefficient, mass_kg=ev.mass_kg)
+            ev.apply(world)
             if log is not None:
                 log.event(world.t_s, f"event: {ev.describe()}")
             next_event += 1

@@ -25,7 +25,7 @@ from typing import Any, Callable
 
 from groundstation.config import PairConfig
 from groundstation.flightplan import FlightPlan
-from groundstation.mission import AddMass, DragPlates, Mission, Scenario, SetWind
+from groundstation.mission import Mission, Scenario
 from sitl.natnet_server import NatNetServer
 from sitl.px4.interfaces import SetpointInput
 from sitl.px4.server import SitlOptions, SitlServer
@@ -128,17 +128,18 @@ class _Ticker:
         world = server.backend.world  # type: ignore[attr-defined]
         if not self.started:
             self.started = True
-            self._apply_start(world)
+            if self.scenario is not None:
+                self.scenario.apply_start(world)
         while self.events and self.events[0].t_s <= world.t_s:
             ev = self.events.pop(0)
-            _apply_event(world, ev)
+            ev.apply(world)
             log.info("t = %.2f s: %s", world.t_s, ev.describe())
         if self.t_armed is None and all(v.armed for v in server.vehicles):
             self.t_armed = world.t_s
         while self.mission_events and self.t_armed is not None and \
                 self.mission_events[0].t_s + self.mission_start_s + self.t_armed <= world.t_s:
             ev = self.mission_events.pop(0)
-            _apply_event(world, ev)
+            ev.apply(world)
             log.info("t = %.2f s (mission t = %.2f s): %s", world.t_s, ev.t_s, ev.describe())
         if self.natnet is not None:
             snap = world.snapshot()
@@ -148,27 +149,6 @@ class _Ticker:
                 NATNET_BODY_IDS["payload"]: (snap.bar.centre_m, snap.bar.quat_wxyz),
             }
             self.natnet.publish(snap.t_s, bodies)
-
-    def _apply_start(self, world: Any) -> None:
-        sc = self.scenario
-        if sc is None:
-            return
-        for pm in sc.extra_masses:
-            world.add_point_mass(pm.offset_m, pm.mass_kg)
-        if sc.wind is not None:
-            world.set_wind(sc.wind.velocity_m_s, sc.wind.gust_std_m_s)
-        if sc.drag_plates is not None:
-            p = sc.drag_plates
-            world.set_drag_plates(True, area_m2=p.area_m2, drag_coefficient=p.drag_coefficient, mass_kg=p.mass_kg)
-
-
-def _apply_event(world: Any, ev: Any) -> None:
-    if isinstance(ev, AddMass):
-        world.add_point_mass(ev.offset_m, ev.mass_kg)
-    elif isinstance(ev, SetWind):
-        world.set_wind(ev.velocity_m_s, ev.gust_std_m_s)
-    elif isinstance(ev, DragPlates):
-        world.set_drag_plates(ev.enabled, area_m2=ev.area_m2, drag_coefficient=ev.drag_coefficient, mass_kg=ev.mass_kg)
 
 
 async def serve_sitl(opts: SitlServiceOptions, *, on_ready: Callable[[SitlServer], None] | None = None) -> None:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar, Union
+from typing import ClassVar, Protocol, Union
 
 
 def _finite(name: str, value: float) -> None:
@@ -33,6 +33,18 @@ def _time(t_s: float) -> None:
 def _vector(name: str, values: tuple[float, ...]) -> None:
     for v in values:
         _finite(name, v)
+
+
+class SimulatedWorld(Protocol):
+    """What an event acts on: the software vehicle model (``sitl.World``), duck-typed so that the
+    mission layer does not import the simulator."""
+
+    def add_point_mass(self, offset_m: float, mass_kg: float) -> None: ...
+
+    def set_wind(self, velocity_m_s: tuple[float, float, float], gust_std_m_s: float = 0.0) -> None: ...
+
+    def set_drag_plates(self, enabled: bool, area_m2: float = ..., drag_coefficient: float = ...,
+                        mass_kg: float = ...) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -61,6 +73,9 @@ class AddMass:
     def describe(self) -> str:
         return f"add {self.mass_kg * 1000:.0f} g at {self.offset_m:+.3f} m on the bar at t={self.t_s:g} s"
 
+    def apply(self, world: SimulatedWorld) -> None:
+        world.add_point_mass(self.offset_m, self.mass_kg)
+
 
 @dataclass(frozen=True)
 class SetWind:
@@ -88,6 +103,9 @@ class SetWind:
     def describe(self) -> str:
         v = ", ".join(f"{c:g}" for c in self.velocity_m_s)
         return f"wind ({v}) m/s, gusts {self.gust_std_m_s:g} m/s from t={self.t_s:g} s"
+
+    def apply(self, world: SimulatedWorld) -> None:
+        world.set_wind(self.velocity_m_s, self.gust_std_m_s)
 
 
 @dataclass(frozen=True)
@@ -118,6 +136,10 @@ class DragPlates:
         if not self.enabled:
             return f"remove drag plates at t={self.t_s:g} s"
         return f"drag plates {self.area_m2:g} m^2 (Cd {self.drag_coefficient:g}, {self.mass_kg * 1000:.0f} g each) at t={self.t_s:g} s"
+
+    def apply(self, world: SimulatedWorld) -> None:
+        world.set_drag_plates(self.enabled, area_m2=self.area_m2, drag_coefficient=self.drag_coefficient,
+                              mass_kg=self.mass_kg)
 
 
 SimEvent = Union[AddMass, SetWind, DragPlates]
@@ -243,6 +265,16 @@ class Scenario:
     def extra_mass_kg(self) -> float:
         """Mass on the bar at the start besides the bar itself [kg]."""
         return sum(m.mass_kg for m in self.extra_masses)
+
+    def apply_start(self, world: SimulatedWorld) -> None:
+        """Put the start items into a simulated world: extra masses, wind, drag plates."""
+        for pm in self.extra_masses:
+            world.add_point_mass(pm.offset_m, pm.mass_kg)
+        if self.wind is not None:
+            world.set_wind(self.wind.velocity_m_s, self.wind.gust_std_m_s)
+        if self.drag_plates is not None:
+            p = self.drag_plates
+            world.set_drag_plates(True, area_m2=p.area_m2, drag_coefficient=p.drag_coefficient, mass_kg=p.mass_kg)
 
 
 def sort_events(events: tuple[SimEvent, ...] | list[SimEvent]) -> tuple[SimEvent, ...]:

@@ -6,8 +6,8 @@ PX4-compatible MAVLink endpoints of :mod:`sitl.px4` and the NatNet-compatible mo
 
 * vehicle i answers on UDP 14580+i and talks to 14540+i (API link), GCS link 18570+i -> 14550;
 * the bar and both vehicles are streamed as NatNet rigid bodies 1 (vehicle0), 2 (vehicle1) and
-  3 (payload) on 127.0.0.1:1510/1511, in OptiTrack's y-up convention (east = mocap +x), at the
-  simulator's tick rate, with the config's mocap latency and noise;
+  3 (payload) on 127.0.0.1:1510/1511, in OptiTrack's y-up convention (east = mocap +x), with the
+  config's mocap rate, latency and noise (in lockstep: one frame per tick, no latency);
 * scenario items apply at start (extra masses, wind, drag plates) and its timed events at their
   time on the simulator's clock (seconds since the simulator started);
 * with a mission (``--mission``), the bar starts below the mission's first pose, the cables have
@@ -158,7 +158,10 @@ async def serve_sitl(opts: SitlServiceOptions, *, on_ready: Callable[[SitlServer
         mocap = opts.config.simulation.mocap
         # The server delays frames on the wall clock: in lockstep, wall time is not simulated time,
         # so the latency is left out there (the ground station's cycle still adds one period).
+        # In real time the server resamples the latest pose at the config's mocap rate; in
+        # lockstep it sends one frame per simulator tick.
         natnet = NatNetServer(opts.host, opts.natnet_ports[0], opts.natnet_ports[1],
+                              rate_hz=None if opts.lockstep else mocap.rate_hz,
                               latency_s=0.0 if opts.lockstep else mocap.latency_s, pos_noise_m=mocap.pos_noise_m,
                               att_noise_rad=mocap.att_noise_rad, seed=opts.seed + 1,
                               body_names={v: k for k, v in NATNET_BODY_IDS.items()})

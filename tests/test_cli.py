@@ -89,3 +89,31 @@ def test_check_accepts_the_paper_tasks_and_refuses_events_for_real_flight() -> N
     real = runner.invoke(app, ["check", "--real", str(ROOT / "missions" / "paper" / "task5.yaml")])
     assert real.exit_code == 1
     assert "simulation" in real.output
+
+
+def test_bad_config_gets_one_line_naming_file_and_place(tmp_path: Path) -> None:
+    cfg = tmp_path / "pair.yaml"
+    text = (ROOT / "configs" / "bebop2-pair.yaml").read_text().replace("control_rate_hz: 30.0", "control_rate_hz: fast")
+    cfg.write_text(text)
+    line_no = next(i for i, line in enumerate(text.splitlines(), 1) if line.startswith("control_rate_hz"))
+    result = runner.invoke(app, ["sim", str(EXAMPLE), "--config", str(cfg)])
+    assert result.exit_code == 2
+    line = " ".join(result.output.split())
+    assert f"{cfg}:{line_no}:" in line and "control_rate_hz" in line, line
+    typo = tmp_path / "typo.yaml"
+    typo.write_text(text.replace("control_rate_hz: fast", "control_rate_hz: 30").replace("  mocap: {", "  mocapp: {"))
+    result = runner.invoke(app, ["sim", str(EXAMPLE), "--config", str(typo)])
+    assert result.exit_code == 2 and "did you mean 'mocap'" in " ".join(result.output.split())
+
+
+def test_shipped_configs_load_and_agree_on_the_airframes() -> None:
+    from groundstation.config import load_pair_config
+
+    bebop = load_pair_config(ROOT / "configs" / "bebop2-pair.yaml")
+    px4 = load_pair_config(ROOT / "configs" / "px4-pair.yaml")
+    assert [v.model.autopilot.value for v in bebop.vehicles] == ["climb_rate", "climb_rate"]
+    assert [v.model.autopilot.value for v in px4.vehicles] == ["thrust", "thrust"]
+    assert bebop.vehicles[0].model.identified_a == (0.39, 0.40, 0.25)
+    assert bebop.vehicles[0].model.identified_b == (0.21, 0.20, 1.01)
+    assert bebop.control_rate_hz == 30.0 and px4.control_rate_hz == 100.0
+    assert bebop.simulation.physics.vehicles[1].thrust_scale != bebop.simulation.physics.vehicles[0].thrust_scale

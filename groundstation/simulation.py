@@ -167,22 +167,15 @@ def run_simulation(
     latest: dict[str, Any] = {}
     last_telemetry = None
     last_commands: tuple[VehicleCommand, VehicleCommand] | None = None
-    motors_on = False
     phase = Phase.TAKEOFF
     crash_logged = False
 
     def apply_due(t_s: float) -> None:
-        nonlocal motors_on
         for cmds in delay.pop_due(t_s):
-            if cmds is None:
-                world.set_setpoint(0, None)
-                world.set_setpoint(1, None)
-                motors_on = False
-            else:
-                for i in range(2):
-                    c = cmds[i]
-                    world.set_setpoint(i, AttitudeSetpoint(c.roll_rad, c.pitch_rad, c.yaw_rad, c.climb_rate_m_s, c.thrust))
-                motors_on = True
+            for i in range(2):
+                c = None if cmds is None else cmds[i]  # None: motors off (disarmed)
+                world.set_setpoint(i, None if c is None else AttitudeSetpoint(
+                    c.roll_rad, c.pitch_rad, c.yaw_rad, c.climb_rate_m_s, c.thrust))
 
     def apply_events(tick: int) -> None:
         nonlocal next_event

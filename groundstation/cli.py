@@ -189,27 +189,42 @@ def check(
     console.print("[green]ok[/]")
 
 
+_MOCAP_HELP = ("odometry, natnet[:HOST[:PORT]] (our OptiTrack client), vicon|qualisys|vrpn|optitrack[:HOST[:PORT]] "
+               "(through motioncapture) or mock")
+
+
 def _parse_mocap(value: Optional[str], cfg: Any) -> Any:
-    """``--mocap``: ``odometry``, ``natnet`` (the config's NatNet settings) or ``natnet:HOST[:PORT]``."""
+    """``--mocap``: ``odometry``; ``natnet`` (the config's NatNet settings) or ``natnet:HOST[:PORT]``;
+    ``vicon``, ``qualisys``, ``vrpn`` or ``optitrack`` (motioncapture's backends), alone (the
+    config's ``hostname``/``port``) or ``SYSTEM:HOST[:PORT]``; ``mock`` (the config's options).
+    The frame and bodies always come from the config (``links.mocap``)."""
     from dataclasses import replace
+
+    from groundstation.mocap.libmocap_source import SYSTEMS as LIBMOCAP_SYSTEMS
 
     if value is None:
         return cfg.links.mocap if cfg.links.state_source == "mocap" else None
     if value == "odometry":
         return None
-    if value == "natnet" or value.startswith("natnet:"):
-        mocap = cfg.links.mocap
-        rest = value[len("natnet:"):] if value.startswith("natnet:") else ""
-        if rest:
-            host, _, port = rest.partition(":")
-            natnet = replace(mocap.natnet, server_address=host or mocap.natnet.server_address)
+    system, _, rest = value.partition(":")
+    host, _, port = rest.partition(":")
+    if system not in ("natnet",) + LIBMOCAP_SYSTEMS or (system == "mock" and rest):
+        raise InputError(f"--mocap {value!r}: use {_MOCAP_HELP}")
+    if port and not port.isdigit():
+        raise InputError(f"--mocap {value}: the port must be a number")
+    mocap = cfg.links.mocap
+    try:
+        if system == "natnet":
+            natnet = mocap.natnet
+            if host:
+                natnet = replace(natnet, server_address=host)
             if port:
-                if not port.isdigit():
-                    raise InputError(f"--mocap {value}: the command port must be a number")
                 natnet = replace(natnet, command_port=int(port), data_port=int(port) + 1)
-            mocap = replace(mocap, natnet=natnet)
-        return mocap
-    raise InputError(f"--mocap {value!r}: use odometry, natnet or natnet:HOST[:PORT]")
+            return replace(mocap, system="natnet", natnet=natnet)
+        return replace(mocap, system=system, hostname=host or mocap.hostname,
+                       port=int(port) if port else mocap.port)
+    except ValueError as exc:
+        raise InputError(f"--mocap {value}: {exc} (links.mocap in the config)") from None
 
 
 @app.command()
@@ -218,7 +233,7 @@ def fly(
     config: Optional[Path] = typer.Option(None, "--config", help="Vehicle-pair config (default configs/px4-pair.yaml)."),
     vehicle: Optional[list[str]] = typer.Option(None, "--vehicle", help="MAVLink connection string, once per vehicle "
                                                 "(udpin:0.0.0.0:14540, udpout:HOST:PORT, tcp:HOST:PORT, serial:DEV:BAUD)."),
-    mocap: Optional[str] = typer.Option(None, "--mocap", help="State source: odometry (default), natnet or natnet:HOST[:PORT]."),
+    mocap: Optional[str] = typer.Option(None, "--mocap", help="State source: " + _MOCAP_HELP + "; default odometry."),
     controller: Optional[str] = typer.Option(None, "--controller", help="Controller preset: paper, adaptive (default) or pid."),
     controllers_file: Optional[Path] = typer.Option(None, "--controllers", help="Controller presets file."),
     log: Optional[Path] = typer.Option(None, "--log", help="Flight log directory (default logs/<mission>-<time>)."),

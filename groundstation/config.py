@@ -22,6 +22,7 @@ from groundstation.core.estimator import VelocityEstimatorParams
 from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
 from groundstation.errors import InputError
 from groundstation.flightplan import FlightPlanParams
+from groundstation.mocap.libmocap_source import SYSTEMS as LIBMOCAP_SYSTEMS, LibMocapConfig
 from groundstation.mocap.natnet_source import NatNetConfig
 from groundstation.mocap.transform import FramePreset, MocapFrameConfig, RigidBodyConfig
 from sitl.params import WorldParams
@@ -103,30 +104,62 @@ class SimulationConfig:
 
 @dataclass(frozen=True)
 class MocapInputConfig:
-    """Motion capture for a live flight (OptiTrack NatNet).
+    """Motion capture for a live flight.
 
     Attributes:
-        natnet: server address, ports, unicast/multicast, timestamps.
+        system: ``natnet`` (OptiTrack through our own NatNet client, the default), or, through the
+            ``motioncapture`` package, ``vicon``, ``qualisys``, ``vrpn``, ``optitrack`` or ``mock``.
+        natnet: for ``natnet``: server address, ports, unicast/multicast, timestamps.
+        hostname: for the motioncapture systems: the server's address.
+        port: for the motioncapture systems: the server's port, 0 for the SDK's default (Vicon 801,
+            Qualisys base port 22222, VRPN 3883, OptiTrack 1510).
+        options: for the motioncapture systems: further ``motioncapture.connect`` options (strings).
         frame: how mocap axes map to our ENU world (configured, never guessed; OptiTrack streams
-            y-up).
-        bodies: streamed rigid bodies by id, named ``vehicle0``, ``vehicle1`` and (optional)
-            ``payload``.
+            y-up by default; motioncapture's Vicon backend is always z-up).
+        bodies: streamed rigid bodies, named ``vehicle0``, ``vehicle1`` and (optional) ``payload``;
+            NatNet matches them by ``id``, the motioncapture systems by ``mocap_name`` (or
+            ``name`` when empty).
         forward_rate_hz: each vehicle's pose is sent to it as VISION_POSITION_ESTIMATE at this rate
             (PX4's EKF2 wants 30-50 Hz); 0 switches forwarding off.
     """
 
+    system: str = "natnet"
     natnet: NatNetConfig = field(default_factory=NatNetConfig)
+    hostname: str = ""
+    port: int = 0
+    options: dict[str, str] = field(default_factory=dict)
     frame: MocapFrameConfig = field(default_factory=lambda: MocapFrameConfig(FramePreset.OPTITRACK_YUP, east_axis="+x"))
     bodies: tuple[RigidBodyConfig, ...] = (
         RigidBodyConfig(1, "vehicle0"), RigidBodyConfig(2, "vehicle1"), RigidBodyConfig(3, "payload"))
     forward_rate_hz: float = 30.0
 
     def __post_init__(self) -> None:
+        if self.system not in MOCAP_SYSTEMS:
+            raise ValueError(f"system: one of {', '.join(MOCAP_SYSTEMS)}, got {self.system!r}")
         names = {b.name for b in self.bodies}
         if not {"vehicle0", "vehicle1"} <= names:
             raise ValueError("bodies: need rigid bodies named vehicle0 and vehicle1 (and optionally payload)")
         if self.forward_rate_hz and not 1.0 <= self.forward_rate_hz <= 200.0:
             raise ValueError(f"forward_rate_hz: 0 (off) or 1..200, got {self.forward_rate_hz}")
+        if self.system == "natnet" and len({b.id for b in self.bodies}) != len(self.bodies):
+            raise ValueError("bodies: NatNet matches rigid bodies by id; the ids must be unique")
+        if self.system != "natnet":
+            self.libmocap()  # checks hostname, port, options
+            if len({b.streamed_name for b in self.bodies}) != len(self.bodies):
+                raise ValueError("bodies: the streamed names (mocap_name, or name) must be unique")
+            if self.system == "vicon" and self.frame.preset == FramePreset.OPTITRACK_YUP:
+                raise ValueError("frame: motioncapture's Vicon backend streams z-up; configure the frame "
+                                 "(e.g. {preset: zup, east_axis: +x}), not optitrack_yup")
+
+    def libmocap(self) -> LibMocapConfig:
+        """The :class:`LibMocapConfig` for a motioncapture system."""
+        if self.system == "natnet":
+            raise ValueError("system: natnet is our own NatNet client, not motioncapture")
+        return LibMocapConfig(self.system, hostname=self.hostname, port=self.port, options=dict(self.options))
+
+
+MOCAP_SYSTEMS = ("natnet",) + LIBMOCAP_SYSTEMS
+"""``links.mocap.system`` values: our NatNet client, then the motioncapture backends."""
 
 
 @dataclass(frozen=True)

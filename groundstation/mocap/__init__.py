@@ -1,9 +1,11 @@
-"""Motion-capture input: frames in our ENU world from OptiTrack NatNet, a replay or a mock.
+"""Motion-capture input: frames in our ENU world from OptiTrack NatNet, from Vicon, Qualisys, VRPN
+(and OptiTrack, a mock) through the ``motioncapture`` package, a replay or a mock.
 
 ``MocapForwarder`` (groundstation.mocap.forward) sends each vehicle its own pose over MAVLink.
 See docs/link.md ("Motion capture").
 """
 
+from .libmocap_source import LibMocapConfig, LibMocapSource, LibMocapStats, mock_rigid_bodies
 from .natnet_source import MocapConnectError, MocapTimestamps, NatNetConfig, NatNetSource
 from .replay import MockSource, ReplaySource
 from .transform import FramePreset, MocapFrameConfig, MocapTransform, RigidBodyConfig, world_from_mocap_matrix
@@ -12,6 +14,9 @@ from .types import BodyPose, MocapFrame, MocapSource, SourceStats
 __all__ = [
     "BodyPose",
     "FramePreset",
+    "LibMocapConfig",
+    "LibMocapSource",
+    "LibMocapStats",
     "MockSource",
     "MocapConnectError",
     "MocapFrame",
@@ -24,5 +29,6 @@ __all__ = [
     "ReplaySource",
     "RigidBodyConfig",
     "SourceStats",
+    "mock_rigid_bodies",
     "world_from_mocap_matrix",
 ]

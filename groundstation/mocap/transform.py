@@ -95,14 +95,23 @@ class RigidBodyConfig:
     """A streamed rigid body we use.
 
     Attributes:
-        id: the mocap system's rigid-body id (Motive "Streaming ID").
+        id: the mocap system's rigid-body id (Motive "Streaming ID"); used by NatNet only.
         name: our name for it: ``"vehicle0"``, ``"vehicle1"``, ``"payload"``.
         yaw_offset_deg: our heading (ENU yaw) of the body when its rigid body was created.
+        mocap_name: the name the mocap system streams (Vicon subject, QTM 6DOF body, VRPN
+            tracker, Motive asset), for the sources that match by name (``LibMocapSource``);
+            empty: the streamed name is ``name``.
     """
 
     id: int
     name: str
     yaw_offset_deg: float = 0.0
+    mocap_name: str = ""
+
+    @property
+    def streamed_name(self) -> str:
+        """The name to match in a source that identifies bodies by name."""
+        return self.mocap_name or self.name
 
     def __post_init__(self) -> None:
         if self.id < 0:

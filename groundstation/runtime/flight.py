@@ -479,11 +479,18 @@ def _vz(s: VehicleState) -> float:
 
 async def _open_mocap(mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: PairConfig, *,
                       server_clock: bool) -> MocapStateSource:
-    from groundstation.mocap import MocapConnectError, MocapTimestamps, NatNetSource
+    from groundstation.mocap import LibMocapSource, MocapConnectError, MocapTimestamps, NatNetSource
 
-    natnet = replace(mocap.natnet, timestamps=MocapTimestamps.SERVER) if server_clock else mocap.natnet
+    system = getattr(mocap, "system", "natnet")
     try:
-        source = await NatNetSource.connect(natnet, mocap.frame, mocap.bodies)
+        if system == "natnet":
+            natnet = replace(mocap.natnet, timestamps=MocapTimestamps.SERVER) if server_clock else mocap.natnet
+            source = await NatNetSource.connect(natnet, mocap.frame, mocap.bodies)
+        else:
+            if server_clock:
+                raise FlightAborted(f"motion capture: --vehicle-clock needs the mocap server's timestamps, which "
+                                    f"{system} through motioncapture does not give (use natnet with the simulator)")
+            source = await LibMocapSource.connect(mocap.libmocap(), mocap.frame, mocap.bodies)
     except MocapConnectError as exc:
         raise FlightAborted(f"motion capture: {exc}") from exc
     return MocapStateSource(source, links, estimator=cfg.estimator, forward_rate_hz=mocap.forward_rate_hz)

@@ -23,6 +23,7 @@ import asyncio
 import contextlib
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
@@ -151,7 +152,7 @@ class LiveFlight:
         self._t0: float | None = None
         self._last_t: float = -math.inf
         self._last_commands: tuple[VehicleCommand, VehicleCommand] | None = None
-        self._loop_times: list[float] = []
+        self._loop_times: deque[float] = deque(maxlen=50)  # wall times of the last sends (rate, keep-alive)
         self._log_opened = time.monotonic()
 
     # -- messages ----------------------------------------------------------------------------
@@ -389,7 +390,7 @@ class LiveFlight:
                                         else (math.nan, math.nan, s.yaw_rad)) for s in states)
             self.log.append(control_row(ps, out.telemetry, out.commands, vehicles, payload))  # type: ignore[arg-type]
         if self.on_cycle is not None and self.links is not None:
-            times = self._loop_times[-50:]
+            times = list(self._loop_times)
             rate = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
             err = (float(np.linalg.norm(np.asarray(ps.reference.pos_m) - np.asarray(payload.pos_m)))
                    if payload is not None else math.nan)

@@ -151,6 +151,7 @@ class LiveFlight:
         self.cycles = 0
         self._t0: float | None = None
         self._last_t: float = -math.inf
+        self._next_due: float = -math.inf
         self._last_commands: tuple[VehicleCommand, VehicleCommand] | None = None
         self._loop_times: deque[float] = deque(maxlen=50)  # wall times of the last sends (rate, keep-alive)
         self._log_opened = time.monotonic()
@@ -339,7 +340,7 @@ class LiveFlight:
             if s0 is None or s1 is None:
                 continue
             t_meas = min(s0.t_s, s1.t_s)
-            if t_meas - self._last_t < 0.9 * period:
+            if not self._cycle_due(t_meas, period):
                 if self._last_commands is not None and time.monotonic() - self._loop_times[-1] > keep_alive_s:
                     self._send(self._last_commands)  # proof of life while measurements are late
                     self._loop_times.append(time.monotonic())
@@ -357,6 +358,9 @@ class LiveFlight:
                 return f"control: {exc}"
             state = out.state
             self._last_t = t_meas
+            # Next cycle one period later on the measurement clock (re-anchored after a gap), so
+            # that a 120 Hz mocap stream gives 100 cycles/s at 100 Hz, not every other frame.
+            self._next_due = self._next_due + period if t_meas - self._next_due < period else t_meas + period
             self._last_commands = out.commands
             self._loop_times.append(time.monotonic())
             self.cycles += 1
@@ -382,6 +386,20 @@ class LiveFlight:
         not_landed = [link.who for link in self.links if link.landed_state != LandedState.ON_GROUND]
         self.say(f"{', '.join(not_landed)}: autopilot does not report landed after touchdown; disarming anyway")
         return None
+
+    def _cycle_due(self, t_meas: float, period: float) -> bool:
+        """Whether a measurement at ``t_meas`` starts a control cycle.
+
+        Live: a cycle per ``period`` of measurement time, on a schedule (a frame within a quarter
+        period of the due time counts). On the vehicles' clock (lockstep simulation, which advances
+        only when we send): every new measurement at least half a period on, since the simulator's
+        step is the period rounded to its own ticks.
+        """
+        if t_meas <= self._last_t:
+            return False
+        if self.options.vehicle_clock:
+            return t_meas - self._last_t >= 0.5 * period
+        return t_meas >= self._next_due - 0.25 * period
 
     def _record(self, ps: PlanSample, out: ControlOutput, states: tuple[VehicleState, VehicleState]) -> None:
         payload = self.source.payload() if self.source is not None else None

@@ -624,3 +624,24 @@ def test_dashboard_survives_nan_inf_and_missing_values() -> None:
     for what in ("phase mission", "formation error", "theta_1", "OFFBOARD", "uav2", "payload not tracked"):
         assert what in text, (what, text)
     assert "nan" not in text.lower() and "inf" not in text.lower(), text  # non-finite values shown as "-"
+
+
+@pytest.mark.parametrize("vehicle_clock, frame_dt, period, expected", [
+    (False, 1 / 120, 1 / 100, 100),   # live: 120 Hz mocap into a 100 Hz loop gives 100 cycles/s
+    (False, 1 / 30, 1 / 100, 30),     # slower measurements: one cycle per measurement
+    (True, 0.030, 1 / 30, 34),        # lockstep: every simulator step of 30 ms (period rounded to ticks)
+])
+def test_cycle_schedule_on_the_measurement_clock(vehicle_clock: bool, frame_dt: float, period: float,
+                                                 expected: int) -> None:
+    from groundstation.runtime.flight import LiveFlight
+
+    mission = load_mission(Path(__file__).resolve().parent.parent / "missions" / "examples" / "hover-and-move.yaml")
+    flight = LiveFlight(FlyOptions(mission=mission, config=load_pair_config(DEFAULT_LIVE_CONFIG),
+                                   controller=load_controller("adaptive"), vehicle_clock=vehicle_clock))
+    cycles = 0
+    for k in range(int(round(1.0 / frame_dt)) + 1):
+        t = k * frame_dt
+        if flight._cycle_due(t, period):
+            cycles += 1
+            flight._cycle_done(t, period)
+    assert abs(cycles - expected) <= 1, cycles

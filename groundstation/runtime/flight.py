@@ -357,10 +357,7 @@ class LiveFlight:
             except (NonFiniteInputError, SetpointError) as exc:
                 return f"control: {exc}"
             state = out.state
-            self._last_t = t_meas
-            # Next cycle one period later on the measurement clock (re-anchored after a gap), so
-            # that a 120 Hz mocap stream gives 100 cycles/s at 100 Hz, not every other frame.
-            self._next_due = self._next_due + period if t_meas - self._next_due < period else t_meas + period
+            self._cycle_done(t_meas, period)
             self._last_commands = out.commands
             self._loop_times.append(time.monotonic())
             self.cycles += 1
@@ -400,6 +397,13 @@ class LiveFlight:
         if self.options.vehicle_clock:
             return t_meas - self._last_t >= 0.5 * period
         return t_meas >= self._next_due - 0.25 * period
+
+    def _cycle_done(self, t_meas: float, period: float) -> None:
+        """Book a cycle run on the measurement at ``t_meas``: the next is one period later on the
+        measurement clock (re-anchored after a gap), so that a 120 Hz mocap stream gives 100
+        cycles/s at 100 Hz, not every other frame."""
+        self._last_t = t_meas
+        self._next_due = self._next_due + period if t_meas - self._next_due < period else t_meas + period
 
     def _record(self, ps: PlanSample, out: ControlOutput, states: tuple[VehicleState, VehicleState]) -> None:
         payload = self.source.payload() if self.source is not None else None

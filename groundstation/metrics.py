@@ -49,18 +49,6 @@ def wrapped_difference(a_rad: np.ndarray, b_rad: np.ndarray) -> np.ndarray:
     return (d + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def bar_yaw_pitch(end0_m: np.ndarray, end1_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Yaw and pitch [rad] of the bar from its two ends (arrays ``(n, 3)``).
-
-    The bar points from the end of vehicle 0 (the paper's vehicle 1) to that of vehicle 1, like
-    the virtual structure of eq. (4): yaw = atan2(dy, dx), pitch = atan2(dz, horizontal length).
-    """
-    d = np.asarray(end1_m, dtype=float) - np.asarray(end0_m, dtype=float)
-    yaw = np.arctan2(d[..., 1], d[..., 0])
-    pitch = np.arctan2(d[..., 2], np.hypot(d[..., 0], d[..., 1]))
-    return yaw, pitch
-
-
 def recovery_time_s(
     t_s: np.ndarray, error: np.ndarray, event_t_s: float, baseline: float, *, hold_s: float = 1.0
 ) -> float:

@@ -26,7 +26,7 @@ def test_sim_writes_json_metrics_and_a_flight_log(tmp_path: Path) -> None:
     m = json.loads(out.read_text())
     assert m["mission"] == "hover-and-move" and m["controller"] == "adaptive" and m["seed"] == 3
     assert m["crashed"] is False and m["crash_reason"] is None
-    assert m["payload_error_norm_m"]["rms"] < 0.26
+    assert m["payload_error_norm_m"]["rms"] < 0.08  # measured 0.032 m (seed 3)
     for name in ("timeseries.csv", "columns.json", "metrics.json", "mission.yaml", "config.yaml",
                  "controller.yaml", "events.log"):
         assert (log / name).is_file(), name

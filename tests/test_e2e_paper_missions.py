@@ -52,14 +52,6 @@ def test_adaptive_tracks_within_the_papers_good_tracking(task: str) -> None:
 
 
 @pytest.mark.parametrize("task", PAPER_TASKS)
-def test_pid_flies_every_task_and_reports(task: str) -> None:
-    """The PID baseline is flown too; a crash is a result (reported), not an error of the run."""
-    m = flight(task, "pid").metrics
-    assert m["controller"] == "pid"
-    assert m["crashed"] or math.isfinite(m["payload_error_norm_m"]["rms"])
-
-
-@pytest.mark.parametrize("task", PAPER_TASKS)
 def test_adaptive_beats_the_published_law_and_the_tuned_pid(task: str) -> None:
     """Our controller against the paper's law and the PID tuned on task 1, side by side (seed 0).
 

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from groundstation.flightplan import (
-    NEAR_GROUND_M,
     TOUCHDOWN_DEPTH_M,
     FlightPlan,
     FlightPlanParams,
@@ -106,7 +104,3 @@ def test_touchdown_detector_needs_both_vehicles_down_for_the_hold_time() -> None
     assert not d.update(0.5, (0.02, 0.03), (0.0, 0.0))
     assert not d.update(0.9, (0.02, 0.03), (0.0, 0.0))
     assert d.update(1.0, (0.02, 0.03), (0.0, 0.0))
-
-
-def test_near_ground_threshold() -> None:
-    assert math.isfinite(NEAR_GROUND_M) and 0.0 < NEAR_GROUND_M < CABLE

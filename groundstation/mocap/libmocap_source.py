@@ -297,20 +297,14 @@ class LibMocapSource(QueuedSource):
         self._names_checked = False
 
     @classmethod
-    async def connect(cls, config: LibMocapConfig, frame: MocapFrameConfig | MocapTransform,
-                      bodies: Sequence[RigidBodyConfig], **kw) -> LibMocapSource:
+    async def connect(cls, config: LibMocapConfig, frame: MocapFrameConfig | MocapTransform,  # type: ignore[override]
+                      bodies: Sequence[RigidBodyConfig], **kw: Any) -> LibMocapSource:
         """Probe the server, ``motioncapture.connect`` (in a thread, with a timeout), start reading.
 
         Raises :class:`MocapConnectError` naming system and host if the server does not answer,
         ``connect`` fails, or it does not return within ``connect_timeout_s``.
         """
-        source = cls(config, frame, bodies, **kw)
-        try:
-            await source._connect()
-        except BaseException:
-            await source.close()
-            raise
-        return source
+        return await super().connect(config, frame, bodies, **kw)
 
     @property
     def reader_alive(self) -> bool:

@@ -21,6 +21,7 @@ ticks of the server's high-resolution clock); ``SERVER`` gives the frame's own t
 from __future__ import annotations
 
 import asyncio
+from typing import Any
 import logging
 import math
 import socket
@@ -165,19 +166,13 @@ class NatNetSource(QueuedSource):
         self._keepalive: asyncio.Task | None = None
 
     @classmethod
-    async def connect(cls, config: NatNetConfig, frame: MocapFrameConfig | MocapTransform,
-                      bodies: Sequence[RigidBodyConfig], **kw) -> NatNetSource:
+    async def connect(cls, config: NatNetConfig, frame: MocapFrameConfig | MocapTransform,  # type: ignore[override]
+                      bodies: Sequence[RigidBodyConfig], **kw: Any) -> NatNetSource:
         """Open the sockets, ask the server for its info (retrying), start keep-alives.
 
         Raises :class:`MocapConnectError` naming the server if it does not answer in time.
         """
-        source = cls(config, frame, bodies, **kw)
-        try:
-            await source._connect()
-        except BaseException:
-            await source.close()
-            raise
-        return source
+        return await super().connect(config, frame, bodies, **kw)
 
     @property
     def protocol_version(self) -> Version | None:

@@ -6,7 +6,7 @@ import asyncio
 import logging
 from collections.abc import AsyncIterator, Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -78,6 +78,21 @@ class QueuedSource:
         self._latest: MocapFrame | None = None
         self._queue: asyncio.Queue[MocapFrame | None] = asyncio.Queue(maxsize=queue_size)
         self._closed = False
+
+    @classmethod
+    async def connect(cls, *args: Any, **kw: Any) -> Any:
+        """Build the source with ``args``/``kw`` and run its ``_connect()``; on any failure close
+        it (sockets, threads) before re-raising, so a failed connect leaves nothing behind."""
+        source = cls(*args, **kw)
+        try:
+            await source._connect()
+        except BaseException:
+            await source.close()
+            raise
+        return source
+
+    async def _connect(self) -> None:
+        """Subclasses: reach the server (raise :class:`MocapConnectError` when it does not answer)."""
 
     def latest(self) -> MocapFrame | None:
         return self._latest

@@ -18,7 +18,7 @@ from groundstation.config import load_controller, load_pair_config
 from groundstation.core.controller import FormationController
 from groundstation.core.types import VehicleState
 from groundstation.mission import load_mission
-from groundstation.simulation import effective_setup, run_simulation
+from groundstation.sim.runner import effective_setup, run_simulation
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("task1", "task1-fast", "task2", "task3", "task4", "task5")

@@ -8,7 +8,7 @@
 Prints one row per (task, preset): payload error norm RMS / p95 / max [m], yaw and pitch error
 RMS [deg], crash, task-5 recovery times [s] and how far the adapted parameters moved. Runs the
 simulations in at most ``--jobs`` processes (default 2: the machine is shared). Every figure is
-computed by ``groundstation.simulation.run_simulation`` exactly as ``groundstation sim`` does.
+computed by ``groundstation.sim.runner.run_simulation`` exactly as ``groundstation sim`` does.
 
 The helpers here (``run_one``, ``run_many``) are shared with ``tune_pid.py`` and
 ``tune_adaptive.py``.
@@ -55,7 +55,7 @@ def run_one(task: str, preset: str, seed: int = 0, overrides: dict[str, Any] | N
     """Fly one paper task; return a compact summary (plain data, picklable)."""
     from groundstation.config import load_pair_config
     from groundstation.mission import load_mission
-    from groundstation.simulation import effective_setup, run_simulation
+    from groundstation.sim.runner import effective_setup, run_simulation
 
     mission = load_mission(ROOT / "missions" / "paper" / f"{task}.yaml")
     ctrl = _build_controller(preset, overrides)

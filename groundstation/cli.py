@@ -54,7 +54,7 @@ def _fmt(x: Any, digits: int = 3) -> str:
 
 
 def _summary_table(m: dict[str, Any]) -> Table:
-    from groundstation.metrics import GOOD_TRACKING_ERROR_NORM_M, GOOD_TRACKING_ORIENTATION_DEG
+    from groundstation.sim.metrics import GOOD_TRACKING_ERROR_NORM_M, GOOD_TRACKING_ORIENTATION_DEG
 
     t = Table(title=f"{m['mission']} — controller '{m['controller']}'", title_justify="left", show_header=True)
     t.add_column("metric")
@@ -111,7 +111,7 @@ def sim(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no table."),
 ) -> None:
     """Fly MISSION in the built-in simulator (faster than real time) and report how well it went."""
-    from groundstation.simulation import effective_setup, run_simulation
+    from groundstation.sim.runner import effective_setup, run_simulation
 
     try:
         m, cfg, ctrl = _load_inputs(mission, scenario, config, controller, controllers_file)
@@ -325,7 +325,7 @@ def sitl(
 
     from groundstation.config import DEFAULT_LIVE_CONFIG, load_pair_config
     from groundstation.mission import load_mission, load_scenario
-    from groundstation.sitl_service import SitlServiceOptions, serve_sitl
+    from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 
     if lockstep and speed != 1.0:
         _fail("--speed and --lockstep exclude each other")

@@ -21,7 +21,7 @@ from groundstation import schema
 from groundstation.core.estimator import VelocityEstimatorParams
 from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
 from groundstation.errors import InputError
-from groundstation.flightplan import FlightPlanParams
+from groundstation.mission.flightplan import FlightPlanParams
 from groundstation.mocap.libmocap_source import SYSTEMS as LIBMOCAP_SYSTEMS, LibMocapConfig
 from groundstation.mocap.natnet_source import NatNetConfig
 from groundstation.mocap.transform import FramePreset, MocapFrameConfig, RigidBodyConfig

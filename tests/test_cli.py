@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from groundstation.cli import app
-from groundstation.flightlog import read_timeseries
+from groundstation.log.flightlog import read_timeseries
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "missions" / "examples" / "hover-and-move.yaml"

@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 
 from groundstation.config import load_controller, load_pair_config
-from groundstation.metrics import GOOD_TRACKING_ERROR_NORM_M, GOOD_TRACKING_ORIENTATION_DEG
+from groundstation.sim.metrics import GOOD_TRACKING_ERROR_NORM_M, GOOD_TRACKING_ORIENTATION_DEG
 from groundstation.mission import load_mission
-from groundstation.simulation import SimulationResult, effective_setup, run_simulation
+from groundstation.sim.runner import SimulationResult, effective_setup, run_simulation
 
 pytestmark = pytest.mark.e2e
 

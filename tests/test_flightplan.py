@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from groundstation.flightplan import (
+from groundstation.mission.flightplan import (
     TOUCHDOWN_DEPTH_M,
     FlightPlan,
     FlightPlanParams,

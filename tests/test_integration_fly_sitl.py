@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 
 from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair_config
-from groundstation.flightlog import read_timeseries
+from groundstation.log.flightlog import read_timeseries
 from groundstation.mission import load_mission
 from groundstation.runtime.flight import FlyOptions, fly
-from groundstation.simulation import effective_setup, run_simulation
-from groundstation.sitl_service import SitlServiceOptions, serve_sitl
+from groundstation.sim.runner import effective_setup, run_simulation
+from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 
 pytestmark = pytest.mark.mavlink
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from groundstation.metrics import error_stats, recovery_time_s, wrapped_difference
+from groundstation.sim.metrics import error_stats, recovery_time_s, wrapped_difference
 
 
 def test_error_stats_known_values() -> None:

@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from groundstation.link import MavConnection, VehicleLink, VehicleLinkConfig
 from groundstation.link.quat import quat_from_euler
 from groundstation.mocap import BodyPose, MocapFrame, MockSource, ReplaySource
-from groundstation.mocap.forward import MocapForwarder
+from groundstation.runtime.forward import MocapForwarder
 from sitl.natnet_server import NatNetServer
 
 pytestmark = pytest.mark.mavlink

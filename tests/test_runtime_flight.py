@@ -29,12 +29,12 @@ from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair
 from groundstation.core.controller import FormationController
 from groundstation.core.types import VehicleCommand, VehicleState
 from groundstation.dashboard import render
-from groundstation.flightlog import read_timeseries
+from groundstation.log.flightlog import read_timeseries
 from groundstation.mission import load_mission
 from groundstation.runtime import flight as flight_module
 from groundstation.runtime.flight import CycleSnapshot, FlightReport, FlyOptions, fly
 from groundstation.runtime.sources import OdometrySource
-from groundstation.sitl_service import SitlServiceOptions, serve_sitl
+from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 from sitl.px4.interfaces import Link
 from sitl.px4.modes import FlightMode
 

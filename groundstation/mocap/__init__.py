@@ -1,7 +1,7 @@
 """Motion-capture input: frames in our ENU world from OptiTrack NatNet, from Vicon, Qualisys, VRPN
 (and OptiTrack, a mock) through the ``motioncapture`` package, a replay or a mock.
 
-``MocapForwarder`` (groundstation.mocap.forward) sends each vehicle its own pose over MAVLink.
+``MocapForwarder`` (groundstation.runtime.forward) sends each vehicle its own pose over MAVLink.
 See docs/link.md ("Motion capture").
 """
 

@@ -36,14 +36,14 @@ from groundstation.core.controller import ControlOutput, FormationController
 from groundstation.core.geometry import euler_from_quat
 from groundstation.core.params import ControllerParams
 from groundstation.core.types import NonFiniteInputError, VehicleCommand, VehicleState
-from groundstation.flightlog import FlightLog
-from groundstation.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
+from groundstation.log.flightlog import FlightLog
+from groundstation.mission.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
 from groundstation.link.connection import MavConnection
 from groundstation.link.errors import CommandError, LinkError, SetpointError, VehicleTimeout
 from groundstation.link.px4 import LandedState
 from groundstation.link.vehicle import VehicleLink, VehicleLinkConfig, VehicleTimeBase
 from groundstation.mission import Mission, MissionLimits, Pose, check_mission
-from groundstation.records import BodyRecord, control_columns, control_row
+from groundstation.log.records import BodyRecord, control_columns, control_row
 from groundstation.runtime.sources import MocapStateSource, OdometrySource, StateSource
 
 MAV_AUTOPILOT_PX4 = 12

@@ -20,9 +20,9 @@ from groundstation.core.estimator import VelocityEstimator, VelocityEstimatorPar
 from groundstation.core.geometry import euler_from_quat, yaw_from_quat
 from groundstation.core.types import VehicleState
 from groundstation.link.vehicle import VehicleLink
-from groundstation.mocap.forward import MocapForwarder
+from groundstation.runtime.forward import MocapForwarder
 from groundstation.mocap.types import MocapFrame, MocapSource
-from groundstation.records import BodyRecord
+from groundstation.log.records import BodyRecord
 
 VEHICLE_BODIES = ("vehicle0", "vehicle1")
 PAYLOAD_BODY = "payload"

@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 from typing import Any, Callable
 
 from groundstation.config import PairConfig
-from groundstation.flightplan import FlightPlan
+from groundstation.mission.flightplan import FlightPlan
 from groundstation.mission import Mission, Scenario
 from sitl.natnet_server import NatNetServer
 from sitl.px4.interfaces import SetpointInput

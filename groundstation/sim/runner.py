@@ -27,16 +27,16 @@ from typing import Any, Callable
 import numpy as np
 import yaml
 
-from groundstation import metrics as M
+from groundstation.sim import metrics as M
 from groundstation.config import PairConfig, plain_data
 from groundstation.core.controller import ControlOutput, FormationController
 from groundstation.core.estimator import VelocityEstimator
 from groundstation.core.geometry import yaw_from_quat
 from groundstation.core.params import ControllerParams
 from groundstation.core.types import VehicleCommand, VehicleState
-from groundstation.flightlog import Column, FlightLog
-from groundstation.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
-from groundstation.records import BodyRecord, control_columns, control_row
+from groundstation.log.flightlog import Column, FlightLog
+from groundstation.mission.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
+from groundstation.log.records import BodyRecord, control_columns, control_row
 from groundstation.mission import AddMass, Mission, max_acceleration
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from groundstation.link.errors import SetpointError
 from groundstation.link.vehicle import VehicleLink
 
-from .types import MocapFrame, MocapSource
+from groundstation.mocap.types import MocapFrame, MocapSource
 
 log = logging.getLogger("groundstation.mocap")
 

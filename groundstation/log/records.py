@@ -1,6 +1,6 @@
 """What one control cycle writes to a flight log, the same for ``sim`` and ``fly``.
 
-Column names end with their unit (see :mod:`groundstation.flightlog`). The simulator logs the
+Column names end with their unit (see :mod:`groundstation.log.flightlog`). The simulator logs the
 true payload and vehicle states; the live ground station logs what it measured (motion capture
 or odometry), and NaN where nothing was measured (e.g. no payload body in the mocap).
 """
@@ -15,8 +15,8 @@ import numpy as np
 
 from groundstation.core.controller import ControlTelemetry
 from groundstation.core.types import VehicleCommand
-from groundstation.flightlog import Column
-from groundstation.flightplan import PHASE_CODES, PlanSample
+from groundstation.log.flightlog import Column
+from groundstation.mission.flightplan import PHASE_CODES, PlanSample
 
 _NAN3 = (math.nan, math.nan, math.nan)
 

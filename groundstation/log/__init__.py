@@ -1,0 +1,1 @@
+"""Flight logs: the columns every flight records (simulated or live) and the writer."""

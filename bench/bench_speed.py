@@ -18,13 +18,14 @@ from groundstation.config import load_controller, load_pair_config
 from groundstation.core.controller import FormationController
 from groundstation.core.types import VehicleState
 from groundstation.mission import load_mission
-from groundstation.sim.runner import effective_setup, run_simulation
+from groundstation.setup import resolve_setup
+from groundstation.sim.runner import run_simulation
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("task1", "task1-fast", "task2", "task3", "task4", "task5")
 
 
-def step_cost_us(preset: str, cfg, n: int = 1000) -> tuple[float, float]:  # noqa: ANN001
+def step_cost_us(preset: str, cfg, n: int = 1000) -> tuple[float, float]:
     """Median and p99 of FormationController.step along task 4's reference [us]."""
     mission = load_mission(ROOT / "missions" / "paper" / "task4.yaml")
     ctrl = FormationController(load_controller(preset), cfg.vehicle_models, cfg.payload)
@@ -67,7 +68,7 @@ def main() -> None:
     factors = []
     for task in args.tasks:
         m = load_mission(ROOT / "missions" / "paper" / f"{task}.yaml")
-        r = run_simulation(effective_setup(m, cfg, load_controller(args.controller), 0))
+        r = run_simulation(resolve_setup(cfg, load_controller(args.controller), m), seed=0)
         f = r.metrics["sim_time_s"] / r.metrics["wall_time_s"]
         factors.append(f)
         print(f"{task:12s} {r.metrics['sim_time_s']:7.1f} {r.metrics['wall_time_s']:7.2f} {f:12.1f}")

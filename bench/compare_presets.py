@@ -55,12 +55,13 @@ def run_one(task: str, preset: str, seed: int = 0, overrides: dict[str, Any] | N
     """Fly one paper task; return a compact summary (plain data, picklable)."""
     from groundstation.config import load_pair_config
     from groundstation.mission import load_mission
-    from groundstation.sim.runner import effective_setup, run_simulation
+    from groundstation.setup import resolve_setup
+    from groundstation.sim.runner import run_simulation
 
     mission = load_mission(ROOT / "missions" / "paper" / f"{task}.yaml")
     ctrl = _build_controller(preset, overrides)
     t0 = time.process_time()
-    r = run_simulation(effective_setup(mission, load_pair_config(), ctrl, seed=seed))
+    r = run_simulation(resolve_setup(load_pair_config(), ctrl, mission), seed=seed)
     m = r.metrics
     return {
         "task": task, "preset": preset, "seed": seed, "overrides": overrides or {},
@@ -115,7 +116,10 @@ def print_table(rows: list[dict[str, Any]], out=sys.stdout) -> None:
     print("|" + "|".join("-" * (len(c)) for c in hdr.split("|")[1:-1]) + "|", file=out)
     for (task, preset), rs in groups.items():
         n = len(rs)
-        mean = lambda k: sum(r[k] for r in rs) / n  # noqa: E731
+
+        def mean(key: str, rs: list[dict[str, Any]] = rs, n: int = n) -> float:
+            return sum(r[key] for r in rs) / n
+
         crash = sum(r["crashed"] for r in rs)
         rec = rs[0]["recovery"]
         rec_s = "/".join("never" if x is None else f"{x:.1f}" for x in rec) if rec else "-"
@@ -126,7 +130,7 @@ def print_table(rows: list[dict[str, Any]], out=sys.stdout) -> None:
                 worst.append(None if any(v is None for v in vals) else max(vals))
             rec_s = "/".join("never" if x is None else f"{x:.1f}" for x in worst) + " (worst)"
         print(f"| {task:12s} | {preset:13s} | {n:5d} | {mean('rms'):6.3f} | {mean('p95'):6.3f} | {mean('max'):6.3f} | "
-              f"{mean('yaw_rms'):7.2f} | {mean('pitch_rms'):9.2f} | {('%d/%d' % (crash, n)) if crash else 'no':5s} | "
+              f"{mean('yaw_rms'):7.2f} | {mean('pitch_rms'):9.2f} | {f'{crash}/{n}' if crash else 'no':5s} | "
               f"{rec_s:10s} | {_moved(rs[0])} |", file=out)
 
 

@@ -32,8 +32,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from compare_presets import run_many  # noqa: E402
-from tune_pid import describe, objective  # noqa: E402
+from compare_presets import run_many
+from tune_pid import describe, objective
 
 GRIDS: dict[str, tuple[float, ...]] = {
     "kd_xy": (0.3, 0.5, 0.65, 0.8, 1.0, 1.2, 1.5, 2.0, 2.7),

@@ -38,7 +38,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from compare_presets import run_many  # noqa: E402
+from compare_presets import run_many
 
 MAX_ORIENTATION_DEG = 10.0
 

@@ -59,29 +59,25 @@ simulation:
   command_latency_s: 0.01      # ground station -> PX4 over MAVLink (UDP), each setpoint
   command_jitter_s: 0.005      # extra uniform delay in [0, 5 ms], order kept
   mocap: {rate_hz: 120.0, latency_s: 0.01, pos_noise_m: 0.0005, att_noise_rad: 0.002}
+  # What only the simulator needs. The vehicles' mass, autopilot kind, tilt and climb-rate
+  # limits come from vehicles[i].model, the bar and cables from payload (stating them here again is
+  # an error): the simulated truth is what the ground station believes, unless a scenario's
+  # model_error or truth entry says otherwise.
   physics:
     physics_rate_hz: 1000.0
     vehicles:
       # Small differences between the two airframes, as real ones have.
-      - mass_kg: 0.5
-        autopilot: thrust
-        max_tilt_deg: 15.0
-        attitude_natural_frequency_rad_s: 9.5   # ~0.15 s effective attitude lag
+      - attitude_natural_frequency_rad_s: 9.5   # ~0.15 s effective attitude lag
         attitude_damping_ratio: 0.7
         max_thrust_n: 11.0
         thrust_scale: 1.0
         drag_coefficients_n_s_m: [0.27, 0.255, 0.10]
-        max_climb_rate_m_s: 1.0
         climb_rate_time_constant_s: 0.25
-      - mass_kg: 0.5
-        autopilot: thrust
-        max_tilt_deg: 15.0
-        attitude_natural_frequency_rad_s: 9.0
+      - attitude_natural_frequency_rad_s: 9.0
         attitude_damping_ratio: 0.72
         max_thrust_n: 11.0
         thrust_scale: 0.97
         drag_coefficients_n_s_m: [0.28, 0.265, 0.105]
-        max_climb_rate_m_s: 1.0
         climb_rate_time_constant_s: 0.25
-    bar: {length_m: 1.45, mass_kg: 0.155, radius_m: 0.006}
-    cables: {length_m: 0.8, stiffness_n_m: 2000.0, damping_n_s_m: 1.0}
+    bar: {radius_m: 0.006}   # length and mass: payload above
+    cables: {stiffness_n_m: 2000.0, damping_n_s_m: 1.0}   # length: payload above

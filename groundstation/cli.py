@@ -10,7 +10,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -30,19 +30,6 @@ err_console = Console(stderr=True)
 def _fail(message: str, code: int = 2) -> None:
     err_console.print(f"[bold red]error:[/] {message}", highlight=False, markup=True, soft_wrap=True)
     raise typer.Exit(code)
-
-
-def _load_inputs(mission_path: Path, scenario: Optional[Path], config: Optional[Path], controller: Optional[str],
-                 controllers_file: Optional[Path]) -> tuple[Any, Any, Any]:
-    from groundstation.config import load_controller, load_pair_config
-    from groundstation.mission import load_mission, load_scenario
-
-    mission = load_mission(mission_path)
-    if scenario is not None:
-        mission = mission.with_scenario(load_scenario(scenario))
-    cfg = load_pair_config(config)
-    ctrl = load_controller(controller, controllers_file)
-    return mission, cfg, ctrl
 
 
 def _fmt(x: Any, digits: int = 3) -> str:
@@ -100,27 +87,32 @@ def _facts_table(m: dict[str, Any]) -> Table:
 
 @app.command()
 def sim(
-    mission: Path = typer.Argument(..., help="Mission file (YAML), e.g. missions/paper/task1.yaml."),
-    scenario: Optional[Path] = typer.Option(None, "--scenario", help="Scenario file with simulation events (replaces the mission's scenario)."),
-    config: Optional[Path] = typer.Option(None, "--config", help="Vehicle-pair config (default configs/bebop2-pair.yaml)."),
-    controller: Optional[str] = typer.Option(None, "--controller", help="Controller preset: paper, adaptive (default) or pid."),
-    controllers_file: Optional[Path] = typer.Option(None, "--controllers", help="Controller presets file (default configs/controllers.yaml)."),
+    mission: str = typer.Argument(..., help="Mission file (YAML), e.g. missions/paper/task1.yaml, or a shipped "
+                                  "mission by name, e.g. paper/task1."),
+    scenario: str | None = typer.Option(None, "--scenario", help="Scenario file (or shipped name) with simulation "
+                                           "events (replaces the mission's scenario)."),
+    config: str | None = typer.Option(None, "--config", help="Vehicle-pair config file or shipped name "
+                                         "(default bebop2-pair, the paper's setup)."),
+    controller: str | None = typer.Option(None, "--controller", help="Controller preset: paper, adaptive (default) or pid."),
+    controllers_file: Path | None = typer.Option(None, "--controllers", help="Controller presets file (default configs/controllers.yaml)."),
     seed: int = typer.Option(0, "--seed", help="Seed of every random source (noise, gusts, jitter)."),
-    json_path: Optional[Path] = typer.Option(None, "--json", help="Write the metrics as one JSON object to this file ('-' for stdout)."),
-    log: Optional[Path] = typer.Option(None, "--log", help="Write a flight log directory (time series, mission, config)."),
+    json_path: Path | None = typer.Option(None, "--json", help="Write the metrics as one JSON object to this file ('-' for stdout)."),
+    log: Path | None = typer.Option(None, "--log", help="Write a flight log directory (time series, mission, config)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no table."),
 ) -> None:
     """Fly MISSION in the built-in simulator (faster than real time) and report how well it went."""
-    from groundstation.sim.runner import effective_setup, run_simulation
+    from groundstation.setup import load_setup
+    from groundstation.sim.runner import run_simulation
 
     try:
-        m, cfg, ctrl = _load_inputs(mission, scenario, config, controller, controllers_file)
-        setup = effective_setup(m, cfg, ctrl, seed)
-    except InputError as exc:
+        setup = load_setup(mission, config=config, controller=controller, controllers_file=controllers_file,
+                           scenario=scenario)
+    except (InputError, ValueError) as exc:
         _fail(str(exc))
         return
+    m = setup.require_mission()
     if not quiet:
-        console.print(f"[bold]groundstation sim[/] {m.source} — controller [cyan]{ctrl.name}[/], seed {seed}")
+        console.print(f"[bold]groundstation sim[/] {m.source} — controller [cyan]{setup.controller.name}[/], seed {seed}")
     prog = None
     if not quiet and console.is_terminal:
         from rich.progress import Progress
@@ -129,7 +121,7 @@ def sim(
         task = prog.add_task("flying", total=1.0)
         prog.start()
     try:
-        result = run_simulation(setup, log_dir=log, progress=(lambda t, total: prog.update(task, completed=t / total))
+        result = run_simulation(setup, seed=seed, log_dir=log, progress=(lambda t, total: prog.update(task, completed=t / total))
                                 if prog is not None else None)
     finally:
         if prog is not None:
@@ -153,28 +145,24 @@ def sim(
 
 @app.command()
 def check(
-    mission: Path = typer.Argument(..., help="Mission file (YAML)."),
-    scenario: Optional[Path] = typer.Option(None, "--scenario", help="Scenario file to check with it."),
-    config: Optional[Path] = typer.Option(None, "--config", help="Vehicle-pair config (limits, bar, cables)."),
+    mission: str = typer.Argument(..., help="Mission file (YAML) or shipped mission name (paper/task1)."),
+    scenario: str | None = typer.Option(None, "--scenario", help="Scenario file to check with it."),
+    config: str | None = typer.Option(None, "--config", help="Vehicle-pair config (limits, bar, cables)."),
     real: bool = typer.Option(False, "--real", help="Check for a real flight: simulation events are errors."),
 ) -> None:
     """Check MISSION: syntax, limits (acceleration, tilt, speed, floor, room) and, with --real, flyability."""
-    from groundstation.config import load_pair_config
-    from groundstation.mission import MissionLimits, check_mission, load_mission, load_scenario, trajectory_stats
+    from groundstation.mission import check_mission, trajectory_stats
+    from groundstation.setup import load_setup
 
     try:
-        m = load_mission(mission)
-        if scenario is not None:
-            m = m.with_scenario(load_scenario(scenario))
-        cfg = load_pair_config(config)
-    except InputError as exc:
+        setup = load_setup(mission, config=config, scenario=scenario, simulated=not real)
+    except (InputError, ValueError) as exc:
         _fail(str(exc))
         return
-    payload = m.payload.apply(cfg.payload) if m.payload is not None else cfg.payload
-    limits = MissionLimits(max_tilt_deg=min(v.model.max_tilt_deg for v in cfg.vehicles),
-                           bar_length_m=payload.bar_length_m, cable_length_m=payload.cable_length_m)
+    m = setup.require_mission()
+    limits = setup.limits
     findings = check_mission(m, limits, real_flight=real)
-    st = trajectory_stats(m.trajectory, payload.bar_length_m, payload.cable_length_m, limits.sample_dt_s)
+    st = trajectory_stats(m.trajectory, limits.bar_length_m, limits.cable_length_m, limits.sample_dt_s)
     console.print(f"[bold]{m.name}[/] ({m.source}): {len(m.trajectory.segments)} segments, {m.duration_s:.1f} s, "
                   f"max payload acceleration {st.max_payload_acc_m_s2[0]:.2f} m/s^2, max speed {st.max_payload_speed_m_s[0]:.2f} m/s, "
                   f"{len(m.events)} simulation events")
@@ -193,14 +181,14 @@ _MOCAP_HELP = ("odometry, natnet[:HOST[:PORT]] (our OptiTrack client), vicon|qua
                "(through motioncapture) or mock")
 
 
-def _parse_mocap(value: Optional[str], cfg: Any) -> Any:
+def _parse_mocap(value: str | None, cfg: Any) -> Any:
     """``--mocap``: ``odometry``; ``natnet`` (the config's NatNet settings) or ``natnet:HOST[:PORT]``;
     ``vicon``, ``qualisys``, ``vrpn`` or ``optitrack`` (motioncapture's backends), alone (the
     config's ``hostname``/``port``) or ``SYSTEM:HOST[:PORT]``; ``mock`` (the config's options).
     The frame and bodies always come from the config (``links.mocap``)."""
     from dataclasses import replace
 
-    from groundstation.mocap.libmocap_source import SYSTEMS as LIBMOCAP_SYSTEMS
+    from groundstation.mocap.config import LIBMOCAP_SYSTEMS
 
     if value is None:
         return cfg.links.mocap if cfg.links.state_source == "mocap" else None
@@ -208,7 +196,7 @@ def _parse_mocap(value: Optional[str], cfg: Any) -> Any:
         return None
     system, _, rest = value.partition(":")
     host, _, port = rest.partition(":")
-    if system not in ("natnet",) + LIBMOCAP_SYSTEMS or (system == "mock" and rest):
+    if system not in ("natnet", *LIBMOCAP_SYSTEMS) or (system == "mock" and rest):
         raise InputError(f"--mocap {value!r}: use {_MOCAP_HELP}")
     if port and not port.isdigit():
         raise InputError(f"--mocap {value}: the port must be a number")
@@ -229,14 +217,14 @@ def _parse_mocap(value: Optional[str], cfg: Any) -> Any:
 
 @app.command()
 def fly(
-    mission: Path = typer.Argument(..., help="Mission file (YAML). Simulation-only events are refused."),
-    config: Optional[Path] = typer.Option(None, "--config", help="Vehicle-pair config (default configs/px4-pair.yaml)."),
-    vehicle: Optional[list[str]] = typer.Option(None, "--vehicle", help="MAVLink connection string, once per vehicle "
+    mission: str = typer.Argument(..., help="Mission file (YAML) or shipped name. Simulation-only events are refused."),
+    config: str | None = typer.Option(None, "--config", help="Vehicle-pair config file or shipped name (default px4-pair)."),
+    vehicle: list[str] | None = typer.Option(None, "--vehicle", help="MAVLink connection string, once per vehicle "
                                                 "(udpin:0.0.0.0:14540, udpout:HOST:PORT, tcp:HOST:PORT, serial:DEV:BAUD)."),
-    mocap: Optional[str] = typer.Option(None, "--mocap", help="State source: " + _MOCAP_HELP + "; default odometry."),
-    controller: Optional[str] = typer.Option(None, "--controller", help="Controller preset: paper, adaptive (default) or pid."),
-    controllers_file: Optional[Path] = typer.Option(None, "--controllers", help="Controller presets file."),
-    log: Optional[Path] = typer.Option(None, "--log", help="Flight log directory (default logs/<mission>-<time>)."),
+    mocap: str | None = typer.Option(None, "--mocap", help="State source: " + _MOCAP_HELP + "; default odometry."),
+    controller: str | None = typer.Option(None, "--controller", help="Controller preset: paper, adaptive (default) or pid."),
+    controllers_file: Path | None = typer.Option(None, "--controllers", help="Controller presets file."),
+    log: Path | None = typer.Option(None, "--log", help="Flight log directory (default logs/<mission>-<time>)."),
     no_log: bool = typer.Option(False, "--no-log", help="Do not write a flight log."),
     dry_run: bool = typer.Option(False, "--dry-run", help="Connect and run the pre-flight checks; do not arm."),
     no_dashboard: bool = typer.Option(False, "--no-dashboard", help="Plain messages instead of the live dashboard."),
@@ -249,12 +237,18 @@ def fly(
     import asyncio
     import time as _time
 
-    from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair_config
-    from groundstation.mission import load_mission, simulation_only_items
-    from groundstation.runtime.flight import FlyOptions, fly as run_flight
+    from groundstation.config import DEFAULT_LIVE_CONFIG
+    from groundstation.mission import simulation_only_items
+    from groundstation.runtime.flight import FlyOptions
+    from groundstation.runtime.flight import fly as run_flight
+    from groundstation.setup import load_setup
 
     try:
-        m = load_mission(mission)
+        setup = load_setup(mission, config=config, controller=controller, controllers_file=controllers_file,
+                           default_config=DEFAULT_LIVE_CONFIG, simulated=simulator_events)
+        m = setup.require_mission()
+        cfg = setup.pair
+        ctrl = setup.controller
         blocking = [it for it in simulation_only_items(m) if it.blocking]
         if blocking and simulator_events:
             console.print(f"[yellow]{len(blocking)} simulation events left to the simulator (--simulator-events)[/]")
@@ -263,17 +257,15 @@ def fly(
             where = f"{first.source}:{first.line}: " if first.line else f"{first.source}: "
             raise InputError(f"{where}{first.description}: simulation-only events cannot be flown "
                              f"({len(blocking)} in this mission); fly a mission without events")
-        cfg = load_pair_config(config if config is not None else DEFAULT_LIVE_CONFIG)
-        ctrl = load_controller(controller, controllers_file)
         urls = tuple(vehicle) if vehicle else cfg.links.vehicle_urls
         if len(urls) != 2:
             raise InputError(f"--vehicle: give it twice (one connection string per vehicle), got {len(urls)}")
         mocap_cfg = _parse_mocap(mocap, cfg)
-    except InputError as exc:
+    except (InputError, ValueError) as exc:
         _fail(str(exc))
         return
     log_dir = None if no_log or dry_run else (log or Path("logs") / f"{m.name}-{_time.strftime('%Y%m%d-%H%M%S')}")
-    options = FlyOptions(mission=m, config=cfg, controller=ctrl, vehicle_urls=(urls[0], urls[1]), mocap=mocap_cfg,
+    options = FlyOptions(setup=setup, vehicle_urls=(urls[0], urls[1]), mocap=mocap_cfg,
                          log_dir=log_dir, dry_run=dry_run, vehicle_clock=vehicle_clock, connect_timeout_s=connect_timeout,
                          simulator_events=simulator_events)
     console.print(f"[bold]groundstation fly[/] {m.source} — controller [cyan]{ctrl.name}[/], "
@@ -291,9 +283,9 @@ def fly(
     except KeyboardInterrupt:
         console.print("[bold red]interrupted[/]: if the vehicles were armed, both were commanded to AUTO.LAND"
                       + (f"; flight log: {log_dir}/" if log_dir is not None else ""))
-        raise typer.Exit(130)
+        raise typer.Exit(130) from None
     for line in report.checks:
-        colour = "green" if line.startswith("ok") else "red"
+        colour = "green" if line.ok else "red"
         console.print(f"[{colour}]{line}[/]", highlight=False)
     summary = {"checked": "[green]pre-flight checks passed (dry run, nothing armed)[/]",
                "landed": f"[green]flown and landed[/] ({report.cycles} control cycles)",
@@ -308,23 +300,24 @@ def fly(
 
 @app.command()
 def sitl(
-    config: Optional[Path] = typer.Option(None, "--config", help="Vehicle pair to simulate (default configs/px4-pair.yaml)."),
-    scenario: Optional[Path] = typer.Option(None, "--scenario", help="Scenario file: start items and timed events (simulator clock)."),
+    config: str | None = typer.Option(None, "--config", help="Vehicle pair to simulate: file or shipped name (default px4-pair)."),
+    scenario: str | None = typer.Option(None, "--scenario", help="Scenario file: start items and timed events (simulator "
+                                           "clock; with --mission it replaces the mission's scenario, mission clock)."),
     speed: float = typer.Option(1.0, "--speed", help="Real-time factor."),
     lockstep: bool = typer.Option(False, "--lockstep", help="Advance physics only as the ground station's setpoints arrive."),
     no_payload: bool = typer.Option(False, "--no-payload", help="Vehicles without the bar."),
-    mission: Optional[Path] = typer.Option(None, "--mission", help="Take this mission's start pose, cables and simulation "
+    mission: str | None = typer.Option(None, "--mission", help="Take this mission's start pose, cables and simulation "
                                            "events (applied at mission time after arming; fly it with --simulator-events)."),
     natnet: bool = typer.Option(True, "--natnet/--no-natnet", help="Stream simulated mocap as NatNet on 127.0.0.1:1510/1511."),
     seed: int = typer.Option(0, "--seed", help="Physics and noise seed."),
-    duration: Optional[float] = typer.Option(None, "--duration", help="Stop after this much simulated time [s]."),
+    duration: float | None = typer.Option(None, "--duration", help="Stop after this much simulated time [s]."),
 ) -> None:
     """Run the software vehicles as two PX4 SITL instances (UDP 14580+i -> 14540+i, GCS 18570+i -> 14550)."""
     import asyncio
     import math as _math
 
-    from groundstation.config import DEFAULT_LIVE_CONFIG, load_pair_config
-    from groundstation.mission import load_mission, load_scenario
+    from groundstation.config import DEFAULT_LIVE_CONFIG
+    from groundstation.setup import load_setup
     from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 
     if lockstep and speed != 1.0:
@@ -332,13 +325,12 @@ def sitl(
     if not (_math.isfinite(speed) and speed > 0):
         _fail(f"--speed: must be a positive number, got {speed}")
     try:
-        cfg = load_pair_config(config if config is not None else DEFAULT_LIVE_CONFIG)
-        sc = load_scenario(scenario) if scenario is not None else None
-        m = load_mission(mission) if mission is not None else None
-    except InputError as exc:
+        setup = load_setup(mission, config=config, scenario=scenario, default_config=DEFAULT_LIVE_CONFIG)
+    except (InputError, ValueError) as exc:
         _fail(str(exc))
         return
-    opts = SitlServiceOptions(config=cfg, scenario=sc, mission=m, speed=speed, lockstep=lockstep, no_payload=no_payload,
+    cfg = setup.pair
+    opts = SitlServiceOptions(setup=setup, speed=speed, lockstep=lockstep, no_payload=no_payload,
                               natnet=natnet, seed=seed, duration_s=duration)
 
     def ready(server: Any) -> None:

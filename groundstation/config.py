@@ -1,9 +1,19 @@
 """Vehicle-pair configuration files (``configs/*.yaml``) and controller presets.
 
 A pair config says what the ground station knows of its vehicles (the identified model, limits,
-autopilot kind, MAVLink ids), the payload geometry, the control loop, the flight plan around a
-mission, and, for ``groundstation sim``, the simulated truth (physics, measurement and link
-models). Controller gains live in ``configs/controllers.yaml`` as named presets.
+autopilot kind, MAVLink ids), the payload geometry, the room, the control loop, the flight plan
+around a mission, and, for ``groundstation sim`` and ``groundstation sitl``, the simulated truth
+(physics, measurement and link models). Controller gains live in ``configs/controllers.yaml`` as
+named presets.
+
+Every quantity has one source. The bar and cables are stated in ``payload`` only; each vehicle's
+mass, autopilot kind, tilt limit and climb-rate limit in ``vehicles[i].model`` only. The
+simulator's ``simulation.physics`` section holds what only the simulator needs (inner-loop
+bandwidths, thrust limits, drag, the small differences between two airframes) and is kept here as
+a raw YAML section: this layer does not know the simulator's parameter classes, the flight setup
+(:mod:`groundstation.setup`) builds them. A physics section that restates a quantity of
+``payload`` or ``vehicles`` is refused with its file and line; a simulated truth that must differ
+from what the ground station believes is a scenario entry (``model_error``, ``truth``).
 
 Every file is checked with :func:`groundstation.schema.build`: a typo, a wrong type or a value
 out of range is an :class:`~groundstation.errors.InputError` naming the file and the line.
@@ -13,27 +23,43 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from enum import Enum
+from pathlib import Path
 from typing import Any
 
-from groundstation import schema
+from groundstation import resources, schema
 from groundstation.core.estimator import VelocityEstimatorParams
 from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
+from groundstation.core.validation import non_negative, number, positive, validate_fields
 from groundstation.errors import InputError
+from groundstation.mission.checks import RoomLimits
 from groundstation.mission.flightplan import FlightPlanParams
-from groundstation.mocap.libmocap_source import SYSTEMS as LIBMOCAP_SYSTEMS, LibMocapConfig
-from groundstation.mocap.natnet_source import NatNetConfig
-from groundstation.mocap.transform import FramePreset, MocapFrameConfig, RigidBodyConfig
-from sitl.params import WorldParams
+from groundstation.mocap.config import (
+    LIBMOCAP_SYSTEMS,
+    FramePreset,
+    LibMocapConfig,
+    MocapFrameConfig,
+    NatNetConfig,
+    RigidBodyConfig,
+)
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
-"""The repository's ``configs/`` folder (the project is installed from a checkout)."""
-DEFAULT_PAIR_CONFIG = CONFIG_DIR / "bebop2-pair.yaml"
-DEFAULT_CONTROLLERS = CONFIG_DIR / "controllers.yaml"
-DEFAULT_LIVE_CONFIG = CONFIG_DIR / "px4-pair.yaml"
+DEFAULT_PAIR_CONFIG = "bebop2-pair"
+"""``sim`` flies the paper's setup by default (a packaged config, see :mod:`groundstation.resources`)."""
+DEFAULT_LIVE_CONFIG = "px4-pair"
 """``fly`` and ``sitl`` default to a PX4-class pair on the standard PX4 SITL ports."""
+DEFAULT_CONTROLLERS = "controllers"
 CONTROLLER_NAMES = ("paper", "adaptive", "pid")
+
+RESTATED_IN_PHYSICS: dict[str, str] = {
+    "bar.length_m": "payload.bar_length_m",
+    "bar.mass_kg": "payload.bar_mass_kg",
+    "cables.length_m": "payload.cable_length_m",
+    "vehicles[].mass_kg": "vehicles[i].model.mass_kg",
+    "vehicles[].autopilot": "vehicles[i].model.autopilot",
+    "vehicles[].max_tilt_deg": "vehicles[i].model.max_tilt_deg",
+    "vehicles[].max_climb_rate_m_s": "vehicles[i].model.max_climb_rate_m_s",
+}
+"""Keys of ``simulation.physics`` whose quantity the config states elsewhere (-> its one place)."""
 
 
 @dataclass(frozen=True)
@@ -47,12 +73,11 @@ class VehicleConfig:
     """
 
     name: str
-    sysid: int = 1
+    sysid: int = number(1, ge=1, le=255)
     model: VehicleModel = field(default_factory=VehicleModel)
 
     def __post_init__(self) -> None:
-        if not 1 <= self.sysid <= 255:
-            raise ValueError(f"sysid: must be in 1..255, got {self.sysid}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -66,17 +91,13 @@ class MocapSimParams:
         att_noise_rad: attitude noise, standard deviation per axis [rad].
     """
 
-    rate_hz: float = 120.0
-    latency_s: float = 0.01
-    pos_noise_m: float = 0.0005
-    att_noise_rad: float = 0.002
+    rate_hz: float = positive(120.0)
+    latency_s: float = non_negative(0.01)
+    pos_noise_m: float = non_negative(0.0005)
+    att_noise_rad: float = non_negative(0.002)
 
     def __post_init__(self) -> None:
-        if not self.rate_hz > 0.0:
-            raise ValueError(f"rate_hz: must be > 0, got {self.rate_hz}")
-        for name in ("latency_s", "pos_noise_m", "att_noise_rad"):
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -88,18 +109,19 @@ class SimulationConfig:
             Bebops were commanded over Wi-Fi through ROS).
         command_jitter_s: uniform extra delay in [0, jitter] [s] (order is kept).
         mocap: the motion-capture model.
-        physics: the physical truth (vehicles, bar, cables, environment, integration rate).
+        physics: what only the simulator needs of the physical truth (inner loops, thrust, drag,
+            cable stiffness, environment, integration rate), as a raw section the flight setup
+            builds into the simulator's parameters; never a quantity stated elsewhere in the file
+            (:data:`RESTATED_IN_PHYSICS`).
     """
 
-    command_latency_s: float = 0.03
-    command_jitter_s: float = 0.01
+    command_latency_s: float = non_negative(0.03)
+    command_jitter_s: float = non_negative(0.01)
     mocap: MocapSimParams = field(default_factory=MocapSimParams)
-    physics: WorldParams = field(default_factory=WorldParams)
+    physics: schema.RawSection = field(default_factory=schema.RawSection)
 
     def __post_init__(self) -> None:
-        for name in ("command_latency_s", "command_jitter_s"):
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -158,7 +180,7 @@ class MocapInputConfig:
         return LibMocapConfig(self.system, hostname=self.hostname, port=self.port, options=dict(self.options))
 
 
-MOCAP_SYSTEMS = ("natnet",) + LIBMOCAP_SYSTEMS
+MOCAP_SYSTEMS = ("natnet", *LIBMOCAP_SYSTEMS)
 """``links.mocap.system`` values: our NatNet client, then the motioncapture backends."""
 
 
@@ -190,7 +212,9 @@ class PairConfig:
         name: for people.
         description: free text.
         vehicles: vehicle 0 (the paper's vehicle 1, the formation origin) and vehicle 1.
-        payload: bar and cables as the controller knows them (a mission may override).
+        payload: bar and cables as the controller knows them (a mission may override), the one
+            source of the geometry for the controller, the flight plan, the checks and the simulator.
+        limits: the room and the motion limits missions are checked against.
         control_rate_hz: rate of the control loop [Hz] (the paper ran at 30 Hz).
         estimator: velocity estimation from motion capture.
         flight_plan: take-off / lift / set-down / landing durations.
@@ -205,7 +229,8 @@ class PairConfig:
         VehicleConfig("uav2", 2),
     )
     payload: PayloadGeometry = field(default_factory=PayloadGeometry)
-    control_rate_hz: float = 30.0
+    limits: RoomLimits = field(default_factory=RoomLimits)
+    control_rate_hz: float = number(30.0, ge=1.0, le=1000.0)
     estimator: VelocityEstimatorParams = field(default_factory=VelocityEstimatorParams)
     flight_plan: FlightPlanParams = field(default_factory=FlightPlanParams)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
@@ -216,14 +241,9 @@ class PairConfig:
             raise ValueError("vehicles: exactly two vehicles")
         if self.vehicles[0].sysid == self.vehicles[1].sysid:
             raise ValueError(f"vehicles: both have sysid {self.vehicles[0].sysid}; MAVLink needs distinct ids")
-        if not 1.0 <= self.control_rate_hz <= 1000.0:
-            raise ValueError(f"control_rate_hz: must be in [1, 1000], got {self.control_rate_hz}")
-        for i, (v, truth) in enumerate(zip(self.vehicles, self.simulation.physics.vehicles)):
-            if v.model.autopilot.value != truth.autopilot.value:
-                raise ValueError(
-                    f"simulation.physics.vehicles[{i}].autopilot: {truth.autopilot.value!r} differs from "
-                    f"vehicles[{i}].model.autopilot {v.model.autopilot.value!r}"
-                )
+        validate_fields(self)
+        if self.vehicles[0].model.autopilot is not self.vehicles[1].model.autopilot:
+            raise ValueError("vehicles: both vehicles must take the same kind of setpoint (autopilot)")
 
     @property
     def vehicle_models(self) -> tuple[VehicleModel, VehicleModel]:
@@ -231,17 +251,43 @@ class PairConfig:
 
 
 def load_pair_config(path: str | Path | None = None) -> PairConfig:
-    """Load a pair config (default: ``configs/bebop2-pair.yaml``, the paper's setup)."""
-    p = Path(path) if path is not None else DEFAULT_PAIR_CONFIG
-    if path is None and not p.exists():
-        return PairConfig()
+    """Load a pair config: a file path, or the name of a shipped one (``px4-pair``); default the
+    paper's setup (``bebop2-pair``).
+
+    Raises:
+        InputError: with file and line, also for a physics section that restates a quantity.
+    """
+    p = resources.config_file(path if path is not None else DEFAULT_PAIR_CONFIG)
     root = schema.load_yaml_file(p)
+    _refuse_restated(root, str(p))
     return schema.build(PairConfig, root, str(p))
+
+
+def _refuse_restated(root: Any, source: str) -> None:
+    """A ``simulation.physics`` key that states a quantity of ``payload`` or ``vehicles`` again."""
+    physics = schema.find_node(root, "simulation", "physics")
+    if physics is None:
+        return
+    for key, home in RESTATED_IN_PHYSICS.items():
+        section, name = key.split(".")
+        if section.endswith("[]"):
+            vehicles = schema.find_node(physics, section[:-2])
+            count = len(vehicles.value) if vehicles is not None and isinstance(vehicles.value, list) else 0
+            places: list[tuple[str | int, ...]] = [(section[:-2], i, name) for i in range(count)]
+        else:
+            places = [(section, name)]
+        for place in places:
+            if schema.find_node(physics, *place) is not None:
+                where = "simulation.physics." + ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in place)
+                where = where.replace(".[", "[")
+                raise InputError(f"{where}: stated twice; it is {home} (one source for the ground station and the "
+                                 f"simulator; a simulated truth that differs is a scenario entry)",
+                                 source, schema.locate(physics, *place))
 
 
 def load_controller_presets(path: str | Path | None = None) -> tuple[dict[str, ControllerParams], str]:
     """All presets of a controllers file and the name of its default preset."""
-    p = Path(path) if path is not None else DEFAULT_CONTROLLERS
+    p = resources.config_file(path if path is not None else DEFAULT_CONTROLLERS)
     root = schema.load_yaml_file(p)
     schema.check_mapping_keys(root, ("default", "presets"), str(p))
     presets_node = schema.find_node(root, "presets")
@@ -266,12 +312,14 @@ def load_controller(name: str | None = None, path: str | Path | None = None) -> 
     key = name or default
     if key not in presets:
         raise InputError(f"controller {key!r} is not a preset; choose one of {', '.join(sorted(presets))}",
-                         str(path or DEFAULT_CONTROLLERS))
+                         str(resources.config_file(path if path is not None else DEFAULT_CONTROLLERS)))
     return presets[key]
 
 
 def plain_data(obj: Any) -> Any:
     """Dataclasses, enums and tuples as plain YAML-safe data (to store a resolved config)."""
+    if isinstance(obj, schema.RawSection):
+        return obj.plain()
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: plain_data(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, (list, tuple)):

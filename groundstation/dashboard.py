@@ -96,16 +96,16 @@ def render(snapshot: CycleSnapshot | None, messages: list[str]) -> Group:
         for col in ("vehicle", "mode", "armed", "link", "x, y, z [m]", "roll, pitch [deg]", "thrust / climb"):
             veh.add_column(col, justify="right")
         for v in s.vehicles:
-            c = v["command"]
-            armed = "-" if v["armed"] is None else ("yes" if v["armed"] else "no")
-            veh.add_row(v["name"], "-" if v["mode"] is None else str(v["mode"]), armed,
-                        f"{_num(v['link_age_s'], '{:.1f}')} s",
-                        ", ".join(_num(float(p), "{:+.2f}") for p in v["pos_m"]),
+            c = v.command
+            armed = "-" if v.armed is None else ("yes" if v.armed else "no")
+            veh.add_row(v.name, "-" if v.mode is None else str(v.mode), armed,
+                        f"{_num(v.link_age_s, '{:.1f}')} s",
+                        ", ".join(_num(float(p), "{:+.2f}") for p in v.pos_m),
                         "-" if c is None else
                         f"{_num(_degrees(c.roll_rad), '{:+.1f}')}, {_num(_degrees(c.pitch_rad), '{:+.1f}')}",
                         _command_text(c))
         parts.append(veh)
-        labels = [str(s.vehicles[i]["name"]) if i < len(s.vehicles) else str(i) for i in range(len(s.theta))]
+        labels = [s.vehicles[i].name if i < len(s.vehicles) else str(i) for i in range(len(s.theta))]
         parts.append(_ParameterTables(tuple(s.theta_names), list(zip(labels, s.theta))))
     if messages:
         parts.append(Panel("\n".join(messages[-6:]), title="messages", title_align="left"))
@@ -129,7 +129,7 @@ class Dashboard:
     def message(self, text: str) -> None:
         self._messages.append(text)
 
-    def __enter__(self) -> "Dashboard":
+    def __enter__(self) -> Dashboard:
         self._live.__enter__()
         return self
 

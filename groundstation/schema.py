@@ -40,17 +40,20 @@ from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 from groundstation.errors import InputError
 
 __all__ = [
+    "MAX_DEPTH",
+    "MAX_FILE_BYTES",
+    "TYPE_KEY",
     "InputError",
+    "RawSection",
     "build",
+    "check_mapping_keys",
     "compose_yaml",
+    "find_node",
+    "join_path",
     "load_yaml_file",
     "locate",
-    "find_node",
     "node_line",
     "to_node",
-    "join_path",
-    "check_mapping_keys",
-    "TYPE_KEY",
 ]
 
 T = TypeVar("T")
@@ -68,6 +71,47 @@ _MERGE_TAG = "tag:yaml.org,2002:merge"
 # A plain (unquoted) scalar that reads as a number to a person, including forms YAML 1.1 leaves as
 # strings ("1e3", "+5", "1_000"). Quoted strings are never numbers.
 _NUMBER_RE = re.compile(r"^[-+]?(\d[\d_]*\.?[\d_]*|\.\d[\d_]*)([eE][-+]?\d+)?$")
+
+MAX_FILE_BYTES = 1_000_000
+"""Largest mission or config file read [bytes]; the largest shipped one is about 5 kB."""
+MAX_DEPTH = 32
+"""Deepest nesting of mappings and lists accepted in a file (the shipped files nest 5 deep)."""
+MAX_NODES = 200_000
+"""Most nodes a file may expand to, aliases counted each time they are used ("billion laughs")."""
+_STANDARD_TAGS = frozenset({_NULL_TAG, _BOOL_TAG, _INT_TAG, _FLOAT_TAG, _STR_TAG, _MERGE_TAG,
+                            "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq", "tag:yaml.org,2002:timestamp"})
+
+
+@dataclasses.dataclass(frozen=True)
+class RawSection:
+    """A part of a file kept as its YAML node, for a layer that builds it with its own types.
+
+    The vehicle-pair config keeps its ``simulation.physics`` section this way: the config layer
+    does not know the simulator's parameter classes; the flight setup builds them from this node
+    with :func:`build`, so that errors still name the file and the line.
+
+    Attributes:
+        node: the section's YAML node (an empty mapping when the file does not have it).
+        source: the file it came from (None for defaults made in code).
+        path: the section's key path in that file, for messages (``simulation.physics``).
+    """
+
+    node: Any = None
+    source: str | None = None
+    path: str = ""
+
+    def plain(self) -> dict[str, Any]:
+        """The section as plain data (for writing the resolved config into a flight log)."""
+        if self.node is None:
+            return {}
+        data = yaml.load(yaml.serialize(self.node), Loader=yaml.SafeLoader)
+        return data if isinstance(data, dict) else {}
+
+    def mapping(self) -> MappingNode:
+        """The section as a mapping node (an empty one when absent)."""
+        if self.node is None:
+            return MappingNode("tag:yaml.org,2002:map", [])
+        return self.node  # type: ignore[no-any-return]  # a node checked to be a mapping when built
 
 
 # --------------------------------------------------------------------------------------------
@@ -93,6 +137,9 @@ def compose_yaml(text: str, source: str) -> Node | None:
     """Parse one YAML document into a node tree; syntax errors become one-line InputErrors."""
     try:
         return yaml.compose(text, Loader=yaml.SafeLoader)
+    except RecursionError:
+        raise _error(f"nested deeper than the parser can follow (at most {MAX_DEPTH} levels are accepted)",
+                     source, None) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
@@ -129,6 +176,8 @@ def load_yaml_file(path: str | Path) -> MappingNode:
         raise _error("is a directory, not a YAML file", source, None) from None
     except OSError as exc:
         raise _error(f"cannot read file: {exc.strerror or exc}", source, None) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise _error(f"file too large ({len(data)} bytes; at most {MAX_FILE_BYTES} are read)", source, None)
     if b"\x00" in data:
         offset = data.index(b"\x00")
         raise _error("binary file (NUL bytes), not YAML text", source, data.count(b"\n", 0, offset) + 1)
@@ -146,6 +195,7 @@ def load_yaml_file(path: str | Path) -> MappingNode:
     root = compose_yaml(text, source)
     if root is None:
         raise _error("file has no content (only comments or blank lines)", source, None)
+    _check_shape(root, source)
     if not isinstance(root, MappingNode):
         raise _error(
             f"the top level must be a mapping of 'key: value' lines, got {_describe(root)}",
@@ -153,6 +203,36 @@ def load_yaml_file(path: str | Path) -> MappingNode:
             node_line(root),
         )
     return root
+
+
+def _check_shape(root: Node, source: str) -> None:
+    """Refuse YAML tags (``!!python/object``, ``!custom``), nesting deeper than :data:`MAX_DEPTH`
+    and files that expand past :data:`MAX_NODES` through aliases, each with its line."""
+    count = 0
+    stack: list[tuple[Node, int]] = [(root, 1)]
+    while stack:
+        node, depth = stack.pop()
+        count += 1
+        if count > MAX_NODES:
+            raise _error(f"file expands to more than {MAX_NODES} values (aliases used too often)", source,
+                         node_line(node))
+        if depth > MAX_DEPTH:
+            raise _error(f"nested deeper than {MAX_DEPTH} levels", source, node_line(node))
+        if node.tag not in _STANDARD_TAGS:
+            raise _error(f"YAML tag {node.tag!r} is not accepted (plain values, lists and mappings only)",
+                         source, node_line(node))
+        if isinstance(node, ScalarNode) and node.tag in (_BOOL_TAG, _INT_TAG, _FLOAT_TAG):
+            try:
+                _scalar_value(node)
+            except (ValueError, yaml.YAMLError):  # e.g. "!!int abc"
+                raise _error(f"{node.value!r} is not a valid {node.tag.rsplit(':', 1)[-1]}", source,
+                             node_line(node)) from None
+        if isinstance(node, MappingNode):
+            for k, v in node.value:
+                stack.append((k, depth + 1))
+                stack.append((v, depth + 1))
+        elif isinstance(node, SequenceNode):
+            stack.extend((v, depth + 1) for v in node.value)
 
 
 # --------------------------------------------------------------------------------------------
@@ -188,7 +268,7 @@ def _pairs(node: MappingNode) -> list[tuple[Node, Node, bool]]:
 
 def _key_text(key: Node) -> str:
     if isinstance(key, ScalarNode):
-        return key.value
+        return str(key.value)
     return f"<{_describe(key)}>"
 
 
@@ -255,7 +335,7 @@ class _Representer(yaml.representer.SafeRepresenter):
     pass
 
 
-def _represent_tuple(rep: yaml.representer.SafeRepresenter, data: tuple) -> Node:
+def _represent_tuple(rep: yaml.representer.SafeRepresenter, data: tuple[Any, ...]) -> Node:
     return rep.represent_list(list(data))
 
 
@@ -324,7 +404,7 @@ def build(cls: type[T], node: Any, source: str | None, path: str = "") -> T:
     Raises:
         InputError: with ``file:line: path.key: what is wrong``.
     """
-    return _build(cls, to_node(node), _Ctx(source), path)
+    return typing.cast(T, _build(cls, to_node(node), _Ctx(source), path))
 
 
 _HINTS_CACHE: dict[type, dict[str, Any]] = {}
@@ -369,7 +449,7 @@ def _is_union(tp: Any) -> bool:
 def _tagged(args: tuple[Any, ...]) -> dict[str, type] | None:
     classes = [a for a in args if a is not type(None)]
     if classes and all(dataclasses.is_dataclass(c) and isinstance(getattr(c, "yaml_type", None), str) for c in classes):
-        return {c.yaml_type: c for c in classes}  # type: ignore[attr-defined]
+        return {c.yaml_type: c for c in classes}
     return None
 
 
@@ -383,12 +463,16 @@ def _node_kind_matches(tp: Any, node: Node) -> bool:
 
 
 def _build(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
+    if tp is RawSection:
+        if not isinstance(node, MappingNode):
+            raise ctx.fail(node, path, f"expected a mapping, got {_describe(node)}")
+        return RawSection(node, ctx.source, path)
     if _is_union(tp):
         return _build_union(tp, node, ctx, path)
     if tp is Any:
-        return yaml.load(yaml.serialize(node), Loader=yaml.SafeLoader)  # noqa: S506 (safe loader)
+        return yaml.load(yaml.serialize(node), Loader=yaml.SafeLoader)
     if dataclasses.is_dataclass(tp):
-        return _build_dataclass(tp, node, ctx, path)
+        return _build_dataclass(typing.cast(type, tp), node, ctx, path)
     origin = typing.get_origin(tp)
     if origin in (tuple, list):
         return _build_sequence(tp, node, ctx, path)
@@ -488,12 +572,27 @@ def _build_dataclass(cls: type, node: Node, ctx: _Ctx, path: str, skip: tuple[st
         return cls(**values)
     except ValueError as exc:
         message = _one_line(str(exc))
-        field_name, _, rest = message.partition(":")
-        field_name = field_name.strip()
+        where, _, rest = message.partition(":")
+        where = where.strip()
+        match = _INDEXED_FIELD_RE.match(where)  # "field" or "field[2]" (an entry of a list field)
+        field_name = match.group(1) if match else where
         if rest and field_name in fields:
             line = node_line(seen[field_name]) if field_name in seen else node_line(node)
-            raise ctx.fail(node, join_path(path, field_name), rest.strip(), line=line) from None
+            if match and match.group(2) and field_name in seen:
+                entry = find_node(_value_of(node, field_name), int(match.group(2)))
+                line = node_line(entry) or line
+            raise ctx.fail(node, join_path(path, where), rest.strip(), line=line) from None
         raise ctx.fail(node, path, message) from None
+
+
+_INDEXED_FIELD_RE = re.compile(r"^(\w+)(?:\[(\d+)\])?$")
+
+
+def _value_of(node: MappingNode, key: str) -> Node | None:
+    for k, v, _ in _pairs(node):
+        if _key_text(k) == key:
+            return v
+    return None
 
 
 def _build_sequence(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
@@ -578,7 +677,7 @@ def _number(node: Node, ctx: _Ctx, path: str, what: str) -> int | float:
         raise ctx.fail(node, path, f"expected {what}, got {_describe(scalar)}")
     if isinstance(value, float) and not math.isfinite(value):
         raise ctx.fail(node, path, f"expected a finite number, got {scalar.value}")
-    return value
+    return typing.cast(int | float, value)
 
 
 def _build_int(node: Node, ctx: _Ctx, path: str) -> int:
@@ -602,7 +701,7 @@ def _build_str(node: Node, ctx: _Ctx, path: str) -> str:
     scalar = _scalar_or_fail(node, ctx, path, "a text")
     if scalar.tag == _NULL_TAG:
         raise ctx.fail(node, path, "expected a text, got nothing (null)")
-    return scalar.value
+    return str(scalar.value)
 
 
 def check_mapping_keys(node: Node, allowed: typing.Iterable[str], source: str | None, path: str = "") -> None:

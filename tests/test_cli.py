@@ -107,7 +107,8 @@ def test_bad_config_gets_one_line_naming_file_and_place(tmp_path: Path) -> None:
 
 
 def test_shipped_configs_load_and_agree_on_the_airframes() -> None:
-    from groundstation.config import load_pair_config
+    from groundstation.config import load_controller, load_pair_config
+    from groundstation.setup import resolve_setup
 
     bebop = load_pair_config(ROOT / "configs" / "bebop2-pair.yaml")
     px4 = load_pair_config(ROOT / "configs" / "px4-pair.yaml")
@@ -116,4 +117,5 @@ def test_shipped_configs_load_and_agree_on_the_airframes() -> None:
     assert bebop.vehicles[0].model.identified_a == (0.39, 0.40, 0.25)
     assert bebop.vehicles[0].model.identified_b == (0.21, 0.20, 1.01)
     assert bebop.control_rate_hz == 30.0 and px4.control_rate_hz == 100.0
-    assert bebop.simulation.physics.vehicles[1].thrust_scale != bebop.simulation.physics.vehicles[0].thrust_scale
+    truth = resolve_setup(bebop, load_controller("adaptive")).truth.world
+    assert truth.vehicles[1].thrust_scale != truth.vehicles[0].thrust_scale

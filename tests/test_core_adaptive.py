@@ -40,8 +40,10 @@ def test_regressor_eq18() -> None:
     theta = np.array([0.39, 0.21, 0.40, 0.20, 0.25, 1.01])
     # G Theta = A x_ddot_ref + B x_dot (eq. (16) with the compact form eq. (17))
     np.testing.assert_allclose(g @ theta, A_TRUE * [1, 2, 3] + B_TRUE * [4, 5, 6])
-    np.testing.assert_allclose(virtual_command(theta, g, np.array([1.0, 0, -1]), np.array([2.7, 2.7, 3.0])),
-                               A_TRUE * [1, 2, 3] + B_TRUE * [4, 5, 6] + [2.7, 0, -3.0])
+    np.testing.assert_allclose(
+        virtual_command(theta, g, np.array([1.0, 0, -1]), np.array([2.7, 2.7, 3.0])),
+        A_TRUE * [1, 2, 3] + B_TRUE * [4, 5, 6] + [2.7, 0, -3.0],
+    )
 
 
 @settings(max_examples=50, deadline=None)
@@ -71,8 +73,9 @@ def test_initial_theta_from_identified_model() -> None:
 def _reference(t: float) -> tuple[np.ndarray, np.ndarray]:
     """Velocity reference and its derivative (rich excitation)."""
     xr = np.array([math.sin(1.1 * t) + 0.3 * math.sin(3.1 * t), math.cos(0.7 * t), 0.5 * math.sin(1.9 * t)])
-    ar = np.array([1.1 * math.cos(1.1 * t) + 0.93 * math.cos(3.1 * t), -0.7 * math.sin(0.7 * t),
-                   0.95 * math.cos(1.9 * t)])
+    ar = np.array(
+        [1.1 * math.cos(1.1 * t) + 0.93 * math.cos(3.1 * t), -0.7 * math.sin(0.7 * t), 0.95 * math.cos(1.9 * t)]
+    )
     return xr, ar
 
 
@@ -83,8 +86,9 @@ def test_lyapunov_eq20_never_increases_with_ideal_plant(bias: bool) -> None:
     kappa = np.array([0.5, 0.3, 0.5, 0.3, 0.8, 0.6] + ([0.7, 0.7, 0.7] if bias else []))
     params = ControllerParams(kappa_theta=tuple(kappa), bias_terms=bias)
     kd = np.array([2.7, 2.7, 3.0])
-    theta_true = np.array([A_TRUE[0], B_TRUE[0], A_TRUE[1], B_TRUE[1], A_TRUE[2], B_TRUE[2]]
-                          + (list(C_TRUE) if bias else []))
+    theta_true = np.array(
+        [A_TRUE[0], B_TRUE[0], A_TRUE[1], B_TRUE[1], A_TRUE[2], B_TRUE[2]] + (list(C_TRUE) if bias else [])
+    )
     c_true = C_TRUE if bias else np.zeros(3)
 
     def deriv(t: float, s: np.ndarray) -> np.ndarray:
@@ -156,13 +160,21 @@ def test_time_base_per_second_and_per_sample() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.floats(-50, 50), min_size=3, max_size=3), st.lists(st.floats(-50, 50), min_size=3, max_size=3),
-       st.lists(st.floats(-5, 5), min_size=3, max_size=3))
+@given(
+    st.lists(st.floats(-50, 50), min_size=3, max_size=3),
+    st.lists(st.floats(-50, 50), min_size=3, max_size=3),
+    st.lists(st.floats(-5, 5), min_size=3, max_size=3),
+)
 def test_projection_keeps_parameters_in_bounds(xdd: list[float], xd: list[float], v: list[float]) -> None:
     lo = (0.1, 0.02, 0.1, 0.02, 0.1, 0.3, -0.3, -0.3, -0.5)
     hi = (1.2, 1.0, 1.2, 1.0, 1.2, 2.0, 0.3, 0.3, 0.5)
-    p = ControllerParams(kappa_theta=(10.0,) * 9, bias_terms=True, parameter_bounds=ParameterBounds.PROJECTION,
-                         theta_min=lo, theta_max=hi)
+    p = ControllerParams(
+        kappa_theta=(10.0,) * 9,
+        bias_terms=True,
+        parameter_bounds=ParameterBounds.PROJECTION,
+        theta_min=lo,
+        theta_max=hi,
+    )
     theta = np.array([0.39, 0.21, 0.40, 0.20, 0.25, 1.01, 0, 0, 0])
     g = regressor(np.array(xdd), np.array(xd), True)
     for _ in range(20):

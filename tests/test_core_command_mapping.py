@@ -53,12 +53,31 @@ finite = st.floats(-1e6, 1e6)
 
 
 @settings(max_examples=300, deadline=None)
-@given(finite, finite, finite, st.floats(-10, 10), st.floats(-20, 20), st.floats(0.1, 0.9),
-       st.floats(0.0, 0.2), st.sampled_from([CLIMB, THRUST]), st.integers(-1, 1))
-def test_outputs_always_finite_and_in_range(ut: float, up: float, uz: float, yaw: float, zdot: float,
-                                            hover: float, dt: float, vehicle: VehicleModel, sat: int) -> None:
-    m = map_command(np.array([ut, up, uz]), vehicle, EMU, t_s=0.0, yaw_cmd_rad=yaw, z_dot_m_s=zdot,
-                    hover_thrust=hover, dt_s=dt, previous_thrust_saturation=sat)
+@given(
+    finite,
+    finite,
+    finite,
+    st.floats(-10, 10),
+    st.floats(-20, 20),
+    st.floats(0.1, 0.9),
+    st.floats(0.0, 0.2),
+    st.sampled_from([CLIMB, THRUST]),
+    st.integers(-1, 1),
+)
+def test_outputs_always_finite_and_in_range(
+    ut: float, up: float, uz: float, yaw: float, zdot: float, hover: float, dt: float, vehicle: VehicleModel, sat: int
+) -> None:
+    m = map_command(
+        np.array([ut, up, uz]),
+        vehicle,
+        EMU,
+        t_s=0.0,
+        yaw_cmd_rad=yaw,
+        z_dot_m_s=zdot,
+        hover_thrust=hover,
+        dt_s=dt,
+        previous_thrust_saturation=sat,
+    )
     c = m.command
     max_tilt = vehicle.max_tilt_rad
     vals = [c.roll_rad, c.pitch_rad, c.yaw_rad, *c.u_normalized]
@@ -105,8 +124,7 @@ def test_climb_rate_emulation_and_thrust_saturation() -> None:
     m = map_command(np.array([0.0, 0.0, 0.5]), THRUST, EMU, t_s=0.0, yaw_cmd_rad=0.0)
     a_z = min(0.5 * THRUST.max_climb_rate_m_s / EMU.tau_z_s, EMU.max_vertical_acc_m_s2)
     assert math.isclose(m.command.thrust, 0.5 * (9.81 + a_z) / 9.81)
-    m = map_command(np.array([0.0, 0.0, 1.0]), THRUST, EMU, t_s=0.0, yaw_cmd_rad=0.0, z_dot_m_s=-5.0,
-                    hover_thrust=0.85)
+    m = map_command(np.array([0.0, 0.0, 1.0]), THRUST, EMU, t_s=0.0, yaw_cmd_rad=0.0, z_dot_m_s=-5.0, hover_thrust=0.85)
     assert m.command.thrust == THRUST.max_thrust and m.thrust_saturation == 1 and m.saturated_axes[2]
 
 
@@ -116,8 +134,17 @@ def test_hover_thrust_adapts_to_payload_weight() -> None:
     hover = THRUST.hover_thrust
     z_dot, sat, dt = 0.0, 0, 0.01
     for _ in range(3000):
-        m = map_command(np.zeros(3), THRUST, EMU, t_s=0.0, yaw_cmd_rad=0.0, z_dot_m_s=z_dot,
-                        hover_thrust=hover, dt_s=dt, previous_thrust_saturation=sat)
+        m = map_command(
+            np.zeros(3),
+            THRUST,
+            EMU,
+            t_s=0.0,
+            yaw_cmd_rad=0.0,
+            z_dot_m_s=z_dot,
+            hover_thrust=hover,
+            dt_s=dt,
+            previous_thrust_saturation=sat,
+        )
         hover, sat = m.hover_thrust, m.thrust_saturation
         z_dot += dt * 9.81 * (m.command.thrust / t_true - 1.0)
     assert abs(hover - t_true) < 0.005

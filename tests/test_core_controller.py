@@ -14,8 +14,8 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from groundstation.core.adaptive import body_to_world
-from groundstation.core.controller import ControllerState, ControlOutput, FormationController
+from groundstation.core.adaptive import AdaptiveState, body_to_world
+from groundstation.core.controller import ControllerState, ControlOutput, FormationController, VehicleControllerState
 from groundstation.core.formation import positions_from_formation
 from groundstation.core.geometry import tilt_from_roll_pitch
 from groundstation.core.params import (
@@ -25,6 +25,7 @@ from groundstation.core.params import (
     PayloadGeometry,
     VehicleModel,
 )
+from groundstation.core.pid import PidState
 from groundstation.core.types import AutopilotKind, NonFiniteInputError, PayloadReference, VehicleState
 
 PRESETS_FILE = Path(__file__).resolve().parents[1] / "configs" / "controllers.yaml"
@@ -53,7 +54,9 @@ PRESETS: dict[str, ControllerParams] = {
 }
 
 
-def _vehicles(kind: AutopilotKind = AutopilotKind.CLIMB_RATE, yaw_deg: float = 0.0) -> tuple[VehicleModel, VehicleModel]:
+def _vehicles(
+    kind: AutopilotKind = AutopilotKind.CLIMB_RATE, yaw_deg: float = 0.0
+) -> tuple[VehicleModel, VehicleModel]:
     v = VehicleModel(autopilot=kind, yaw_deg=yaw_deg)
     return v, v
 
@@ -76,13 +79,25 @@ def _circle_ref(t: float, r: float = 1.0, period: float = 9.0, z0: float = 0.55)
     )
 
 
-def _states(t: float, x: np.ndarray, xd: np.ndarray, yaws: tuple[float, float] = (0.0, 0.0)) -> tuple[VehicleState, VehicleState]:
-    return (VehicleState(t_s=t, pos_m=x[:3].copy(), vel_m_s=xd[:3].copy(), yaw_rad=yaws[0]),
-            VehicleState(t_s=t, pos_m=x[3:].copy(), vel_m_s=xd[3:].copy(), yaw_rad=yaws[1]))
+def _states(
+    t: float, x: np.ndarray, xd: np.ndarray, yaws: tuple[float, float] = (0.0, 0.0)
+) -> tuple[VehicleState, VehicleState]:
+    return (
+        VehicleState(t_s=t, pos_m=x[:3].copy(), vel_m_s=xd[:3].copy(), yaw_rad=yaws[0]),
+        VehicleState(t_s=t, pos_m=x[3:].copy(), vel_m_s=xd[3:].copy(), yaw_rad=yaws[1]),
+    )
 
 
-def _simulate(ctrl: FormationController, ref_fn, duration: float, dt: float = 0.01, x0: np.ndarray | None = None,
-              a_true: np.ndarray | None = None, b_true: np.ndarray | None = None, substeps: int = 5):
+def _simulate(
+    ctrl: FormationController,
+    ref_fn,
+    duration: float,
+    dt: float = 0.01,
+    x0: np.ndarray | None = None,
+    a_true: np.ndarray | None = None,
+    b_true: np.ndarray | None = None,
+    substeps: int = 5,
+):
     """Ideal plant of eq. (15) per vehicle (w = R_psi u = A x_dd + B x_d), yaw = commanded yaw."""
     a_true = np.array(ctrl.vehicles[0].identified_a) if a_true is None else a_true
     b_true = np.array(ctrl.vehicles[0].identified_b) if b_true is None else b_true
@@ -116,14 +131,30 @@ def _ideal_plant(params: ControllerParams) -> ControllerParams:
     predictor against a plant with them)."""
     if not params.delay_compensation.enabled:
         return params
-    return dataclasses.replace(params, delay_compensation=dataclasses.replace(
-        params.delay_compensation, latency_s=0.0, horizon_s=0.0, attitude_tau_s=0.0, velocity_lag_s=0.0))
+    return dataclasses.replace(
+        params,
+        delay_compensation=dataclasses.replace(
+            params.delay_compensation, latency_s=0.0, horizon_s=0.0, attitude_tau_s=0.0, velocity_lag_s=0.0
+        ),
+    )
+
+
+def _theta(vs: VehicleControllerState) -> np.ndarray:
+    assert isinstance(vs.compensator, AdaptiveState)
+    return vs.compensator.theta
+
+
+def _pid(vs: VehicleControllerState) -> PidState:
+    assert isinstance(vs.compensator, PidState)
+    return vs.compensator
 
 
 def _snapshot(state: ControllerState) -> list[np.ndarray]:
     out = [state.accel_filter.value]
     for vs in state.vehicles:
-        out += [vs.theta, vs.theta_nominal, vs.pid.integral, vs.last_w, np.array([vs.hover_thrust])]
+        c = vs.compensator
+        mem = [c.theta, c.theta_nominal] if isinstance(c, AdaptiveState) else [c.integral, c.derivative.value]
+        out += [*mem, vs.last_w, np.array([vs.hover_thrust])]
     return [a.copy() for a in out]
 
 
@@ -132,8 +163,13 @@ def _snapshot(state: ControllerState) -> list[np.ndarray]:
 def test_deterministic_and_pure(preset: str, kind: AutopilotKind) -> None:
     ctrl = FormationController(PRESETS[preset], _vehicles(kind), GEOM)
     rng = np.random.default_rng(3)
-    inputs = [(_states(0.01 * k, np.array([-0.7, 0, 1.4, 0.7, 0, 1.4]) + rng.normal(0, 0.1, 6),
-                       rng.normal(0, 0.3, 6)), _circle_ref(0.01 * k)) for k in range(50)]
+    inputs = [
+        (
+            _states(0.01 * k, np.array([-0.7, 0, 1.4, 0.7, 0, 1.4]) + rng.normal(0, 0.1, 6), rng.normal(0, 0.3, 6)),
+            _circle_ref(0.01 * k),
+        )
+        for k in range(50)
+    ]
 
     def run() -> list[ControlOutput]:
         state = ctrl.initial_state()
@@ -150,8 +186,13 @@ def test_deterministic_and_pure(preset: str, kind: AutopilotKind) -> None:
     a, b = run(), run()
     for oa, ob in zip(a, b):
         for ca, cb in zip(oa.commands, ob.commands):
-            assert (ca.roll_rad, ca.pitch_rad, ca.yaw_rad, ca.climb_rate_m_s, ca.thrust) == \
-                   (cb.roll_rad, cb.pitch_rad, cb.yaw_rad, cb.climb_rate_m_s, cb.thrust)
+            assert (ca.roll_rad, ca.pitch_rad, ca.yaw_rad, ca.climb_rate_m_s, ca.thrust) == (
+                cb.roll_rad,
+                cb.pitch_rad,
+                cb.yaw_rad,
+                cb.climb_rate_m_s,
+                cb.thrust,
+            )
         assert np.array_equal(oa.telemetry.theta[0], ob.telemetry.theta[0])
 
 
@@ -202,19 +243,27 @@ vel = st.floats(-10, 10)
 
 
 @settings(max_examples=150, deadline=None)
-@given(st.lists(coord, min_size=6, max_size=6), st.lists(vel, min_size=6, max_size=6),
-       st.sampled_from(sorted(PRESETS)), st.sampled_from(list(AutopilotKind)), st.floats(-math.pi, math.pi),
-       st.booleans(), st.floats(-3, 3))
-def test_commands_always_finite_and_in_range(xs: list[float], vs: list[float], preset: str, kind: AutopilotKind,
-                                             yaw: float, coincide: bool, acc: float) -> None:
+@given(
+    st.lists(coord, min_size=6, max_size=6),
+    st.lists(vel, min_size=6, max_size=6),
+    st.sampled_from(sorted(PRESETS)),
+    st.sampled_from(list(AutopilotKind)),
+    st.floats(-math.pi, math.pi),
+    st.booleans(),
+    st.floats(-3, 3),
+)
+def test_commands_always_finite_and_in_range(
+    xs: list[float], vs: list[float], preset: str, kind: AutopilotKind, yaw: float, coincide: bool, acc: float
+) -> None:
     ctrl = FormationController(PRESETS[preset], _vehicles(kind, math.degrees(yaw)), GEOM)
     x = np.array(xs)
     if coincide:  # singular formations: vehicles at one point, or stacked vertically
         x[3:5] = x[0:2]
         if acc > 0:
             x[5] = x[2]
-    ref = dataclasses.replace(_circle_ref(1.0), acc_m_s2=np.array([acc, -acc, 0.5 * acc]),
-                              yaw_rad=yaw, pitch_rad=0.3, yaw_rate_rad_s=acc)
+    ref = dataclasses.replace(
+        _circle_ref(1.0), acc_m_s2=np.array([acc, -acc, 0.5 * acc]), yaw_rad=yaw, pitch_rad=0.3, yaw_rate_rad_s=acc
+    )
     state = ctrl.initial_state()
     for k in range(3):
         out = ctrl.step(_states(0.02 * k, x, np.array(vs), (yaw, -yaw)), ref, state)
@@ -251,8 +300,9 @@ def test_circle_tracking_on_the_ideal_plant(preset: str, yaw_deg: float) -> None
     (kp = 0.1: ~8 cm here), which says nothing about the structure."""
     params = _ideal_plant(PRESETS[preset])
     if params.compensator is CompensatorKind.PID:
-        params = dataclasses.replace(params, kappa_1=PRESETS["paper"].kappa_1,
-                                     pid=dataclasses.replace(params.pid, kp=PRESETS["paper"].kappa_d))
+        params = dataclasses.replace(
+            params, kappa_1=PRESETS["paper"].kappa_1, pid=dataclasses.replace(params.pid, kp=PRESETS["paper"].kappa_d)
+        )
     ctrl = FormationController(params, _vehicles(yaw_deg=yaw_deg), GEOM)
     log, _ = _simulate(ctrl, _circle_ref, 15.0)
     errs = [np.abs(out.telemetry.q_tilde).max() for t, out, _ in log if t > 5.0]
@@ -275,7 +325,7 @@ def test_adaptive_preset_recovers_from_misidentification() -> None:
         log, state = _simulate(ctrl, lambda t: _circle_ref(t, period=6.0), 40.0, a_true=a_true, b_true=b_true)
         results[name] = (max(np.abs(out.telemetry.q_tilde[:3]).max() for t, out, _ in log if t > 30.0), state)
     assert results["adaptive"][0] <= 0.7 * results["frozen"][0]
-    th = results["adaptive"][1].vehicles[0].theta
+    th = _theta(results["adaptive"][1].vehicles[0])
     assert th[0] > VehicleModel().identified_a[0]  # a1 grew towards the true 1.2 a1
     assert th[1] < VehicleModel().identified_b[0]  # b1 fell towards the true 0.8 b1
 
@@ -290,7 +340,7 @@ def test_duplicate_timestamp_integrates_nothing() -> None:
     out3 = ctrl.step(_states(1.01, x, np.ones(6)), _circle_ref(1.01), out2.state)
     assert out3.telemetry.dt_s == 0.0
     for a, b in zip(out2.state.vehicles, out3.state.vehicles):
-        assert np.array_equal(a.theta, b.theta) and a.hover_thrust == b.hover_thrust
+        assert np.array_equal(_theta(a), _theta(b)) and a.hover_thrust == b.hover_thrust
     # an older timestamp or a long gap integrates nothing either
     out4 = ctrl.step(_states(1.005, x, np.ones(6)), _circle_ref(1.005), out3.state)
     assert out4.telemetry.dt_s == 0.0 and out4.state.t_s == 1.01  # the clock does not go back
@@ -301,11 +351,16 @@ def test_duplicate_timestamp_integrates_nothing() -> None:
 
 
 def test_telemetry_names_and_shapes() -> None:
-    for preset, kind, n in (("paper", AutopilotKind.CLIMB_RATE, 6), ("adaptive", AutopilotKind.CLIMB_RATE, 9),
-                            ("pid", AutopilotKind.CLIMB_RATE, 9), ("adaptive", AutopilotKind.THRUST, 10)):
+    for preset, kind, n in (
+        ("paper", AutopilotKind.CLIMB_RATE, 6),
+        ("adaptive", AutopilotKind.CLIMB_RATE, 9),
+        ("pid", AutopilotKind.CLIMB_RATE, 9),
+        ("adaptive", AutopilotKind.THRUST, 10),
+    ):
         ctrl = FormationController(PRESETS[preset], _vehicles(kind), GEOM)
-        out = ctrl.step(_states(0.0, np.array([-0.7, 0, 1.4, 0.7, 0, 1.4]), np.zeros(6)), _hover_ref(),
-                        ctrl.initial_state())
+        out = ctrl.step(
+            _states(0.0, np.array([-0.7, 0, 1.4, 0.7, 0, 1.4]), np.zeros(6)), _hover_ref(), ctrl.initial_state()
+        )
         tel = out.telemetry
         assert len(tel.theta_names) == n and tel.theta[0].shape == (n,)
         if kind is AutopilotKind.THRUST:
@@ -321,8 +376,7 @@ def test_lift_offset_moves_the_formation_reference() -> None:
     x = np.array([-0.7, 0, 1.4, 0.7, 0, 1.4])
     s = ctrl.initial_state()
     a = ctrl.step(_states(0.0, x, np.zeros(6)), _hover_ref(), s).telemetry
-    b = ctrl.step(_states(0.0, x, np.zeros(6)), _hover_ref(), s, lift_offset_m=-0.8,
-                  lift_offset_rate_m_s=0.1).telemetry
+    b = ctrl.step(_states(0.0, x, np.zeros(6)), _hover_ref(), s, lift_offset_m=-0.8, lift_offset_rate_m_s=0.1).telemetry
     np.testing.assert_allclose(b.q_des - a.q_des, [0, 0, -0.8, 0, 0, 0], atol=1e-12)
     np.testing.assert_allclose(b.q_des_dot - a.q_des_dot, [0, 0, 0.1, 0, 0, 0], atol=1e-12)
 
@@ -343,16 +397,17 @@ def test_pid_anti_windup_in_controller() -> None:
         state = out.state
     assert out is not None
     for vs in state.vehicles:
-        assert np.all(np.abs(np.array(p.pid.ki) * vs.pid.integral) <= np.array(p.pid.integral_limit) + 1e-12)
+        assert np.all(np.abs(np.array(p.pid.ki) * _pid(vs).integral) <= np.array(p.pid.integral_limit) + 1e-12)
     # horizontal commands saturated the whole time and pushed the same way: conditional integration held x, y
     assert out.telemetry.saturated == (True, True)
-    assert np.all(state.vehicles[0].pid.integral[:2] == 0.0)
+    assert np.all(_pid(state.vehicles[0]).integral[:2] == 0.0)
 
 
 def test_projection_bounds_hold_in_closed_loop_with_noise() -> None:
     p = PRESETS["adaptive"]
-    ctrl = FormationController(dataclasses.replace(p, kappa_theta=tuple(20 * k for k in p.kappa_theta)), _vehicles(),
-                               GEOM)
+    ctrl = FormationController(
+        dataclasses.replace(p, kappa_theta=tuple(20 * k for k in p.kappa_theta)), _vehicles(), GEOM
+    )
     rng = np.random.default_rng(5)
     state = ctrl.initial_state()
     for k in range(1500):
@@ -360,13 +415,14 @@ def test_projection_bounds_hold_in_closed_loop_with_noise() -> None:
         out = ctrl.step(_states(0.01 * k, x, rng.normal(0, 1.0, 6)), _circle_ref(0.01 * k, period=4.0), state)
         state = out.state
         for vs in state.vehicles:
-            assert np.all(vs.theta >= np.array(p.theta_min)) and np.all(vs.theta <= np.array(p.theta_max))
+            assert np.all(_theta(vs) >= np.array(p.theta_min)) and np.all(_theta(vs) <= np.array(p.theta_max))
 
 
 def test_filtered_difference_option_approximates_analytic() -> None:
     base = PRESETS["paper"]
-    fd = dataclasses.replace(base, acceleration_reference=AccelerationReference.FILTERED_DIFFERENCE,
-                             acceleration_filter_tau_s=0.02)
+    fd = dataclasses.replace(
+        base, acceleration_reference=AccelerationReference.FILTERED_DIFFERENCE, acceleration_filter_tau_s=0.02
+    )
     log_a, _ = _simulate(FormationController(base, _vehicles(), GEOM), _circle_ref, 8.0, dt=0.005)
     log_f, _ = _simulate(FormationController(fd, _vehicles(), GEOM), _circle_ref, 8.0, dt=0.005)
     a = np.array([out.telemetry.x_ddot_ref for t, out, _ in log_a if t > 4.0])
@@ -394,5 +450,35 @@ def test_hold_adaptation_freezes_all_integrators() -> None:
             state = out.state
         init = ctrl.initial_state()
         for a, b in zip(state.vehicles, init.vehicles):
-            assert np.array_equal(a.theta, b.theta) and a.hover_thrust == b.hover_thrust
-            assert np.all(a.pid.integral == 0.0)
+            assert a.hover_thrust == b.hover_thrust
+            if preset == "pid":
+                assert np.all(_pid(a).integral == 0.0)
+            else:
+                assert np.array_equal(_theta(a), _theta(b))
+
+
+@pytest.mark.parametrize("kind", list(AutopilotKind))
+def test_tilt_is_rotated_into_the_body_frame_by_the_right_yaw(kind: AutopilotKind) -> None:
+    """Eqs. (11)/(16): ``u = R_psi^{-1} w``. A climb-rate (Bebop-like) autopilot tilts in its current
+    body heading, so ``psi`` is the MEASURED yaw; a thrust (PX4) attitude setpoint's roll and pitch
+    are in the frame of the setpoint's own yaw, so there ``psi`` is the COMMANDED yaw."""
+    commanded, measured = math.radians(10.0), 1.1
+    ctrl = FormationController(PRESETS["paper"], _vehicles(kind, math.degrees(commanded)), GEOM)
+    x1, x2 = positions_from_formation(ctrl.formation_reference(_hover_ref()).q_des)
+    x = np.concatenate((x1, x2)) + np.array([0.03, -0.02, 0.01, -0.01, 0.02, 0.0])
+    xd = np.array([0.02, 0.03, 0.0, -0.01, 0.02, 0.01])
+    out = ctrl.step(_states(0.0, x, xd, (measured, measured)), _hover_ref(), ctrl.initial_state())
+    psi = measured if kind is AutopilotKind.CLIMB_RATE else commanded
+    other = commanded if kind is AutopilotKind.CLIMB_RATE else measured
+    max_tilt = ctrl.vehicles[0].max_tilt_rad
+    for i in range(2):
+        assert out.telemetry.w is not None
+        wx, wy = out.telemetry.w[i][:2]
+        assert not out.telemetry.saturated[i] and abs(wx) > 0.01 and abs(wy) > 0.01
+        cmd = out.commands[i]
+        # u_theta = c w_x + s w_y -> pitch, u_phi = s w_x - c w_y -> roll (adaptive.world_to_body)
+        assert cmd.pitch_rad == pytest.approx(max_tilt * (math.cos(psi) * wx + math.sin(psi) * wy), abs=1e-12)
+        assert cmd.roll_rad == pytest.approx(max_tilt * (math.sin(psi) * wx - math.cos(psi) * wy), abs=1e-12)
+        wrong = max_tilt * (math.cos(other) * wx + math.sin(other) * wy)
+        assert abs(cmd.pitch_rad - wrong) > 1e-3  # the test tells the two yaws apart
+        assert cmd.yaw_rad == pytest.approx(commanded)

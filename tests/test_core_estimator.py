@@ -63,8 +63,8 @@ def test_out_of_order_is_ignored_and_gap_restarts() -> None:
     params = VelocityEstimatorParams(max_gap_s=0.5)
     st = VelocityEstimatorState()
     for k in range(5):
-        vel, st = update_velocity(params, st, 0.01 * k, P0 + V * 0.01 * k)
-    vel2, st2 = update_velocity(params, st, 0.0, P0 + 100.0)
+        _vel, st = update_velocity(params, st, 0.01 * k, P0 + V * 0.01 * k)
+    _vel2, st2 = update_velocity(params, st, 0.0, P0 + 100.0)
     assert st2 is st
     vel3, st3 = update_velocity(params, st, 5.0, P0)  # long gap
     assert not st3.valid and np.all(vel3 == 0.0) and len(st3.times_s) == 1

@@ -40,8 +40,12 @@ def numerical_jacobian_eq4(x: np.ndarray, h: float = 1e-6) -> np.ndarray:
 
 # random non-singular configurations: rho in [0.3, 3] m, |beta| < 70 deg
 configs = st.tuples(
-    st.floats(-3, 3), st.floats(-3, 3), st.floats(0, 3),
-    st.floats(-math.pi + 0.01, math.pi - 0.01), st.floats(-1.2, 1.2), st.floats(0.3, 3.0),
+    st.floats(-3, 3),
+    st.floats(-3, 3),
+    st.floats(0, 3),
+    st.floats(-math.pi + 0.01, math.pi - 0.01),
+    st.floats(-1.2, 1.2),
+    st.floats(0.3, 3.0),
 )
 
 
@@ -61,9 +65,13 @@ def test_eq4_uses_two_argument_atan2() -> None:
 
 
 def test_eq2_hand_values() -> None:
-    np.testing.assert_allclose(payload_from_formation(np.array([0, 0, 1.0, 0, 0, 1.45]), 0.8), [0.725, 0, 0.2], atol=1e-12)
+    np.testing.assert_allclose(
+        payload_from_formation(np.array([0, 0, 1.0, 0, 0, 1.45]), 0.8), [0.725, 0, 0.2], atol=1e-12
+    )
     q = np.array([1.0, 1.0, 2.0, math.pi / 2, math.pi / 6, 2.0])
-    np.testing.assert_allclose(payload_from_formation(q, 0.8), [1.0, 1.0 + math.sqrt(3) / 2, 2.0 + 0.5 - 0.8], atol=1e-12)
+    np.testing.assert_allclose(
+        payload_from_formation(q, 0.8), [1.0, 1.0 + math.sqrt(3) / 2, 2.0 + 0.5 - 0.8], atol=1e-12
+    )
 
 
 def test_eq6_hand_values() -> None:
@@ -104,13 +112,18 @@ def test_positions_formation_round_trip(c: tuple[float, ...]) -> None:
 
 @settings(max_examples=100, deadline=None)
 @given(
-    st.floats(-2, 2), st.floats(-2, 2), st.floats(0, 2),
-    st.floats(-math.pi + 0.01, math.pi - 0.01), st.floats(-0.6, 0.6), st.floats(-0.5, 0.5),
+    st.floats(-2, 2),
+    st.floats(-2, 2),
+    st.floats(0, 2),
+    st.floats(-math.pi + 0.01, math.pi - 0.01),
+    st.floats(-0.6, 0.6),
+    st.floats(-0.5, 0.5),
 )
 def test_payload_pose_round_trip(x: float, y: float, z: float, yaw: float, pitch: float, lift: float) -> None:
     geom = PayloadGeometry(bar_length_m=1.45, cable_length_m=0.8)
-    ref = PayloadReference(t_s=0.0, pos_m=np.array([x, y, z]), vel_m_s=np.zeros(3), acc_m_s2=np.zeros(3),
-                           yaw_rad=yaw, pitch_rad=pitch)
+    ref = PayloadReference(
+        t_s=0.0, pos_m=np.array([x, y, z]), vel_m_s=np.zeros(3), acc_m_s2=np.zeros(3), yaw_rad=yaw, pitch_rad=pitch
+    )
     fref = formation_reference(ref, geom)
     assert math.isclose(fref.q_des[5], 1.45)
     pos, yaw2, pitch2 = payload_pose_from_formation(fref.q_des, geom.cable_length_m)
@@ -126,8 +139,16 @@ def test_payload_pose_round_trip(x: float, y: float, z: float, yaw: float, pitch
 
 
 def _smooth_formation(t: float) -> np.ndarray:
-    return np.array([0.3 * math.sin(t), 0.2 * math.cos(1.3 * t), 1.0 + 0.1 * t,
-                     0.5 + 0.8 * math.sin(0.7 * t), 0.3 * math.cos(t), 1.4 + 0.2 * math.sin(2 * t)])
+    return np.array(
+        [
+            0.3 * math.sin(t),
+            0.2 * math.cos(1.3 * t),
+            1.0 + 0.1 * t,
+            0.5 + 0.8 * math.sin(0.7 * t),
+            0.3 * math.cos(t),
+            1.4 + 0.2 * math.sin(2 * t),
+        ]
+    )
 
 
 def test_inverse_jacobian_dot_matches_numerical_derivative() -> None:
@@ -164,9 +185,15 @@ def payload_ref(t: float) -> PayloadReference:
     vel = np.array([-w * math.sin(w * t), 2 * w * math.cos(2 * w * t), 0.7 * w * math.cos(2 * w * t)])
     acc = np.array([-w * w * math.cos(w * t), -4 * w * w * math.sin(2 * w * t), -1.4 * w * w * math.sin(2 * w * t)])
     return PayloadReference(
-        t_s=t, pos_m=pos, vel_m_s=vel, acc_m_s2=acc,
-        yaw_rad=1.0 + 0.5 * math.sin(t), yaw_rate_rad_s=0.5 * math.cos(t), yaw_acc_rad_s2=-0.5 * math.sin(t),
-        pitch_rad=0.3 * math.sin(0.5 * t), pitch_rate_rad_s=0.15 * math.cos(0.5 * t),
+        t_s=t,
+        pos_m=pos,
+        vel_m_s=vel,
+        acc_m_s2=acc,
+        yaw_rad=1.0 + 0.5 * math.sin(t),
+        yaw_rate_rad_s=0.5 * math.cos(t),
+        yaw_acc_rad_s2=-0.5 * math.sin(t),
+        pitch_rad=0.3 * math.sin(0.5 * t),
+        pitch_rate_rad_s=0.15 * math.cos(0.5 * t),
         pitch_acc_rad_s2=-0.075 * math.sin(0.5 * t),
     )
 

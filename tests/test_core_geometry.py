@@ -1,4 +1,4 @@
-"""Geometry helpers: angle wrapping, ZYX rotations, quaternions."""
+"""Geometry helpers: angle wrapping, ZYX rotations (quaternions: test_core_quaternion.py)."""
 
 from __future__ import annotations
 
@@ -10,18 +10,13 @@ from hypothesis import strategies as st
 
 from groundstation.core.geometry import (
     angle_diff,
-    euler_from_quat,
     euler_zyx_from_rot,
-    quat_from_euler,
-    quat_from_rot,
-    rot_from_quat,
     rot_x,
     rot_y,
     rot_z,
     rot_zyx,
     tilt_from_roll_pitch,
     wrap_angle,
-    yaw_from_quat,
 )
 
 angles = st.floats(-math.pi + 1e-3, math.pi - 1e-3)
@@ -67,22 +62,16 @@ def test_tilt_directions_match_paper_eq_11() -> None:
 
 @settings(max_examples=100, deadline=None)
 @given(angles, pitches, angles)
-def test_quaternion_round_trips(r: float, p: float, y: float) -> None:
-    q = quat_from_euler(r, p, y)
-    assert math.isclose(float(np.linalg.norm(q)), 1.0, abs_tol=1e-12)
-    rot = rot_zyx(r, p, y)
-    np.testing.assert_allclose(rot_from_quat(q), rot, atol=1e-12)
-    np.testing.assert_allclose(quat_from_rot(rot), q, atol=1e-9)
-    r2, p2, y2 = euler_from_quat(q)
-    assert abs(angle_diff(r2, r)) < 1e-9 and abs(p2 - p) < 1e-9 and abs(angle_diff(y2, y)) < 1e-9
-    assert abs(angle_diff(yaw_from_quat(q), y)) < 1e-9
-    r3, p3, y3 = euler_zyx_from_rot(rot)
+def test_euler_zyx_round_trip(r: float, p: float, y: float) -> None:
+    r3, p3, y3 = euler_zyx_from_rot(rot_zyx(r, p, y))
     assert abs(angle_diff(r3, r)) < 1e-9 and abs(p3 - p) < 1e-9 and abs(angle_diff(y3, y)) < 1e-9
 
 
-def test_quaternion_hand_value() -> None:
-    # 90 deg yaw: w = x... (cos 45, 0, 0, sin 45)
-    np.testing.assert_allclose(quat_from_euler(0.0, 0.0, math.pi / 2), [math.sqrt(0.5), 0, 0, math.sqrt(0.5)], atol=1e-15)
+def test_euler_zyx_gimbal_lock_puts_all_in_yaw() -> None:
+    r3, p3, y3 = euler_zyx_from_rot(rot_zyx(0.3, math.pi / 2, 0.5))
+    assert r3 == 0.0 and math.isclose(p3, math.pi / 2)
+    # at pitch +pi/2 only yaw - roll is defined
+    assert math.isclose(y3, 0.5 - 0.3, abs_tol=1e-9)
 
 
 def test_tilt_from_roll_pitch() -> None:

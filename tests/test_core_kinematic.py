@@ -51,13 +51,29 @@ def test_angle_error_is_taken_on_the_circle() -> None:
 
 
 def _q(t: float) -> np.ndarray:
-    return np.array([0.3 * math.sin(t), 0.2 * math.cos(1.3 * t), 1.0 + 0.1 * t,
-                     0.5 + 0.8 * math.sin(0.7 * t), 0.3 * math.cos(t), 1.4 + 0.2 * math.sin(2 * t)])
+    return np.array(
+        [
+            0.3 * math.sin(t),
+            0.2 * math.cos(1.3 * t),
+            1.0 + 0.1 * t,
+            0.5 + 0.8 * math.sin(0.7 * t),
+            0.3 * math.cos(t),
+            1.4 + 0.2 * math.sin(2 * t),
+        ]
+    )
 
 
 def _q_dot(t: float) -> np.ndarray:
-    return np.array([0.3 * math.cos(t), -0.26 * math.sin(1.3 * t), 0.1,
-                     0.56 * math.cos(0.7 * t), -0.3 * math.sin(t), 0.4 * math.cos(2 * t)])
+    return np.array(
+        [
+            0.3 * math.cos(t),
+            -0.26 * math.sin(1.3 * t),
+            0.1,
+            0.56 * math.cos(0.7 * t),
+            -0.3 * math.sin(t),
+            0.4 * math.cos(2 * t),
+        ]
+    )
 
 
 def _payload_ref(t: float) -> PayloadReference:
@@ -66,10 +82,14 @@ def _payload_ref(t: float) -> PayloadReference:
         t_s=t,
         pos_m=np.array([math.cos(w * t), math.sin(2 * w * t), 0.55 + 0.35 * math.sin(2 * w * t)]),
         vel_m_s=np.array([-w * math.sin(w * t), 2 * w * math.cos(2 * w * t), 0.7 * w * math.cos(2 * w * t)]),
-        acc_m_s2=np.array([-w * w * math.cos(w * t), -4 * w * w * math.sin(2 * w * t),
-                           -1.4 * w * w * math.sin(2 * w * t)]),
-        yaw_rad=1.0 + 0.5 * math.sin(t), yaw_rate_rad_s=0.5 * math.cos(t), yaw_acc_rad_s2=-0.5 * math.sin(t),
-        pitch_rad=0.3 * math.sin(0.5 * t), pitch_rate_rad_s=0.15 * math.cos(0.5 * t),
+        acc_m_s2=np.array(
+            [-w * w * math.cos(w * t), -4 * w * w * math.sin(2 * w * t), -1.4 * w * w * math.sin(2 * w * t)]
+        ),
+        yaw_rad=1.0 + 0.5 * math.sin(t),
+        yaw_rate_rad_s=0.5 * math.cos(t),
+        yaw_acc_rad_s2=-0.5 * math.sin(t),
+        pitch_rad=0.3 * math.sin(0.5 * t),
+        pitch_rate_rad_s=0.15 * math.cos(0.5 * t),
         pitch_acc_rad_s2=-0.075 * math.sin(0.5 * t),
     )
 
@@ -156,7 +176,7 @@ def test_filtered_difference() -> None:
     # duplicate or older timestamps change nothing
     v2, st2 = filtered_difference(st, np.array([100.0, 100.0]), t, tau_s=0.05)
     assert st2 is st and np.array_equal(v2, val)
-    v3, st3 = filtered_difference(st, np.array([100.0, 100.0]), t - 1.0, tau_s=0.05)
+    _v3, st3 = filtered_difference(st, np.array([100.0, 100.0]), t - 1.0, tau_s=0.05)
     assert st3 is st
     # a gap re-seeds without a jump
     v4, st4 = filtered_difference(st, np.array([100.0, 100.0]), t + 5.0, tau_s=0.05, max_dt_s=0.2)

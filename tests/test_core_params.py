@@ -53,9 +53,12 @@ def test_field_types_are_yaml_friendly() -> None:
     for cls in (VehicleModel, PayloadGeometry, ControllerParams, PidGains, ThrustEmulation):
         for name, hint in typing.get_type_hints(cls).items():
             origin = typing.get_origin(hint)
-            ok = (hint in ALLOWED or dataclasses.is_dataclass(hint)
-                  or (isinstance(hint, type) and issubclass(hint, enum.Enum) and issubclass(hint, str))
-                  or (origin is tuple and all(a in (float, Ellipsis) for a in typing.get_args(hint))))
+            ok = (
+                hint in ALLOWED
+                or dataclasses.is_dataclass(hint)
+                or (isinstance(hint, type) and issubclass(hint, enum.Enum) and issubclass(hint, str))
+                or (origin is tuple and all(a in (float, Ellipsis) for a in typing.get_args(hint)))
+            )
             assert ok, f"{cls.__name__}.{name}: {hint}"
         assert cls.__dataclass_params__.frozen  # type: ignore[attr-defined]
 
@@ -83,8 +86,12 @@ def test_defaults_are_the_paper() -> None:
         (lambda: ControllerParams(kappa_2=(1.0, 1.0, 1.0, 1.0, 1.0, -1.0)), "kappa_2[5]"),
         (lambda: ControllerParams(kappa_theta=(0.1,) * 6, bias_terms=True), "kappa_theta"),
         (lambda: ControllerParams(parameter_bounds=ParameterBounds.PROJECTION), "theta_min"),
-        (lambda: ControllerParams(parameter_bounds=ParameterBounds.PROJECTION, theta_min=(1.0,) * 6,
-                                  theta_max=(0.0,) * 6), "theta_min[0]"),
+        (
+            lambda: ControllerParams(
+                parameter_bounds=ParameterBounds.PROJECTION, theta_min=(1.0,) * 6, theta_max=(0.0,) * 6
+            ),
+            "theta_min[0]",
+        ),
         (lambda: ControllerParams(parameter_bounds=ParameterBounds.SIGMA), "sigma_per_s"),
         (lambda: ControllerParams(kappa_d=(2.7, 2.7, float("nan"))), "kappa_d[2]"),
         (lambda: ControllerParams(compensator="adaptive"), "compensator"),  # type: ignore[arg-type]
@@ -121,8 +128,17 @@ def test_presets_file_builds() -> None:
     assert adaptive.adaptation_time_base is AdaptationTimeBase.PER_SECOND
     # the identified model lies inside the projection box (else the controller refuses it)
     v = VehicleModel()
-    theta0 = [v.identified_a[0], v.identified_b[0], v.identified_a[1], v.identified_b[1], v.identified_a[2],
-              v.identified_b[2], 0, 0, 0]
+    theta0 = [
+        v.identified_a[0],
+        v.identified_b[0],
+        v.identified_a[1],
+        v.identified_b[1],
+        v.identified_a[2],
+        v.identified_b[2],
+        0,
+        0,
+        0,
+    ]
     for lo, x, hi in zip(adaptive.theta_min, theta0, adaptive.theta_max):
         assert lo <= 0.8 * x <= hi and lo <= 1.2 * x <= hi  # task 2: +-20 % misidentification
     assert presets["pid"].compensator is CompensatorKind.PID

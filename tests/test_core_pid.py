@@ -40,8 +40,9 @@ def test_conditional_integration_while_saturated() -> None:
     st = PidState(integral=np.array([0.2, 0.2, 0.2]), derivative=PidState.initial().derivative)
     v = np.array([0.5, -0.5, 0.5])
     prev_w = np.array([2.0, 2.0, 2.0])  # saturated positive on x and y, z not saturated
-    _, st2 = pid_command(st, v, np.zeros(3), np.zeros(3), 1.0, 0.1, A, B, gains,
-                         saturated_axes=(True, True, False), previous_w=prev_w)
+    _, st2 = pid_command(
+        st, v, np.zeros(3), np.zeros(3), 1.0, 0.1, A, B, gains, saturated_axes=(True, True, False), previous_w=prev_w
+    )
     assert st2.integral[0] == 0.2  # pushes further into saturation: held
     assert np.isclose(st2.integral[1], 0.2 - 0.05)  # unwinds: allowed
     assert np.isclose(st2.integral[2], 0.2 + 0.05)  # not saturated: integrates

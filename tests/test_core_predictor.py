@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from groundstation.core.adaptive import body_to_world
+from groundstation.core.adaptive import AdaptiveState, body_to_world
 from groundstation.core.controller import FormationController
 from groundstation.core.formation import positions_from_formation
 from groundstation.core.params import ControllerParams, DelayCompensation, PayloadGeometry, VehicleModel
@@ -35,9 +35,18 @@ def _poly_ref(t: float) -> PayloadReference:
     jerk = 6 * c[3] + 24 * c[4] * t
     snap = 24 * c[4]
     return PayloadReference(
-        t_s=t, pos_m=pos, vel_m_s=vel, acc_m_s2=acc, jerk_m_s3=jerk, snap_m_s4=snap,
-        yaw_rad=0.2 + 0.3 * t + 0.05 * t * t, yaw_rate_rad_s=0.3 + 0.1 * t, yaw_acc_rad_s2=0.1,
-        pitch_rad=-0.1 + 0.02 * t - 0.01 * t * t, pitch_rate_rad_s=0.02 - 0.02 * t, pitch_acc_rad_s2=-0.02,
+        t_s=t,
+        pos_m=pos,
+        vel_m_s=vel,
+        acc_m_s2=acc,
+        jerk_m_s3=jerk,
+        snap_m_s4=snap,
+        yaw_rad=0.2 + 0.3 * t + 0.05 * t * t,
+        yaw_rate_rad_s=0.3 + 0.1 * t,
+        yaw_acc_rad_s2=0.1,
+        pitch_rad=-0.1 + 0.02 * t - 0.01 * t * t,
+        pitch_rate_rad_s=0.02 - 0.02 * t,
+        pitch_acc_rad_s2=-0.02,
     )
 
 
@@ -74,8 +83,19 @@ def test_push_command_propagates_the_attitude_lag_exactly() -> None:
 
 
 def test_predict_without_history_returns_the_measurement() -> None:
-    x, v = predict(CommandHistory(), 1.0, np.arange(6.0), np.ones(6), np.full(6, 0.4), np.full(6, 0.2), np.zeros(6),
-                   latency_s=0.05, horizon_s=0.1, velocity_lag_s=0.025, taus=TAUS)
+    x, v = predict(
+        CommandHistory(),
+        1.0,
+        np.arange(6.0),
+        np.ones(6),
+        np.full(6, 0.4),
+        np.full(6, 0.2),
+        np.zeros(6),
+        latency_s=0.05,
+        horizon_s=0.1,
+        velocity_lag_s=0.025,
+        taus=TAUS,
+    )
     np.testing.assert_array_equal(x, np.arange(6.0))
     np.testing.assert_array_equal(v, np.ones(6))
 
@@ -119,9 +139,9 @@ def test_predict_matches_a_brute_force_integration_of_the_model() -> None:
     ws = [rng.uniform(-1, 1, 6) for _ in times]
     h = CommandHistory()
     for t, w in zip(times, ws):
-        h = push_command(h, t, w, TAUS, keep_s=5.0)   # keep everything: the brute force starts at the first
+        h = push_command(h, t, w, TAUS, keep_s=5.0)  # keep everything: the brute force starts at the first
     a = np.array([0.39, 0.40, 0.25, 0.45, 0.41, 0.3])
-    b = np.array([0.21, 0.20, 1.01, 0.25, 0.0, 0.9])   # b = 0 exercises the drag-free branch
+    b = np.array([0.21, 0.20, 1.01, 0.25, 0.0, 0.9])  # b = 0 exercises the drag-free branch
     c = np.array([0.01, -0.02, 0.03, 0.0, 0.0, -0.01])
     pos, vel = rng.normal(0, 1, 6), rng.normal(0, 0.5, 6)
     t0 = times[-1] + 0.01
@@ -141,15 +161,25 @@ def _circle_ref(t: float, period: float = 9.0) -> PayloadReference:
     w = 2 * math.pi / period
     s, c = math.sin(w * t), math.cos(w * t)
     return PayloadReference(
-        t_s=t, pos_m=np.array([s, c, 0.55]), vel_m_s=np.array([w * c, -w * s, 0.0]),
-        acc_m_s2=np.array([-w * w * s, -w * w * c, 0.0]), jerk_m_s3=np.array([-w**3 * c, w**3 * s, 0.0]),
+        t_s=t,
+        pos_m=np.array([s, c, 0.55]),
+        vel_m_s=np.array([w * c, -w * s, 0.0]),
+        acc_m_s2=np.array([-w * w * s, -w * w * c, 0.0]),
+        jerk_m_s3=np.array([-(w**3) * c, w**3 * s, 0.0]),
         snap_m_s4=np.array([w**4 * s, w**4 * c, 0.0]),
     )
 
 
-def _delayed_plant_run(params: ControllerParams, latency: float = 0.05, duration: float = 20.0,
-                       wn: float = 9.5, zeta: float = 0.7, velocity_lag: float = 0.025,
-                       b_scale: float = 1.0, with_state: bool = False):
+def _delayed_plant_run(
+    params: ControllerParams,
+    latency: float = 0.05,
+    duration: float = 20.0,
+    wn: float = 9.5,
+    zeta: float = 0.7,
+    velocity_lag: float = 0.025,
+    b_scale: float = 1.0,
+    with_state: bool = False,
+):
     """Eq. (15) per vehicle behind a command latency and a second-order attitude response (x, y;
     the predictor models it as a first-order lag), the velocity measured ``velocity_lag`` late,
     control at 30 Hz. Returns the largest payload-estimate error after 8 s [m]."""
@@ -190,7 +220,7 @@ def _delayed_plant_run(params: ControllerParams, latency: float = 0.05, duration
             xd = xd + h * acc
             past_v = past_v[1:] + [xd.copy()]
         if with_state:
-            assert len(state.pending_regressors) <= 5   # ~horizon / period + 1, never accumulates
+            assert len(state.pending_regressors) <= 5  # ~horizon / period + 1, never accumulates
     if with_state:
         return float(np.max(errs)), state
     return float(np.max(errs))
@@ -201,8 +231,12 @@ def test_prediction_removes_the_limit_cycle_of_the_paper_gain() -> None:
     has no phase margin left; the predictor (first-order model of the attitude response, so not a
     perfect model) restores tracking of the circle."""
     paper = ControllerParams()
-    pred = dataclasses.replace(paper, delay_compensation=DelayCompensation(
-        enabled=True, latency_s=0.05, horizon_s=0.1, attitude_tau_s=0.15, velocity_lag_s=0.025))
+    pred = dataclasses.replace(
+        paper,
+        delay_compensation=DelayCompensation(
+            enabled=True, latency_s=0.05, horizon_s=0.1, attitude_tau_s=0.15, velocity_lag_s=0.025
+        ),
+    )
     err_plain = _delayed_plant_run(paper)
     err_pred = _delayed_plant_run(pred)
     print(f"\nlargest error after 8 s: paper {err_plain:.3f} m, with prediction {err_pred:.3f} m")
@@ -216,12 +250,15 @@ def test_adaptation_with_prediction_moves_b_towards_the_truth(delayed: bool) -> 
     predictor, eq. (19) on the predicted signals and the delayed-regressor pairing both move b1
     down from the identified value, and the pending queue stays bounded."""
     base = ControllerParams(
-        kappa_1=(3.0, 3.0, 3.0, 0.5, 2.0, 0.5), kappa_d=(0.8, 0.8, 3.0), bias_terms=True,
+        kappa_1=(3.0, 3.0, 3.0, 0.5, 2.0, 0.5),
+        kappa_d=(0.8, 0.8, 3.0),
+        bias_terms=True,
         kappa_theta=(0.05, 0.3, 0.05, 0.3, 0.1, 0.1, 0.4, 0.4, 0.0),
         delay_compensation=DelayCompensation(enabled=True, horizon_s=0.1, delayed_adaptation=delayed),
     )
     err, state = _delayed_plant_run(base, b_scale=0.7, duration=30.0, with_state=True)
-    b1 = state.vehicles[0].theta[1]
+    assert isinstance(state.vehicles[0].compensator, AdaptiveState)
+    b1 = state.vehicles[0].compensator.theta[1]
     assert b1 < 0.95 * VehicleModel().identified_b[0]
     assert err < 0.05
     assert (len(state.pending_regressors) > 0) is delayed
@@ -233,14 +270,16 @@ def test_controller_state_carries_the_history_only_when_enabled() -> None:
     pred = dataclasses.replace(paper, delay_compensation=DelayCompensation(enabled=True))
 
     def states(t: float) -> tuple[VehicleState, VehicleState]:
-        return (VehicleState(t, np.array([-0.7, 0.0, 1.3]), np.zeros(3)),
-                VehicleState(t, np.array([0.7, 0.0, 1.3]), np.zeros(3)))
+        return (
+            VehicleState(t, np.array([-0.7, 0.0, 1.3]), np.zeros(3)),
+            VehicleState(t, np.array([0.7, 0.0, 1.3]), np.zeros(3)),
+        )
 
     for params, enabled in ((paper, False), (pred, True)):
         ctrl = FormationController(params, (v, v), GEOM)
         out = ctrl.step(states(0.0), _circle_ref(0.0), ctrl.initial_state())
         assert len(out.state.history) == (1 if enabled else 0)
-        assert out.telemetry.predicted_pos_m is None   # first step: nothing sent yet to predict from
+        assert out.telemetry.predicted_pos_m is None  # first step: nothing sent yet to predict from
         out = ctrl.step(states(0.033), _circle_ref(0.033), out.state)
         assert (out.telemetry.predicted_pos_m is not None) is enabled
         assert len(out.state.history) == (2 if enabled else 0)
@@ -253,3 +292,78 @@ def test_delay_compensation_validation() -> None:
         DelayCompensation(latency_s=2.0)
     with pytest.raises(ValueError, match="delayed_adaptation"):
         DelayCompensation(delayed_adaptation=1)  # type: ignore[arg-type]
+
+
+def test_predict_bias_terms_enter_the_model() -> None:
+    """``a x'' + b x' + c = y`` with a constant command: only the bias differs between the axes.
+
+    Axis 0: a = 0.5, b = 0 (no damping), c = 0.1, w = 0.3: x'' = (w - c) / a = 0.4 m/s^2, so after
+    h = 0.1 s from rest v = 0.04 m/s and x = 0.5 * 0.4 * 0.01 = 0.002 m. Axis 1: the same with
+    c = 0: x'' = 0.6, v = 0.06, x = 0.003. Axis 2: c = -0.1: x'' = 0.8, v = 0.08, x = 0.004.
+    Axis 3: a = 0.5, b = 0.2 (lambda = b / a = 0.4), c = 0.1: v = 0.4 (1 - e^{-0.04}) / 0.4
+    = 1 - e^{-0.04}, x = 0.4 (0.1 - (1 - e^{-0.04}) / 0.4) / 0.4.
+    """
+    w = np.array([0.3, 0.3, 0.3, 0.3, 0.0, 0.0])
+    history = push_command(CommandHistory(), 0.0, w, np.zeros(6), keep_s=1.0)
+    a = np.full(6, 0.5)
+    b = np.array([0.0, 0.0, 0.0, 0.2, 0.0, 0.0])
+    c = np.array([0.1, 0.0, -0.1, 0.1, 0.0, 0.0])
+    x, v = predict(
+        history,
+        0.0,
+        np.zeros(6),
+        np.zeros(6),
+        a,
+        b,
+        c,
+        latency_s=0.0,
+        horizon_s=0.1,
+        velocity_lag_s=0.0,
+        taus=np.zeros(6),
+    )
+    e = 1.0 - math.exp(-0.04)
+    np.testing.assert_allclose(v, [0.04, 0.06, 0.08, e, 0.0, 0.0], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(x, [0.002, 0.003, 0.004, 0.4 * (0.1 - e / 0.4) / 0.4, 0.0, 0.0], rtol=1e-9, atol=1e-15)
+
+
+def test_controller_predicts_with_the_adapted_bias_terms() -> None:
+    """Delay compensation with bias terms: two states that differ only in vehicle 0's adapted
+    ``c`` predict velocities that differ by the bias response of eq. (15) over the prediction span:
+    ``dv = -(c / a) (1 - e^{-lambda T}) / lambda`` (``lambda = b / a``, ``T`` = velocity lag +
+    horizon), and positions by ``dx = dv(t) E(h) - (c / a) (h - E(h)) / lambda`` with
+    ``E(h) = (1 - e^{-lambda h}) / lambda`` (the position moves from the measurement time on)."""
+    dc = DelayCompensation(enabled=True, latency_s=0.05, horizon_s=0.1, attitude_tau_s=0.15, velocity_lag_s=0.025)
+    params = ControllerParams(bias_terms=True, kappa_theta=(0.0,) * 9, delay_compensation=dc)
+    ctrl = FormationController(params, (VehicleModel(), VehicleModel()), PayloadGeometry())
+    ref = PayloadReference(t_s=0.0, pos_m=np.array([0.0, 0.0, 0.6]), vel_m_s=np.zeros(3), acc_m_s2=np.zeros(3))
+    x1, x2 = positions_from_formation(ctrl.formation_reference(ref).q_des)
+
+    def states(t: float) -> tuple[VehicleState, VehicleState]:
+        return (VehicleState(t, x1 + 0.02, np.full(3, 0.05), 0.0), VehicleState(t, x2 - 0.01, np.full(3, -0.03), 0.0))
+
+    state = ctrl.step(states(0.0), ref, ctrl.initial_state()).state  # now there is a command history
+    bias = np.array([0.1, -0.2, 0.3])
+    vs0 = state.vehicles[0]
+    assert isinstance(vs0.compensator, AdaptiveState)
+    theta_b = vs0.compensator.theta + np.r_[np.zeros(6), bias]
+    biased = dataclasses.replace(
+        state,
+        vehicles=(
+            dataclasses.replace(vs0, compensator=AdaptiveState(theta_b, vs0.compensator.theta_nominal)),
+            state.vehicles[1],
+        ),
+    )
+    ref1 = dataclasses.replace(ref, t_s=0.01)
+    plain = ctrl.step(states(0.01), ref1, state).telemetry
+    shifted = ctrl.step(states(0.01), ref1, biased).telemetry
+    assert plain.predicted_vel_m_s is not None and shifted.predicted_vel_m_s is not None
+    assert plain.predicted_pos_m is not None and shifted.predicted_pos_m is not None
+    a, b = np.array(VehicleModel().identified_a), np.array(VehicleModel().identified_b)
+    lam, drive = b / a, -bias / a
+    big_e = lambda t: (1.0 - np.exp(-lam * t)) / lam  # noqa: E731
+    dv = drive * big_e(dc.velocity_lag_s + dc.horizon_s)
+    dx = drive * big_e(dc.velocity_lag_s) * big_e(dc.horizon_s) + drive * (dc.horizon_s - big_e(dc.horizon_s)) / lam
+    np.testing.assert_allclose(shifted.predicted_vel_m_s[:3] - plain.predicted_vel_m_s[:3], dv, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(shifted.predicted_pos_m[:3] - plain.predicted_pos_m[:3], dx, rtol=1e-6, atol=1e-12)
+    np.testing.assert_array_equal(shifted.predicted_vel_m_s[3:], plain.predicted_vel_m_s[3:])
+    assert np.abs(dv).min() > 1e-3  # large enough to tell

@@ -30,15 +30,26 @@ def _assert_same_formation(a, b) -> None:  # type: ignore[no-untyped-def]
 
 def test_constant_velocity_equals_unshaped_reference() -> None:
     for yaw, pitch, lift in ((0.0, 0.0, 0.0), (2.0, 0.35, -0.3), (-2.9, -0.2, 0.1)):
-        ref = PayloadReference(t_s=0.0, pos_m=np.array([0.3, -0.2, 0.6]), vel_m_s=np.array([0.8, -0.4, 0.2]),
-                               acc_m_s2=np.zeros(3), yaw_rad=yaw, pitch_rad=pitch)
+        ref = PayloadReference(
+            t_s=0.0,
+            pos_m=np.array([0.3, -0.2, 0.6]),
+            vel_m_s=np.array([0.8, -0.4, 0.2]),
+            acc_m_s2=np.zeros(3),
+            yaw_rad=yaw,
+            pitch_rad=pitch,
+        )
         _assert_same_formation(shaped_formation_reference(ref, GEOM, lift), formation_reference(ref, GEOM, lift))
 
 
 def test_constant_acceleration_vehicles_lead_by_l_a_over_g() -> None:
     a = 1.6  # the paper's highest acceleration
-    ref = PayloadReference(t_s=0.0, pos_m=np.array([0.0, 0.0, 0.5]), vel_m_s=np.array([0.5, 0.0, 0.0]),
-                           acc_m_s2=np.array([a, 0.0, 0.0]), yaw_rad=math.pi / 2)  # bar across the motion
+    ref = PayloadReference(
+        t_s=0.0,
+        pos_m=np.array([0.0, 0.0, 0.5]),
+        vel_m_s=np.array([0.5, 0.0, 0.0]),
+        acc_m_s2=np.array([a, 0.0, 0.0]),
+        yaw_rad=math.pi / 2,
+    )  # bar across the motion
     x, x_dot, x_ddot = shaped_vehicle_references(ref, GEOM)
     x1u, x2u = positions_from_formation(formation_reference(ref, GEOM).q_des)
     lead = x[[0, 3]] - np.array([x1u[0], x2u[0]])
@@ -49,8 +60,12 @@ def test_constant_acceleration_vehicles_lead_by_l_a_over_g() -> None:
     np.testing.assert_allclose(x_ddot, [a, 0, 0, a, 0, 0], atol=1e-12)
     np.testing.assert_allclose(x_dot, [0.5, 0, 0, 0.5, 0, 0], atol=1e-12)
     # the cable is still of length l from each bar end
-    ends = np.array([ref.pos_m - 0.5 * GEOM.bar_length_m * np.array([0, 1, 0]),
-                     ref.pos_m + 0.5 * GEOM.bar_length_m * np.array([0, 1, 0])])
+    ends = np.array(
+        [
+            ref.pos_m - 0.5 * GEOM.bar_length_m * np.array([0, 1, 0]),
+            ref.pos_m + 0.5 * GEOM.bar_length_m * np.array([0, 1, 0]),
+        ]
+    )
     np.testing.assert_allclose(np.linalg.norm(x.reshape(2, 3) - ends, axis=1), GEOM.cable_length_m)
 
 
@@ -60,20 +75,29 @@ def _ref(t: float) -> PayloadReference:
     s1, c1, s2, c2 = math.sin(w * t), math.cos(w * t), math.sin(2 * w * t), math.cos(2 * w * t)
     pos = np.array([c1, s2, 0.55 + 0.35 * s2])
     vel = np.array([-w * s1, 2 * w * c2, 0.7 * w * c2])
-    acc = np.array([-w**2 * c1, -4 * w**2 * s2, -1.4 * w**2 * s2])
+    acc = np.array([-(w**2) * c1, -4 * w**2 * s2, -1.4 * w**2 * s2])
     jerk = np.array([w**3 * s1, -8 * w**3 * c2, -2.8 * w**3 * c2])
     snap = np.array([w**4 * c1, 16 * w**4 * s2, 5.6 * w**4 * s2])
     return PayloadReference(
-        t_s=t, pos_m=pos, vel_m_s=vel, acc_m_s2=acc, jerk_m_s3=jerk, snap_m_s4=snap,
-        yaw_rad=0.3 + 0.4 * t + 0.05 * t * t, yaw_rate_rad_s=0.4 + 0.1 * t, yaw_acc_rad_s2=0.1,
-        pitch_rad=0.1 - 0.05 * t + 0.02 * t * t, pitch_rate_rad_s=-0.05 + 0.04 * t, pitch_acc_rad_s2=0.04,
+        t_s=t,
+        pos_m=pos,
+        vel_m_s=vel,
+        acc_m_s2=acc,
+        jerk_m_s3=jerk,
+        snap_m_s4=snap,
+        yaw_rad=0.3 + 0.4 * t + 0.05 * t * t,
+        yaw_rate_rad_s=0.4 + 0.1 * t,
+        yaw_acc_rad_s2=0.1,
+        pitch_rad=0.1 - 0.05 * t + 0.02 * t * t,
+        pitch_rate_rad_s=-0.05 + 0.04 * t,
+        pitch_acc_rad_s2=0.04,
     )
 
 
 def test_shaped_derivatives_match_numerical_differentiation() -> None:
     h = 1e-4
     for t in (0.0, 0.9, 2.3):
-        x0, xd0, xdd0 = shaped_vehicle_references(_ref(t), GEOM)
+        _x0, xd0, xdd0 = shaped_vehicle_references(_ref(t), GEOM)
         xp, xdp, _ = shaped_vehicle_references(_ref(t + h), GEOM)
         xm, xdm, _ = shaped_vehicle_references(_ref(t - h), GEOM)
         np.testing.assert_allclose(xd0, (xp - xm) / (2 * h), atol=1e-6)
@@ -93,8 +117,9 @@ def test_bar_direction_derivatives_quadratic_angles() -> None:
         return np.array([math.cos(a) * math.cos(b), math.sin(a) * math.cos(b), math.sin(b)])
 
     t, h = 0.7, 1e-2
-    d = bar_direction_derivatives(0.3 + 0.4 * t + 0.05 * t * t, 0.4 + 0.1 * t, 0.1,
-                                  0.1 - 0.05 * t + 0.02 * t * t, -0.05 + 0.04 * t, 0.04)
+    d = bar_direction_derivatives(
+        0.3 + 0.4 * t + 0.05 * t * t, 0.4 + 0.1 * t, 0.1, 0.1 - 0.05 * t + 0.02 * t * t, -0.05 + 0.04 * t, 0.04
+    )
     np.testing.assert_allclose(d[0], u(t), atol=1e-15)
     np.testing.assert_allclose(d[1], (u(t + h) - u(t - h)) / (2 * h), atol=1e-4)
     np.testing.assert_allclose(d[2], (u(t + h) - 2 * u(t) + u(t - h)) / h**2, atol=1e-4)

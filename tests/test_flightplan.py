@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from groundstation.mission import Pose, load_mission
 from groundstation.mission.flightplan import (
     TOUCHDOWN_DEPTH_M,
     FlightPlan,
@@ -14,7 +15,6 @@ from groundstation.mission.flightplan import (
     Phase,
     TouchdownDetector,
 )
-from groundstation.mission import Pose, load_mission
 
 ROOT = Path(__file__).resolve().parent.parent
 TASK4 = load_mission(ROOT / "missions" / "paper" / "task4.yaml")  # pitch 20 deg, yaw tangent

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from groundstation import frames
-from groundstation.core.geometry import quat_from_euler, rot_from_quat
+from groundstation.core.quaternion import quat_from_euler, rot_from_quat
 
 # Fixed axis permutations: ENU -> NED world, FLU -> FRD body.
 P_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])

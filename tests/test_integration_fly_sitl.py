@@ -21,7 +21,8 @@ from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair
 from groundstation.log.flightlog import read_timeseries
 from groundstation.mission import load_mission
 from groundstation.runtime.flight import FlyOptions, fly
-from groundstation.sim.runner import effective_setup, run_simulation
+from groundstation.setup import resolve_setup
+from groundstation.sim.runner import run_simulation
 from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 
 pytestmark = pytest.mark.mavlink
@@ -36,7 +37,8 @@ async def _fly_against_sitl(task: str, tmp_path: Path) -> tuple[object, dict[str
     mocap = cfg.links.mocap
     mocap = dataclasses.replace(mocap, natnet=dataclasses.replace(
         mocap.natnet, server_address="127.0.0.1", command_port=NATNET, data_port=NATNET + 1))
-    sitl_opts = SitlServiceOptions(config=cfg, mission=mission, lockstep=True, natnet_ports=(NATNET, NATNET + 1),
+    setup = resolve_setup(cfg, load_controller("adaptive"), mission)
+    sitl_opts = SitlServiceOptions(setup=setup, lockstep=True, natnet_ports=(NATNET, NATNET + 1),
                                    api_base_port=API_BIND, api_remote_base_port=API_REMOTE,
                                    gcs_base_port=GCS_BIND, gcs_remote_port=GCS_REMOTE)
     servers: list[object] = []
@@ -45,7 +47,7 @@ async def _fly_against_sitl(task: str, tmp_path: Path) -> tuple[object, dict[str
         while not servers:
             await asyncio.sleep(0.01)
         options = FlyOptions(
-            mission=mission, config=cfg, controller=load_controller("adaptive"),
+            setup=setup,
             vehicle_urls=(f"udpin:127.0.0.1:{API_REMOTE}", f"udpin:127.0.0.1:{API_REMOTE + 1}"),
             mocap=mocap, log_dir=tmp_path / "log", vehicle_clock=True, connect_timeout_s=15.0,
             state_timeout_s=2.0, simulator_events=True)
@@ -79,7 +81,7 @@ def test_fly_task1_against_lockstep_sitl(tmp_path: Path) -> None:
     rms = _evaluation_rms(series, mission)
     # The same task and config flown by `groundstation sim` (no MAVLink, but with its command and
     # mocap latency models): over real UDP the error must be of the same size.
-    sim = run_simulation(effective_setup(mission, load_pair_config(DEFAULT_LIVE_CONFIG), load_controller("adaptive")))
+    sim = run_simulation(resolve_setup(load_pair_config(DEFAULT_LIVE_CONFIG), load_controller("adaptive"), mission))
     sim_rms = sim.metrics["payload_error_norm_m"]["rms"]
     assert rms < 0.26, rms
     assert rms < 1.5 * sim_rms + 0.03, (rms, sim_rms)

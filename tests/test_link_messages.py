@@ -8,6 +8,14 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from groundstation.core.quaternion import (
+    euler_from_quat,
+    quat_from_euler,
+    quat_from_matrix,
+    quat_multiply,
+    quat_to_matrix,
+    rotate,
+)
 from groundstation.core.types import AutopilotKind, VehicleCommand
 from groundstation.link.clock import ClockMapper, TimesyncEstimator
 from groundstation.link.errors import SetpointError
@@ -32,25 +40,26 @@ from groundstation.link.px4 import (
     px4_main_sub,
     px4_mode_name,
 )
-from groundstation.link.quat import (
-    euler_from_quat,
-    quat_from_euler,
-    quat_from_matrix,
-    quat_multiply,
-    quat_to_matrix,
-    rotate,
-)
 from groundstation.link.vehicle import VehicleLinkConfig
 
 NAN = float("nan")
 
 
 # values from px4-mavlink.md section 1 (commander/px4_custom_mode.h)
-@pytest.mark.parametrize("mode, custom_mode", [
-    ("MANUAL", 65536), ("ALTCTL", 131072), ("POSCTL", 196608), ("AUTO.TAKEOFF", 33816576),
-    ("AUTO.LOITER", 50593792), ("AUTO.RTL", 84148224), ("AUTO.LAND", 100925440),
-    ("OFFBOARD", 393216), ("STABILIZED", 458752),
-])
+@pytest.mark.parametrize(
+    "mode, custom_mode",
+    [
+        ("MANUAL", 65536),
+        ("ALTCTL", 131072),
+        ("POSCTL", 196608),
+        ("AUTO.TAKEOFF", 33816576),
+        ("AUTO.LOITER", 50593792),
+        ("AUTO.RTL", 84148224),
+        ("AUTO.LAND", 100925440),
+        ("OFFBOARD", 393216),
+        ("STABILIZED", 458752),
+    ],
+)
 def test_px4_mode_table_both_ways(mode, custom_mode):
     assert px4_custom_mode(mode) == custom_mode
     assert px4_mode_name(custom_mode) == mode
@@ -121,15 +130,16 @@ def test_attitude_target_limits():
     lim = SetpointLimits(max_tilt_deg=20.0, max_climb_rate_m_s=0.5, min_thrust=0.1, max_thrust=0.9)
     ok = attitude_target(VehicleCommand(0.0, math.radians(19.9), 0.0, 0.0, thrust=0.9), AutopilotKind.THRUST, lim)
     assert ok.thrust == 0.9
-    with pytest.raises(SetpointError, match="tilt of 20.4 deg > max_tilt_deg 20"):
-        attitude_target(VehicleCommand(0.0, math.radians(14.5), math.radians(14.5), 0.0, thrust=0.5),
-                        AutopilotKind.THRUST, lim)
+    with pytest.raises(SetpointError, match=r"tilt of 20\.4 deg > max_tilt_deg 20"):
+        attitude_target(
+            VehicleCommand(0.0, math.radians(14.5), math.radians(14.5), 0.0, thrust=0.5), AutopilotKind.THRUST, lim
+        )
     with pytest.raises(SetpointError, match="outside"):
         attitude_target(VehicleCommand(0.0, 0.0, 0.0, 0.0, thrust=0.05), AutopilotKind.THRUST, lim)
     with pytest.raises(SetpointError, match="beyond"):
         attitude_target(VehicleCommand(0.0, 0.0, 0.0, 0.0, climb_rate_m_s=-0.6), AutopilotKind.CLIMB_RATE, lim)
     with pytest.raises(SetpointError, match="not a number"):
-        attitude_target(VehicleCommand(0.0, "x", 0.0, 0.0, thrust=0.5), AutopilotKind.THRUST, lim)  # type: ignore[arg-type]
+        attitude_target(VehicleCommand(0.0, "x", 0.0, 0.0, thrust=0.5), AutopilotKind.THRUST, lim)  # type: ignore[arg-type]  # a str on purpose
     with pytest.raises(ValueError, match="max_tilt_deg"):
         SetpointLimits(max_tilt_deg=95.0)
     with pytest.raises(ValueError, match="min_thrust/max_thrust"):
@@ -137,8 +147,9 @@ def test_attitude_target_limits():
 
 
 def _odo(frame_id, child, pos, q, vel):
-    return mavlink.MAVLink_odometry_message(1, frame_id, child, *pos, list(q), *vel, 0, 0, 0,
-                                            [NAN] * 21, [NAN] * 21, 0, 1, 100)
+    return mavlink.MAVLink_odometry_message(
+        1, frame_id, child, *pos, list(q), *vel, 0, 0, 0, [NAN] * 21, [NAN] * 21, 0, 1, 100
+    )
 
 
 def test_odometry_decoding_frames():
@@ -199,8 +210,8 @@ def test_clock_mapper_takes_the_least_delayed_sample_and_survives_a_reboot():
 
 def test_timesync_estimator():
     e = TimesyncEstimator()
-    e.observe(10.0, 3.0015, 10.004)   # rtt 4 ms
-    e.observe(11.0, 4.0005, 11.001)   # rtt 1 ms: the best
+    e.observe(10.0, 3.0015, 10.004)  # rtt 4 ms
+    e.observe(11.0, 4.0005, 11.001)  # rtt 1 ms: the best
     assert e.rtt_s == pytest.approx(0.001) and e.offset_s == pytest.approx(7.0)
 
 

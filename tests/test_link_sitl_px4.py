@@ -23,11 +23,14 @@ BIND, REMOTE = 26580, 26540
 
 @contextlib.asynccontextmanager
 async def sitl_pair():
-    opts = sitl_px4.SitlOptions(vehicles=2, api_bind_base_port=BIND, api_remote_base_port=REMOTE,
-                                gcs_link=False, physics="point_mass")
+    opts = sitl_px4.SitlOptions(
+        vehicles=2, api_bind_base_port=BIND, api_remote_base_port=REMOTE, gcs_link=False, physics="point_mass"
+    )
     conns = [await MavConnection.open(f"udpin:127.0.0.1:{REMOTE + i}") for i in range(2)]
-    links = [VehicleLink(c, VehicleLinkConfig(system_id=i + 1, name=f"vehicle{i}", command_timeout_s=0.3))
-             for i, c in enumerate(conns)]
+    links = [
+        VehicleLink(c, VehicleLinkConfig(system_id=i + 1, name=f"vehicle{i}", command_timeout_s=0.3))
+        for i, c in enumerate(conns)
+    ]
     try:
         async with sitl_px4.SitlServer(opts):
             yield links

@@ -37,8 +37,10 @@ pytestmark = pytest.mark.mavlink
         ("tcp:192.168.1.10:5760", ("tcp", "192.168.1.10", 5760, "", 0)),
         ("tcp://sitl.local:5760", ("tcp", "sitl.local", 5760, "", 0)),
         ("serial:/dev/ttyUSB0:921600", ("serial", "", 0, "/dev/ttyUSB0", 921600)),
-        ("serial:/dev/serial/by-id/usb-3D_Robotics-if00:57600",
-         ("serial", "", 0, "/dev/serial/by-id/usb-3D_Robotics-if00", 57600)),
+        (
+            "serial:/dev/serial/by-id/usb-3D_Robotics-if00:57600",
+            ("serial", "", 0, "/dev/serial/by-id/usb-3D_Robotics-if00", 57600),
+        ),
         ("  udpin:0.0.0.0:14540  ", ("udpin", "0.0.0.0", 14540, "", 0)),
     ],
 )

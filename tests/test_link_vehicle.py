@@ -14,6 +14,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from groundstation import frames
+from groundstation.core.quaternion import euler_from_quat, quat_from_euler
 from groundstation.core.types import AutopilotKind, VehicleCommand
 from groundstation.link import (
     CommandRejected,
@@ -29,7 +30,6 @@ from groundstation.link import (
     VisionMessage,
 )
 from groundstation.link.px4 import px4_custom_mode
-from groundstation.link.quat import euler_from_quat, quat_from_euler
 
 pytestmark = pytest.mark.mavlink
 
@@ -123,8 +123,9 @@ class FakePx4(asyncio.DatagramProtocol):
             return
         delay = self.in_progress_s.pop(msg.command, None)
         if delay is not None:
-            self.send(mavlink.MAVLink_command_ack_message(msg.command, 5, 50, 0, msg.get_srcSystem(),
-                                                          msg.get_srcComponent()))
+            self.send(
+                mavlink.MAVLink_command_ack_message(msg.command, 5, 50, 0, msg.get_srcSystem(), msg.get_srcComponent())
+            )
             asyncio.get_running_loop().call_later(delay, self._on_command, msg)
             return
         result, text = self.reject.get(msg.command, (0, None))
@@ -137,14 +138,22 @@ class FakePx4(asyncio.DatagramProtocol):
                 self.custom_mode = (int(msg.param2) << 16) | (int(msg.param3) << 24)
             elif msg.command == 21:
                 self.custom_mode = px4_custom_mode("AUTO.LAND")
-        self.send(mavlink.MAVLink_command_ack_message(msg.command, result, 0, 0, msg.get_srcSystem(),
-                                                      msg.get_srcComponent()))
+        self.send(
+            mavlink.MAVLink_command_ack_message(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+        )
         self.heartbeat()  # PX4 publishes the new state promptly
 
 
 def fast_config(**kw) -> VehicleLinkConfig:
-    base = dict(system_id=1, name="vehicle0", heartbeat_timeout_s=0.5, command_timeout_s=0.2,
-                command_retries=2, confirm_timeout_s=1.0, timesync_rate_hz=0.0)
+    base = dict(
+        system_id=1,
+        name="vehicle0",
+        heartbeat_timeout_s=0.5,
+        command_timeout_s=0.2,
+        command_retries=2,
+        confirm_timeout_s=1.0,
+        timesync_rate_hz=0.0,
+    )
     base.update(kw)
     return VehicleLinkConfig(**base)
 
@@ -265,8 +274,21 @@ async def test_wrong_sysid_is_named_in_the_error(gcs, px4):
 
 def odometry(px4: FakePx4, pos_ned, q_ned, vel=(0.0, 0.0, 0.0), child=mavlink.MAV_FRAME_LOCAL_NED, usec=None):
     return mavlink.MAVLink_odometry_message(
-        px4.time_usec() if usec is None else usec, mavlink.MAV_FRAME_LOCAL_NED, child, *pos_ned, list(q_ned),
-        *vel, 0.0, 0.0, 0.0, [NAN] * 21, [NAN] * 21, 0, mavlink.MAV_ESTIMATOR_TYPE_AUTOPILOT, 100)
+        px4.time_usec() if usec is None else usec,
+        mavlink.MAV_FRAME_LOCAL_NED,
+        child,
+        *pos_ned,
+        list(q_ned),
+        *vel,
+        0.0,
+        0.0,
+        0.0,
+        [NAN] * 21,
+        [NAN] * 21,
+        0,
+        mavlink.MAV_ESTIMATOR_TYPE_AUTOPILOT,
+        100,
+    )
 
 
 async def test_odometry_becomes_an_enu_state(gcs, px4):
@@ -386,9 +408,10 @@ async def test_sends_a_px4_attitude_target(gcs, px4):
 async def test_sends_a_climb_rate_attitude_target(gcs, px4):
     async with VehicleLink(gcs, fast_config(limits=SetpointLimits(max_climb_rate_m_s=1.5))) as link:
         await link.wait_connected(2.0)
-        for climb, field in ((0.0, 0.5), (0.75, 0.75), (-1.5, 0.0), (1.5, 1.0)):
-            link.send_attitude_setpoint(VehicleCommand(0.0, 0.0, 0.0, 0.0, climb_rate_m_s=climb),
-                                        AutopilotKind.CLIMB_RATE)
+        for climb, _field in ((0.0, 0.5), (0.75, 0.75), (-1.5, 0.0), (1.5, 1.0)):
+            link.send_attitude_setpoint(
+                VehicleCommand(0.0, 0.0, 0.0, 0.0, climb_rate_m_s=climb), AutopilotKind.CLIMB_RATE
+            )
         await wait_for(lambda: len(px4.of_type("SET_ATTITUDE_TARGET")) == 4)
         assert [round(m.thrust, 6) for m in px4.of_type("SET_ATTITUDE_TARGET")] == [0.5, 0.75, 0.0, 1.0]
 
@@ -438,8 +461,10 @@ async def test_two_vehicles_on_one_port_are_kept_apart(gcs):
     b = await FakePx4.start(gcs.transport.local_address, sysid=2)
     b.custom_mode = px4_custom_mode("POSCTL")
     try:
-        async with VehicleLink(gcs, fast_config(system_id=1, name="vehicle0")) as l0, \
-                VehicleLink(gcs, fast_config(system_id=2, name="vehicle1")) as l1:
+        async with (
+            VehicleLink(gcs, fast_config(system_id=1, name="vehicle0")) as l0,
+            VehicleLink(gcs, fast_config(system_id=2, name="vehicle1")) as l1,
+        ):
             await l0.wait_connected(2.0)
             await l1.wait_connected(2.0)
             assert (l0.mode, l1.mode) == ("AUTO.LOITER", "POSCTL")
@@ -476,7 +501,7 @@ async def test_timesync_both_ways(gcs, px4):
         # the vehicle asks: we answer with our monotonic clock in ns, echoing ts1
         px4.send(mavlink.MAVLink_timesync_message(0, 123456789))
         await wait_for(lambda: any(m.ts1 == 123456789 and m.tc1 > 0 for m in px4.of_type("TIMESYNC")))
-        ans = [m for m in px4.of_type("TIMESYNC") if m.ts1 == 123456789][0]
+        ans = next(m for m in px4.of_type("TIMESYNC") if m.ts1 == 123456789)
         assert abs(ans.tc1 * 1e-9 - time.monotonic()) < 0.5
         # we ask: the round trip is measured and the offset matches the telemetry-based one
         await wait_for(lambda: link.timesync.count >= 2, 2.0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import textwrap
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -67,7 +68,10 @@ def test_minimal_mission(tmp_path: Path) -> None:
 
 
 def test_full_mission(tmp_path: Path) -> None:
-    m = load_mission(write(tmp_path, """\
+    m = load_mission(
+        write(
+            tmp_path,
+            """\
         name: demo
         description: a demo
         payload: {cable_length_m: 1.15, bar_length_m: 1.2}
@@ -99,7 +103,9 @@ def test_full_mission(tmp_path: Path) -> None:
           model_error: {a_scale: [0.8, 0.8, 0.8], b_scale: [1.2, 1.2, 1.2]}
           events:
             - {type: drag_plates, t_s: 10, enabled: false}
-        """))
+        """,
+        )
+    )
     assert m.name == "demo" and m.description == "a demo"
     assert m.payload is not None and m.payload.cable_length_m == 1.15 and m.payload.bar_mass_kg is None
     kinds = [s.kind for s in m.trajectory.segments]
@@ -117,7 +123,10 @@ def test_full_mission(tmp_path: Path) -> None:
 
 
 def test_transition_is_inserted_when_asked(tmp_path: Path) -> None:
-    m = load_mission(write(tmp_path, """\
+    m = load_mission(
+        write(
+            tmp_path,
+            """\
         segments:
           - type: hold
             duration_s: 1
@@ -129,7 +138,9 @@ def test_transition_is_inserted_when_asked(tmp_path: Path) -> None:
             cycles: 1
             transition_s: 3.5
             yaw: {mode: tangent}
-        """))
+        """,
+        )
+    )
     segs = m.trajectory.segments
     assert [s.kind for s in segs] == ["hold", "goto", "circle"]
     assert segs[1].duration_s == 3.5
@@ -141,7 +152,10 @@ def test_transition_is_inserted_when_asked(tmp_path: Path) -> None:
 
 
 def test_yaw_constant_equal_modulo_360_is_continuous(tmp_path: Path) -> None:
-    m = load_mission(write(tmp_path, """\
+    m = load_mission(
+        write(
+            tmp_path,
+            """\
         segments:
           - type: hold
             duration_s: 1
@@ -150,18 +164,24 @@ def test_yaw_constant_equal_modulo_360_is_continuous(tmp_path: Path) -> None:
           - type: hold
             duration_s: 1
             yaw: {mode: constant, value_deg: 90}
-        """))
+        """,
+        )
+    )
     assert m.trajectory.sample(2.0).yaw_rad == pytest.approx(math.radians(450))
 
 
 def test_scenario_file_relative_to_mission(tmp_path: Path) -> None:
-    write(tmp_path, """\
+    write(
+        tmp_path,
+        """\
         # comment
         model_error:
           a_scale: [0.8, 0.9, 1.0]
         events:
           - {type: add_mass, t_s: 1.5, offset_m: -0.7, mass_kg: 0.24}
-        """, "scenarios/s.yaml")
+        """,
+        "scenarios/s.yaml",
+    )
     m = load_mission(write(tmp_path, HOLD + "scenario: ../scenarios/s.yaml\n", "missions/m.yaml"))
     assert m.scenario is not None and m.scenario.name == "s"
     assert m.scenario.source is not None and m.scenario.source.endswith("scenarios/s.yaml")
@@ -177,27 +197,39 @@ def test_load_scenario_and_with_scenario(tmp_path: Path) -> None:
     m2 = m.with_scenario(s)
     assert m2.events == (AddMass(0.5, 0.0, 0.1), SetWind(1.0, (0.0, 1.0, 0.0)))
     assert m2.with_scenario(None).events == m.events
-    late = load_scenario(write(tmp_path, "events:\n\n  - {type: add_mass, t_s: 9, offset_m: 0, mass_kg: 0.1}\n", "late.yaml"))
-    with pytest.raises(InputError, match=r"late\.yaml:3: events\[0\]\.t_s: add_mass at t=9 s is after the mission ends \(2 s\)"):
+    late = load_scenario(
+        write(tmp_path, "events:\n\n  - {type: add_mass, t_s: 9, offset_m: 0, mass_kg: 0.1}\n", "late.yaml")
+    )
+    with pytest.raises(
+        InputError, match=r"late\.yaml:3: events\[0\]\.t_s: add_mass at t=9 s is after the mission ends \(2 s\)"
+    ):
         m.with_scenario(late)
 
 
 def test_degrees_in_the_file_radians_inside(tmp_path: Path) -> None:
-    m = load_mission(write(tmp_path, """\
+    m = load_mission(
+        write(
+            tmp_path,
+            """\
         start: {position_m: [0, 0, 1], yaw_deg: 30, pitch_deg: 10}
         segments:
           - type: goto
             yaw_deg: 60
             pitch_deg: -10
             duration_s: 2
-        """))
+        """,
+        )
+    )
     r0, r1 = m.trajectory.sample(0.0), m.trajectory.sample(2.0)
     assert r0.yaw_rad == pytest.approx(math.radians(30)) and r0.pitch_rad == pytest.approx(math.radians(10))
     assert r1.yaw_rad == pytest.approx(math.radians(60)) and r1.pitch_rad == pytest.approx(math.radians(-10))
 
 
 def test_lissajous_segment(tmp_path: Path) -> None:
-    m = load_mission(write(tmp_path, """\
+    m = load_mission(
+        write(
+            tmp_path,
+            """\
         segments:
           - type: lissajous
             period_s: 12
@@ -205,7 +237,9 @@ def test_lissajous_segment(tmp_path: Path) -> None:
             x: {amplitude_m: 1.0, harmonic: 1, function: cos}
             y: {amplitude_m: 0.5, harmonic: 2, phase_deg: 90}
             z: {centre_m: 1.0}
-        """))
+        """,
+        )
+    )
     w = 2 * math.pi / 12
     for t in (0.0, 1.0, 7.5):
         np.testing.assert_allclose(
@@ -217,12 +251,19 @@ def test_lissajous_segment(tmp_path: Path) -> None:
 
 
 def test_typo_key_with_did_you_mean(tmp_path: Path) -> None:
-    bad(tmp_path, """\
+    bad(
+        tmp_path,
+        """\
         segments:
           - type: lemniscate
             z0_m: 0.55
             perod_s: 16
-        """, 4, "segments[0].perod_s: unknown key (did you mean 'period_s'?)", "allowed keys:", "ramp_in_s")
+        """,
+        4,
+        "segments[0].perod_s: unknown key (did you mean 'period_s'?)",
+        "allowed keys:",
+        "ramp_in_s",
+    )
 
 
 def test_typo_top_level_key(tmp_path: Path) -> None:
@@ -230,12 +271,17 @@ def test_typo_top_level_key(tmp_path: Path) -> None:
 
 
 def test_string_for_a_period(tmp_path: Path) -> None:
-    bad(tmp_path, """\
+    bad(
+        tmp_path,
+        """\
         segments:
           - type: circle
             z0_m: 0.55
             period_s: sixteen
-        """, 4, "segments[0].period_s: expected a number, got 'sixteen'")
+        """,
+        4,
+        "segments[0].period_s: expected a number, got 'sixteen'",
+    )
 
 
 @pytest.mark.parametrize("key, value", [("period_s", "-5"), ("period_s", "0"), ("ramp_in_s", "-1"), ("cycles", "-2")])
@@ -250,12 +296,21 @@ def test_negative_or_zero_curve_numbers(tmp_path: Path, key: str, value: str) ->
 
 @pytest.mark.parametrize("value", ["-3", "0"])
 def test_negative_or_zero_duration(tmp_path: Path, value: str) -> None:
-    bad(tmp_path, f"segments:\n  - type: hold\n    position_m: [0, 0, 1]\n    duration_s: {value}\n", 4,
-        f"segments[0].duration_s: must be > 0, got {value}")
+    bad(
+        tmp_path,
+        f"segments:\n  - type: hold\n    position_m: [0, 0, 1]\n    duration_s: {value}\n",
+        4,
+        f"segments[0].duration_s: must be > 0, got {value}",
+    )
 
 
 def test_missing_field(tmp_path: Path) -> None:
-    bad(tmp_path, "name: x\nsegments:\n  - type: circle\n    z0_m: 0.5\n", 3, "segments[0]: missing required key 'period_s'")
+    bad(
+        tmp_path,
+        "name: x\nsegments:\n  - type: circle\n    z0_m: 0.5\n",
+        3,
+        "segments[0]: missing required key 'period_s'",
+    )
     bad(tmp_path, "name: x\n", 1, "missing required key 'segments'")
 
 
@@ -277,8 +332,13 @@ def test_yaml_syntax_error(tmp_path: Path) -> None:
 
 
 def test_unknown_segment_type(tmp_path: Path) -> None:
-    bad(tmp_path, "segments:\n  - type: hold\n    duration_s: 1\n    position_m: [0,0,1]\n  - type: circel\n    z0_m: 1\n",
-        5, "segments[1].type: unknown type 'circel' (did you mean 'circle'?)", "'lemniscate28'")
+    bad(
+        tmp_path,
+        "segments:\n  - type: hold\n    duration_s: 1\n    position_m: [0,0,1]\n  - type: circel\n    z0_m: 1\n",
+        5,
+        "segments[1].type: unknown type 'circel' (did you mean 'circle'?)",
+        "'lemniscate28'",
+    )
 
 
 def test_missing_segment_type(tmp_path: Path) -> None:
@@ -286,18 +346,31 @@ def test_missing_segment_type(tmp_path: Path) -> None:
 
 
 def test_wrong_enum(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "    yaw: {mode: tangnet}\n", 5,
-        "segments[0].yaw.mode: unknown value 'tangnet' (did you mean 'tangent'?); allowed: 'constant', 'ramp', 'tangent', 'radial'")
+    bad(
+        tmp_path,
+        HOLD + "    yaw: {mode: tangnet}\n",
+        5,
+        "segments[0].yaw.mode: unknown value 'tangnet' (did you mean 'tangent'?); allowed: 'constant', 'ramp', 'tangent', 'radial'",
+    )
 
 
 def test_wrong_fixed_length(tmp_path: Path) -> None:
-    bad(tmp_path, "segments:\n  - type: hold\n    duration_s: 1\n    position_m: [0, 1]\n", 4,
-        "segments[0].position_m: expected a list of exactly 3 values, got 2")
+    bad(
+        tmp_path,
+        "segments:\n  - type: hold\n    duration_s: 1\n    position_m: [0, 1]\n",
+        4,
+        "segments[0].position_m: expected a list of exactly 3 values, got 2",
+    )
 
 
 def test_events_after_the_mission_ends(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "events:\n  - {type: add_mass, t_s: 1, offset_m: 0, mass_kg: 0.1}\n  - type: add_mass\n"
-        "    offset_m: 0\n    mass_kg: 0.1\n    t_s: 2.5\n", 10, "events[1].t_s: add_mass at t=2.5 s is after the mission ends (2 s)")
+    bad(
+        tmp_path,
+        HOLD + "events:\n  - {type: add_mass, t_s: 1, offset_m: 0, mass_kg: 0.1}\n  - type: add_mass\n"
+        "    offset_m: 0\n    mass_kg: 0.1\n    t_s: 2.5\n",
+        10,
+        "events[1].t_s: add_mass at t=2.5 s is after the mission ends (2 s)",
+    )
 
 
 def test_events_in_a_scenario_file_after_the_end(tmp_path: Path) -> None:
@@ -308,38 +381,83 @@ def test_events_in_a_scenario_file_after_the_end(tmp_path: Path) -> None:
 
 
 def test_negative_event_time(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "events:\n  - {type: add_mass, t_s: -1, offset_m: 0, mass_kg: 0.1}\n", 6, "events[0].t_s: must be >= 0")
+    bad(
+        tmp_path,
+        HOLD + "events:\n  - {type: add_mass, t_s: -1, offset_m: 0, mass_kg: 0.1}\n",
+        6,
+        "events[0].t_s: must be >= 0",
+    )
 
 
 def test_bad_event_values(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "events:\n  - {type: add_mass, t_s: 1, offset_m: 0, mass_kg: -0.1}\n", 6, "events[0].mass_kg: must be > 0")
-    bad(tmp_path, HOLD + "events:\n  - {type: add_mas, t_s: 1}\n", 6, "events[0].type: unknown type 'add_mas' (did you mean 'add_mass'?)")
+    bad(
+        tmp_path,
+        HOLD + "events:\n  - {type: add_mass, t_s: 1, offset_m: 0, mass_kg: -0.1}\n",
+        6,
+        "events[0].mass_kg: must be > 0",
+    )
+    bad(
+        tmp_path,
+        HOLD + "events:\n  - {type: add_mas, t_s: 1}\n",
+        6,
+        "events[0].type: unknown type 'add_mas' (did you mean 'add_mass'?)",
+    )
 
 
 def test_evaluation_window_outside_the_mission(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "evaluation:\n  start_s: 5\n", 6, "evaluation.start_s: 5 s is not inside the mission (0 to 2 s)")
-    bad(tmp_path, HOLD + "evaluation:\n  start_s: 0.5\n  end_s: 3\n", 7, "evaluation.end_s: 3 s is after the mission ends (2 s)")
+    bad(
+        tmp_path,
+        HOLD + "evaluation:\n  start_s: 5\n",
+        6,
+        "evaluation.start_s: 5 s is not inside the mission (0 to 2 s)",
+    )
+    bad(
+        tmp_path,
+        HOLD + "evaluation:\n  start_s: 0.5\n  end_s: 3\n",
+        7,
+        "evaluation.end_s: 3 s is after the mission ends (2 s)",
+    )
     bad(tmp_path, HOLD + "evaluation:\n  start_s: 1.5\n  end_s: 1\n", 7, "evaluation.end_s: must be after start_s")
     bad(tmp_path, HOLD + "evaluation:\n  start_s: -1\n", 6, "evaluation.start_s: must be >= 0")
 
 
 def test_curve_not_starting_at_previous_end(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "  - type: circle\n    z0_m: 1\n    period_s: 5\n", 5,
-        "segments[1]: does not start where the previous segment ends", "[0.000, 1.000, 1.000]", "transition_s")
+    bad(
+        tmp_path,
+        HOLD + "  - type: circle\n    z0_m: 1\n    period_s: 5\n",
+        5,
+        "segments[1]: does not start where the previous segment ends",
+        "[0.000, 1.000, 1.000]",
+        "transition_s",
+    )
 
 
 def test_hold_at_another_position(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "  - type: hold\n    duration_s: 1\n    position_m: [1, 0, 1]\n", 5,
-        "segments[1]: does not start where the previous segment ends")
+    bad(
+        tmp_path,
+        HOLD + "  - type: hold\n    duration_s: 1\n    position_m: [1, 0, 1]\n",
+        5,
+        "segments[1]: does not start where the previous segment ends",
+    )
 
 
 def test_yaw_jump_is_reported(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "  - type: hold\n    duration_s: 1\n    yaw: {mode: constant, value_deg: 45}\n", 5,
-        "yaw 45.0 vs 0.0 deg")
+    bad(
+        tmp_path,
+        HOLD + "  - type: hold\n    duration_s: 1\n    yaw: {mode: constant, value_deg: 45}\n",
+        5,
+        "yaw 45.0 vs 0.0 deg",
+    )
 
 
 def test_first_goto_needs_a_start(tmp_path: Path) -> None:
-    bad(tmp_path, "segments:\n  - type: goto\n    position_m: [0, 0, 1]\n", 2, "segments[0]: a goto cannot be the first segment", "start:")
+    bad(
+        tmp_path,
+        "segments:\n  - type: goto\n    position_m: [0, 0, 1]\n",
+        2,
+        "segments[0]: a goto cannot be the first segment",
+        "start:",
+    )
 
 
 def test_tangent_yaw_on_a_hold(tmp_path: Path) -> None:
@@ -347,18 +465,31 @@ def test_tangent_yaw_on_a_hold(tmp_path: Path) -> None:
 
 
 def test_mode_with_wrong_keys(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "    yaw: {mode: ramp, value_deg: 4}\n", 5, "segments[0].yaw.value_deg: not used by mode 'ramp'")
+    bad(
+        tmp_path,
+        HOLD + "    yaw: {mode: ramp, value_deg: 4}\n",
+        5,
+        "segments[0].yaw.value_deg: not used by mode 'ramp'",
+    )
     bad(tmp_path, HOLD + "    yaw: {mode: ramp}\n", 5, "needs exactly one of to_deg")
 
 
 def test_goto_both_duration_and_limits(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "  - type: goto\n    position_m: [1, 0, 1]\n    duration_s: 3\n    max_speed_m_s: 1\n", 8,
-        "segments[1].max_speed_m_s: give either duration_s or max_* limits")
+    bad(
+        tmp_path,
+        HOLD + "  - type: goto\n    position_m: [1, 0, 1]\n    duration_s: 3\n    max_speed_m_s: 1\n",
+        8,
+        "segments[1].max_speed_m_s: give either duration_s or max_* limits",
+    )
 
 
 def test_waypoint_leg_with_nothing_to_do(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "  - type: waypoints\n    points:\n      - {position_m: [1, 0, 1]}\n      - {position_m: [1, 0, 1]}\n", 8,
-        "segments[1].points[1]: nothing moves on this leg")
+    bad(
+        tmp_path,
+        HOLD + "  - type: waypoints\n    points:\n      - {position_m: [1, 0, 1]}\n      - {position_m: [1, 0, 1]}\n",
+        8,
+        "segments[1].points[1]: nothing moves on this leg",
+    )
 
 
 def test_missing_scenario_file(tmp_path: Path) -> None:
@@ -378,7 +509,12 @@ def test_bad_payload_override(tmp_path: Path) -> None:
 
 
 def test_bad_model_error(tmp_path: Path) -> None:
-    bad(tmp_path, HOLD + "scenario:\n  model_error:\n    a_scale: [0.8, 0, 1]\n", 7, "scenario.model_error.a_scale: every scale must be > 0")
+    bad(
+        tmp_path,
+        HOLD + "scenario:\n  model_error:\n    a_scale: [0.8, 0, 1]\n",
+        7,
+        "scenario.model_error.a_scale[1]: must be > 0",
+    )
 
 
 def test_the_example_in_the_docs_loads(tmp_path: Path) -> None:
@@ -387,3 +523,69 @@ def test_the_example_in_the_docs_loads(tmp_path: Path) -> None:
     m = load_mission(write(tmp_path, block, "demo.yaml"))
     assert m.name == "demo" and [s.kind for s in m.trajectory.segments] == ["hold", "lemniscate", "goto", "hold"]
     assert m.evaluation_start_s == 11.0 and len(m.events) == 1
+
+
+# ------------------------------------------------------------------------------------------- hostile files
+
+
+def refused(path: Path, load: Callable[[Path], object], *fragments: str) -> str:
+    """``load(path)`` raises one line ``path[:line]: ...`` containing ``fragments``."""
+    with pytest.raises(InputError) as info:
+        load(path)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith(f"{path}:"), msg
+    for f in fragments:
+        assert f in msg, msg
+    return msg
+
+
+def test_huge_file_is_refused_before_parsing(tmp_path: Path) -> None:
+    p = write(tmp_path, HOLD + "description: " + "x" * 1_200_000 + "\n")
+    refused(p, load_mission, "too large")
+    s = write(tmp_path, "# padding\n" * 150_000 + "events: []\n", "s.yaml")
+    refused(s, load_scenario, "too large")
+
+
+def test_deep_nesting_is_refused(tmp_path: Path) -> None:
+    p = write(tmp_path, HOLD + "description: " + "[" * 60 + "]" * 60 + "\n")
+    refused(p, load_mission, "nested")
+    block = "".join("  " * i + f"k{i}:\n" for i in range(60)) + "  " * 60 + "v: 1\n"
+    refused(write(tmp_path, HOLD + "scenario:\n" + textwrap.indent(block, "  "), "b.yaml"), load_mission, "nested")
+
+
+def test_very_deep_nesting_is_refused_with_one_line(tmp_path: Path) -> None:
+    refused(write(tmp_path, HOLD + "description: " + "[" * 5000 + "]" * 5000 + "\n"), load_mission, "nested")
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "name: !!python/object/apply:os.system ['true']\n" + HOLD,
+        HOLD.replace("  - type: hold", "  - !!python/object:groundstation.mission.Mission\n    type: hold"),
+        HOLD.replace("duration_s: 2", "duration_s: !seconds 2"),
+        "description: !!binary aGk=\n" + HOLD,
+        "!mission\n" + HOLD,
+        HOLD + "events: !!set {a, b}\n",
+    ],
+    ids=["python-apply", "python-object", "local-tag", "binary", "root-tag", "set"],
+)
+def test_yaml_tags_are_refused(tmp_path: Path, text: str) -> None:
+    refused(write(tmp_path, text), load_mission, "tag")
+
+
+def test_yaml_tag_in_a_scenario_file_names_that_file(tmp_path: Path) -> None:
+    sc = write(tmp_path, "wind: !!python/object:sitl.World {}\n", "sc.yaml")
+    refused(sc, load_scenario, "tag")
+    with pytest.raises(InputError) as info:
+        load_mission(write(tmp_path, HOLD + "scenario: sc.yaml\n"))
+    assert str(info.value).startswith(f"{sc}:1: ") and "tag" in str(info.value)
+
+
+def test_explicit_core_tag_on_a_bad_value(tmp_path: Path) -> None:
+    refused(write(tmp_path, HOLD.replace("duration_s: 2", "duration_s: !!int abc")), load_mission)
+
+
+def test_alias_bomb_is_refused(tmp_path: Path) -> None:
+    lines = ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
+    lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]" for i in range(1, 7)]
+    refused(write(tmp_path, "\n".join(lines) + "\n" + HOLD), load_mission, "aliases")

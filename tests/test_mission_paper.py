@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from groundstation.config import load_controller, load_pair_config
 from groundstation.mission import (
     AddMass,
     MissionLimits,
@@ -18,11 +19,18 @@ from groundstation.mission import (
     load_scenario,
     max_acceleration,
 )
+from groundstation.mission.loader import Mission
+from groundstation.setup import resolve_setup
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSIONS = sorted(p for p in (ROOT / "missions").rglob("*.yaml") if p.parent.name != "scenarios")
 SCENARIOS = sorted((ROOT / "missions" / "scenarios").glob("*.yaml"))
 PAPER = ROOT / "missions" / "paper"
+
+
+def limits_for(m: Mission) -> MissionLimits:
+    """The limits a flight of ``m`` with the paper's pair is checked against (overrides applied)."""
+    return resolve_setup(load_pair_config("bebop2-pair"), load_controller("adaptive"), m).limits
 
 
 def test_there_are_missions() -> None:
@@ -37,7 +45,7 @@ def test_every_shipped_mission_loads_and_has_no_check_errors(path: Path) -> None
     m = load_mission(path)
     assert m.duration_s > 0
     assert 0 <= m.evaluation_start_s < m.evaluation_end_s <= m.duration_s
-    errors = [f for f in check_mission(m, MissionLimits()) if f.severity == "error"]
+    errors = [f for f in check_mission(m, limits_for(m)) if f.severity == "error"]
     assert errors == []
     text = path.read_text()
     assert text.lstrip().startswith("#"), "mission files start with a comment saying what they are"
@@ -68,7 +76,9 @@ def test_task1() -> None:
     for t in np.linspace(10.0, 58.0, 25):
         phi = prof.eval(t)[0]
         r = m.trajectory.sample(t)
-        np.testing.assert_allclose(r.pos_m, [math.cos(phi), math.sin(2 * phi), 0.55 + 0.35 * math.sin(2 * phi)], atol=1e-12)
+        np.testing.assert_allclose(
+            r.pos_m, [math.cos(phi), math.sin(2 * phi), 0.55 + 0.35 * math.sin(2 * phi)], atol=1e-12
+        )
         np.testing.assert_allclose(np.linalg.norm(r.vel_m_s[:2]) > 0, True)
         assert r.yaw_rad == 0.0 and r.pitch_rad == 0.0
     r0 = m.trajectory.sample(0.0)
@@ -135,7 +145,9 @@ def test_task4_tangent_yaw_and_pitch() -> None:
         assert abs(math.remainder(r.yaw_rad - radial, 2 * math.pi)) == pytest.approx(math.pi / 2, abs=1e-6)
     full = m.trajectory.sample(t_circle + 20.0)
     assert abs(math.degrees(full.yaw_rate_rad_s)) == pytest.approx(40.0, rel=1e-6)  # 360 deg / 9 s
-    assert m.trajectory.sample(0.0).pitch_rad == 0.0 and m.trajectory.sample(m.duration_s).pitch_rad == pytest.approx(0.0)
+    assert m.trajectory.sample(0.0).pitch_rad == 0.0 and m.trajectory.sample(m.duration_s).pitch_rad == pytest.approx(
+        0.0
+    )
     assert m.evaluation_end_s == pytest.approx(m.trajectory.end_times_s[2])
 
 
@@ -161,7 +173,9 @@ def test_task5_abrupt_follows_eq28_from_t0_and_warns() -> None:
     w = _w(30.0)
     for t in np.linspace(0, 90, 31):
         np.testing.assert_allclose(
-            m.trajectory.sample(t).pos_m, [math.sin(2 * w * t), math.cos(w * t), 0.45 + 0.35 * math.sin(2 * w * t)], atol=1e-12
+            m.trajectory.sample(t).pos_m,
+            [math.sin(2 * w * t), math.cos(w * t), 0.45 + 0.35 * math.sin(2 * w * t)],
+            atol=1e-12,
         )
-    kinds = {f.kind for f in check_mission(m, MissionLimits()) if f.severity == "warning"}
+    kinds = {f.kind for f in check_mission(m, limits_for(m)) if f.severity == "warning"}
     assert "velocity_jump" in kinds

@@ -61,7 +61,9 @@ START = Pose((0.0, 0.0, 1.0), 0.0, 0.0)
 
 
 def test_hold_with_yaw_and_pitch_ramps() -> None:
-    seg = tr.hold(6.0, previous=START, yaw=AngleSpec(AngleMode.RAMP, to_rad=1.2), pitch=AngleSpec(AngleMode.RAMP, to_rad=-0.3))
+    seg = tr.hold(
+        6.0, previous=START, yaw=AngleSpec(AngleMode.RAMP, to_rad=1.2), pitch=AngleSpec(AngleMode.RAMP, to_rad=-0.3)
+    )
     assert_derivatives(seg, grid(seg))
     assert seg.sample(0).yaw_rad == pytest.approx(0.0) and seg.sample(6).yaw_rad == pytest.approx(1.2)
     assert seg.sample(6).pitch_rad == pytest.approx(-0.3)
@@ -149,8 +151,17 @@ def test_paper_curves_with_ramps(factory) -> None:  # type: ignore[no-untyped-de
 
 
 def test_tangent_yaw_derivatives_including_ramps() -> None:
-    seg = tr.lemniscate(12.0, rx_m=1.0, ry_m=0.8, rz_m=0.3, z0_m=1.0, cycles=2, ramp_in_s=8.0, ramp_out_s=5.0,
-                        yaw=AngleSpec(AngleMode.TANGENT, offset_rad=-math.pi))
+    seg = tr.lemniscate(
+        12.0,
+        rx_m=1.0,
+        ry_m=0.8,
+        rz_m=0.3,
+        z0_m=1.0,
+        cycles=2,
+        ramp_in_s=8.0,
+        ramp_out_s=5.0,
+        yaw=AngleSpec(AngleMode.TANGENT, offset_rad=-math.pi),
+    )
     assert_derivatives(seg, grid(seg, 401))
     # at rest at the start, yet the yaw is defined: along d(x, y)/d(phase) at phase 0 (+y) - 180 deg
     r = seg.sample(0.0)
@@ -173,7 +184,9 @@ def test_tangent_yaw_is_unwrapped_over_many_turns() -> None:
 
 
 def test_radial_yaw() -> None:
-    seg = tr.circle(9.0, z0_m=0.55, cycles=1, ramp_in_s=4.0, ramp_out_s=4.0, yaw=AngleSpec(AngleMode.RADIAL, offset_rad=-math.pi))
+    seg = tr.circle(
+        9.0, z0_m=0.55, cycles=1, ramp_in_s=4.0, ramp_out_s=4.0, yaw=AngleSpec(AngleMode.RADIAL, offset_rad=-math.pi)
+    )
     assert_derivatives(seg, grid(seg, 301))
     for t in np.linspace(0, seg.duration_s, 37):
         r = seg.sample(t)
@@ -183,7 +196,9 @@ def test_radial_yaw() -> None:
 
 def test_radial_yaw_on_a_goto() -> None:
     prev = Pose((1.0, 0.0, 1.0), 0.0, 0.0)
-    seg = tr.goto((0.0, 1.5, 1.0), previous=prev, duration_s=4.0, yaw=AngleSpec(AngleMode.RADIAL, centre_xy_m=(-0.5, -0.5)))
+    seg = tr.goto(
+        (0.0, 1.5, 1.0), previous=prev, duration_s=4.0, yaw=AngleSpec(AngleMode.RADIAL, centre_xy_m=(-0.5, -0.5))
+    )
     assert_derivatives(seg, grid(seg))
 
 
@@ -272,19 +287,26 @@ def test_lemniscate_is_eq26() -> None:
     seg = tr.lemniscate(T, rx_m=rx, ry_m=ry, rz_m=rz, z0_m=z0, cycles=2, ramp_in_s=10.0, ramp_out_s=5.0)
     w = 2 * math.pi / T
     for t, r in _full_speed(seg, 10.0, T):
-        np.testing.assert_allclose(r.pos_m, [rx * math.cos(w * t), ry * math.sin(2 * w * t), z0 + rz * math.sin(2 * w * t)], atol=1e-12)
         np.testing.assert_allclose(
-            r.vel_m_s, [-rx * w * math.sin(w * t), 2 * w * ry * math.cos(2 * w * t), 2 * w * rz * math.cos(2 * w * t)], atol=1e-12
+            r.pos_m, [rx * math.cos(w * t), ry * math.sin(2 * w * t), z0 + rz * math.sin(2 * w * t)], atol=1e-12
         )
         np.testing.assert_allclose(
-            r.acc_m_s2, [-rx * w**2 * math.cos(w * t), -4 * w**2 * ry * math.sin(2 * w * t), -4 * w**2 * rz * math.sin(2 * w * t)],
+            r.vel_m_s,
+            [-rx * w * math.sin(w * t), 2 * w * ry * math.cos(2 * w * t), 2 * w * rz * math.cos(2 * w * t)],
+            atol=1e-12,
+        )
+        np.testing.assert_allclose(
+            r.acc_m_s2,
+            [-rx * w**2 * math.cos(w * t), -4 * w**2 * ry * math.sin(2 * w * t), -4 * w**2 * rz * math.sin(2 * w * t)],
             atol=1e-12,
         )
     # no ramp: the mission clock is the paper's clock
     seg = tr.lemniscate(T, rx_m=rx, ry_m=ry, rz_m=rz, z0_m=z0, cycles=1)
     for t in np.linspace(0, T, 17):
         np.testing.assert_allclose(
-            seg.sample(t).pos_m, [rx * math.cos(w * t), ry * math.sin(2 * w * t), z0 + rz * math.sin(2 * w * t)], atol=1e-12
+            seg.sample(t).pos_m,
+            [rx * math.cos(w * t), ry * math.sin(2 * w * t), z0 + rz * math.sin(2 * w * t)],
+            atol=1e-12,
         )
 
 
@@ -294,8 +316,14 @@ def test_lemniscate28_is_eq28() -> None:
     w = 2 * math.pi / T
     for t in np.linspace(0, T, 31):
         r = seg.sample(t)
-        np.testing.assert_allclose(r.pos_m, [rx * math.sin(2 * w * t), ry * math.cos(w * t), z0 + rz * math.sin(2 * w * t)], atol=1e-12)
-        np.testing.assert_allclose(r.vel_m_s, [2 * w * rx * math.cos(2 * w * t), -ry * w * math.sin(w * t), 2 * w * rz * math.cos(2 * w * t)], atol=1e-12)
+        np.testing.assert_allclose(
+            r.pos_m, [rx * math.sin(2 * w * t), ry * math.cos(w * t), z0 + rz * math.sin(2 * w * t)], atol=1e-12
+        )
+        np.testing.assert_allclose(
+            r.vel_m_s,
+            [2 * w * rx * math.cos(2 * w * t), -ry * w * math.sin(w * t), 2 * w * rz * math.cos(2 * w * t)],
+            atol=1e-12,
+        )
 
 
 def test_circle_is_eq27() -> None:
@@ -304,7 +332,9 @@ def test_circle_is_eq27() -> None:
     w = 2 * math.pi / T
     for t, r in _full_speed(seg, 10.0, T):
         np.testing.assert_allclose(r.pos_m, [rx * math.sin(w * t), ry * math.cos(w * t), z0], atol=1e-12)
-        np.testing.assert_allclose(r.acc_m_s2, [-rx * w**2 * math.sin(w * t), -ry * w**2 * math.cos(w * t), 0.0], atol=1e-12)
+        np.testing.assert_allclose(
+            r.acc_m_s2, [-rx * w**2 * math.sin(w * t), -ry * w**2 * math.cos(w * t), 0.0], atol=1e-12
+        )
         assert np.linalg.norm(r.acc_m_s2) == pytest.approx(4 * math.pi**2 / 25)  # "up to 1.6 m/s^2"
 
 
@@ -313,8 +343,18 @@ def test_circle_is_eq27() -> None:
 
 def _example_sequence() -> tr.Sequence:
     s0 = tr.hold(2.0, position_m=(1.0, 0.0, 0.55))
-    s1 = tr.lemniscate(10.0, rx_m=1.0, ry_m=1.0, rz_m=0.35, z0_m=0.55, cycles=1, ramp_in_s=5.0, ramp_out_s=5.0,
-                       previous=s0.end_pose, yaw=AngleSpec(AngleMode.TANGENT, offset_rad=-math.pi / 2))
+    s1 = tr.lemniscate(
+        10.0,
+        rx_m=1.0,
+        ry_m=1.0,
+        rz_m=0.35,
+        z0_m=0.55,
+        cycles=1,
+        ramp_in_s=5.0,
+        ramp_out_s=5.0,
+        previous=s0.end_pose,
+        yaw=AngleSpec(AngleMode.TANGENT, offset_rad=-math.pi / 2),
+    )
     s2 = tr.goto((0.0, 0.0, 0.8), previous=s1.end_pose, duration_s=4.0, yaw_rad=0.0, pitch_rad=0.3)
     s3 = tr.hold(3.0, previous=s2.end_pose, yaw=AngleSpec(AngleMode.RAMP, by_rad=2 * math.pi))
     return tr.Sequence((s0, s1, s2, s3))
@@ -386,6 +426,15 @@ def test_segments_are_immutable() -> None:
         (lambda: tr.goto((0, 0, 1), previous=START), "nothing moves"),
         (lambda: tr.goto((1, 0, 1), previous=START, duration_s=2.0, max_speed_m_s=1.0), "not both"),
         (lambda: Axis(1.0, 0), "harmonic"),
+        (lambda: Axis(1.0, 1.5), "harmonic: must be a positive integer"),
+        (lambda: Axis(float("nan")), "amplitude_m: must be a finite number"),
+        (lambda: Axis(fn="tan"), "fn: must be 'sin' or 'cos'"),
+        (lambda: tr.hold(1.0, position_m=(0, 1)), "position_m: must have 3 entries"),
+        (lambda: tr.circle(5.0, z0_m=1.0, ramp_out_s=float("nan")), "ramp_out_s: must be a finite number"),
+        (lambda: tr.circle(5.0, z0_m=1.0, cycles=1.0, full_speed_s=2.0), "cycles: give either"),
+        (lambda: tr.lissajous((Axis(), Axis()), 5.0), "axes: give three axes"),  # type: ignore[arg-type]
+        (lambda: tr.waypoints([tr.Waypoint((1, 0, 1), -1.0)], previous=START), r"points\[0\]\.duration_s: must be > 0"),
+        (lambda: tr.PhaseProfile(period_s=5.0, full_speed_s=-1.0), "full_speed_s: must be >= 0"),
     ],
 )
 def test_invalid_arguments(call, message: str) -> None:  # type: ignore[no-untyped-def]
@@ -393,3 +442,30 @@ def test_invalid_arguments(call, message: str) -> None:  # type: ignore[no-untyp
         call()
 
 
+def test_the_package_keeps_the_names_the_repository_imports() -> None:
+    """``trajectories`` became a package; what the mission layer imports from it stays there."""
+    from groundstation.mission.trajectories import (  # noqa: F401
+        ANGLE_TOL_RAD,
+        POSITION_TOL_M,
+        AngleMode,
+        AngleSpec,
+        Axis,
+        PhaseProfile,
+        Pose,
+        Segment,
+        Sequence,
+        Trajectory,
+        Waypoint,
+        circle,
+        goto,
+        hold,
+        lemniscate,
+        lemniscate28,
+        lissajous,
+        pose_gap,
+        rest_to_rest_duration,
+        waypoints,
+    )
+
+    assert all(hasattr(tr, name) for name in tr.__all__)
+    assert isinstance(tr.hold(1.0, position_m=(0.0, 0.0, 1.0)), tr.Trajectory)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from groundstation.core.quaternion import quat_from_euler
 from groundstation.link import MavConnection, VehicleLink, VehicleLinkConfig
-from groundstation.link.quat import quat_from_euler
 from groundstation.mocap import BodyPose, MocapFrame, MockSource, ReplaySource
 from groundstation.runtime.forward import MocapForwarder
 from sitl.natnet_server import NatNetServer
@@ -48,8 +48,10 @@ async def pair():
         await loop.create_datagram_endpoint(lambda r=r: r, local_addr=("127.0.0.1", 0))
         r.hello(conn.transport.local_address)
         receivers.append(r)
-    links = {f"vehicle{i}": VehicleLink(conn, VehicleLinkConfig(system_id=i + 1, name=f"vehicle{i}", timesync_rate_hz=0))
-             for i in range(2)}
+    links = {
+        f"vehicle{i}": VehicleLink(conn, VehicleLinkConfig(system_id=i + 1, name=f"vehicle{i}", timesync_rate_hz=0))
+        for i in range(2)
+    }
     for link in links.values():
         await link.wait_connected(2.0)
     yield links, receivers
@@ -62,9 +64,15 @@ async def pair():
 
 def _frame(t: float, n: int) -> MocapFrame:
     q = quat_from_euler(0.0, 0.0, 0.0)
-    return MocapFrame(t, {"vehicle0": BodyPose(np.array([1.0, 2.0, 0.5]), q),
-                          "vehicle1": BodyPose(np.array([-1.0, 2.0, 0.5]), q),
-                          "payload": BodyPose(np.zeros(3), q)}, n)
+    return MocapFrame(
+        t,
+        {
+            "vehicle0": BodyPose(np.array([1.0, 2.0, 0.5]), q),
+            "vehicle1": BodyPose(np.array([-1.0, 2.0, 0.5]), q),
+            "payload": BodyPose(np.zeros(3), q),
+        },
+        n,
+    )
 
 
 async def test_forwarder_rate_limits_on_capture_time_and_routes_by_name(pair):
@@ -84,7 +92,7 @@ async def test_forwarder_rate_limits_on_capture_time_and_routes_by_name(pair):
 
 
 async def test_forwarder_skips_missing_and_bad_bodies(pair):
-    links, (rx0, rx1) = pair
+    links, _ = pair
     fwd = MocapForwarder(links, rate_hz=50.0)
     q = quat_from_euler(0.0, 0.0, 0.0)
     fwd.on_frame(MocapFrame(1.0, {"vehicle0": BodyPose(np.array([math.nan, 0.0, 0.0]), q)}))
@@ -95,19 +103,33 @@ async def test_forwarder_skips_missing_and_bad_bodies(pair):
 
 async def test_forwarder_runs_from_a_natnet_stream(pair):
     """sitl NatNet server -> NatNetSource -> MocapForwarder -> VISION_POSITION_ESTIMATE at the vehicle."""
+    pytest.importorskip("natnet")  # the optional extra groundstation[mocap]
     from groundstation.mocap import MocapFrameConfig, NatNetConfig, NatNetSource, RigidBodyConfig
 
     links, (rx0, _) = pair
     async with NatNetServer("127.0.0.1", 0, 0, rate_hz=120.0) as server:
-        cfg = NatNetConfig(server_address="127.0.0.1", command_port=server.command_port, data_port=server.data_port,
-                           local_address="127.0.0.1", connect_timeout_s=2.0)
-        source = await NatNetSource.connect(cfg, MocapFrameConfig("optitrack_yup", east_axis="+x"),
-                                            [RigidBodyConfig(1, "vehicle0"), RigidBodyConfig(2, "vehicle1")])
+        cfg = NatNetConfig(
+            server_address="127.0.0.1",
+            command_port=server.command_port,
+            data_port=server.data_port,
+            local_address="127.0.0.1",
+            connect_timeout_s=2.0,
+        )
+        source = await NatNetSource.connect(
+            cfg,
+            MocapFrameConfig("optitrack_yup", east_axis="+x"),
+            [RigidBodyConfig(1, "vehicle0"), RigidBodyConfig(2, "vehicle1")],
+        )
         fwd = MocapForwarder(links, rate_hz=40.0)
         task = asyncio.create_task(fwd.run(source))
         try:
-            server.publish(time.monotonic(), {1: (np.array([2.0, 1.0, 3.0]), quat_from_euler(0, 0, 0)),
-                                              2: (np.array([0.0, 1.0, 3.0]), quat_from_euler(0, 0, 0))})
+            server.publish(
+                time.monotonic(),
+                {
+                    1: (np.array([2.0, 1.0, 3.0]), quat_from_euler(0, 0, 0)),
+                    2: (np.array([0.0, 1.0, 3.0]), quat_from_euler(0, 0, 0)),
+                },
+            )
             await asyncio.sleep(0.5)
         finally:
             task.cancel()
@@ -153,7 +175,7 @@ async def _take(source, n: int):
 
 
 async def test_every_source_satisfies_the_protocol():
-    from groundstation.mocap import MocapSource, NatNetConfig, NatNetSource, MocapFrameConfig
+    from groundstation.mocap import MocapFrameConfig, MocapSource, NatNetConfig, NatNetSource
 
     replay = ReplaySource([], realtime=False)
     mock = MockSource(lambda t: {}, rate_hz=10.0)

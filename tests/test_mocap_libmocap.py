@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import itertools
 import json
 import math
 import socket
@@ -24,10 +25,10 @@ import pytest
 
 pytest.importorskip("motioncapture")
 
-from groundstation.cli import _parse_mocap  # noqa: E402
-from groundstation.config import DEFAULT_LIVE_CONFIG, load_pair_config  # noqa: E402
-from groundstation.errors import InputError  # noqa: E402
-from groundstation.mocap import (  # noqa: E402
+from groundstation.cli import _parse_mocap
+from groundstation.config import DEFAULT_LIVE_CONFIG, load_pair_config
+from groundstation.errors import InputError
+from groundstation.mocap import (
     LibMocapConfig,
     LibMocapSource,
     MocapConnectError,
@@ -35,7 +36,7 @@ from groundstation.mocap import (  # noqa: E402
     RigidBodyConfig,
     mock_rigid_bodies,
 )
-from groundstation.runtime import flight as flight_module  # noqa: E402
+from groundstation.runtime import flight as flight_module
 
 ROOT = Path(__file__).resolve().parent.parent
 CFG = load_pair_config(DEFAULT_LIVE_CONFIG)
@@ -66,12 +67,14 @@ async def test_mock_frames_come_out_in_enu_with_the_configured_frame():
     # Mocap frame z-up with mocap +y along our east: up = +z, east = +y, north = up x east = -x,
     # so (e, n, u) = (y, -x, z) + origin offset (0.5, 0, 0).
     poses = {
-        "cf1": ((1.0, 2.0, 3.0), (S, 0.0, 0.0, S)),    # yawed +90 deg about mocap z
+        "cf1": ((1.0, 2.0, 3.0), (S, 0.0, 0.0, S)),  # yawed +90 deg about mocap z
         "cf2": ((-1.0, 0.5, 0.25), (S, S, 0.0, 0.0)),  # rolled +90 deg about mocap x
         "stranger": ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)),
     }
-    bodies = [RigidBodyConfig(0, "vehicle0", yaw_offset_deg=30.0, mocap_name="cf1"),
-              RigidBodyConfig(0, "vehicle1", mocap_name="cf2")]
+    bodies = [
+        RigidBodyConfig(0, "vehicle0", yaw_offset_deg=30.0, mocap_name="cf1"),
+        RigidBodyConfig(0, "vehicle1", mocap_name="cf2"),
+    ]
     t0 = time.monotonic()
     source = await LibMocapSource.connect(_mock(poses), ZUP_EAST_Y, bodies)
     try:
@@ -93,7 +96,7 @@ async def test_mock_frames_come_out_in_enu_with_the_configured_frame():
     assert _same_rotation(v1.quat_wxyz, [S, 0.0, -S, 0.0])
     # receive timestamps on our monotonic clock, increasing, one per frame at ~100 Hz
     ts = [fr.t_s for fr in frames]
-    assert t0 <= ts[0] and ts[-1] <= t1 and all(b > a for a, b in zip(ts, ts[1:]))
+    assert t0 <= ts[0] and ts[-1] <= t1 and all(b > a for a, b in itertools.pairwise(ts))
     assert [fr.frame_number for fr in frames] == sorted({fr.frame_number for fr in frames})
     assert 0.005 < float(np.median(np.diff(ts))) < 0.03
     assert source.latest() is f or source.latest().frame_number >= f.frame_number
@@ -116,8 +119,11 @@ async def test_untracked_bodies_are_listed_not_reported():
 
 async def test_close_joins_the_reader_thread_and_ends_iteration():
     before = set(threading.enumerate())
-    source = await LibMocapSource.connect(_mock({"cf1": ((0, 0, 1), (1, 0, 0, 0))}, frequency=50), ZUP_EAST_Y,
-                                          [RigidBodyConfig(0, "vehicle0", mocap_name="cf1")])
+    source = await LibMocapSource.connect(
+        _mock({"cf1": ((0, 0, 1), (1, 0, 0, 0))}, frequency=50),
+        ZUP_EAST_Y,
+        [RigidBodyConfig(0, "vehicle0", mocap_name="cf1")],
+    )
     await asyncio.wait_for(source.__anext__(), 2.0)
     reader = source._thread
     assert reader is not None and reader.is_alive() and source.reader_alive
@@ -155,8 +161,13 @@ def test_interpreter_exits_cleanly_with_a_closed_source():
     assert r.stdout.startswith("ok 20")
     # Nobody closes it (an exception path): the atexit safety net joins the reader. Without it this
     # aborted with "terminate called without an active exception" (SIGABRT).
-    r = subprocess.run([sys.executable, "-c", code.replace("await s.close()", "pass")], cwd=ROOT,
-                       capture_output=True, text=True, timeout=30)
+    r = subprocess.run(
+        [sys.executable, "-c", code.replace("await s.close()", "pass")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert r.returncode == 0 and "terminate called" not in r.stderr, (r.returncode, r.stderr)
 
 
@@ -183,8 +194,9 @@ def test_unreachable_server_fails_fast_with_a_clear_error(system: str):
     port = _closed_tcp_port()
     cfg_port = port - 1 if system == "qualisys" else port  # Qualisys: base port, the SDK connects to base + 1
     try:
-        r = subprocess.run([sys.executable, "-c", _CHILD, system, str(cfg_port)], cwd=ROOT, capture_output=True,
-                           text=True, timeout=20)
+        r = subprocess.run(
+            [sys.executable, "-c", _CHILD, system, str(cfg_port)], cwd=ROOT, capture_output=True, text=True, timeout=20
+        )
     except subprocess.TimeoutExpired:
         pytest.fail(f"{system}: the process froze (motioncapture.connect reached without a server)")
     assert r.returncode == 0, r.stderr
@@ -199,9 +211,14 @@ def test_unreachable_server_fails_fast_with_a_clear_error(system: str):
 async def test_unreachable_qualisys_in_process_raises_mocap_connect_error():
     port = _closed_tcp_port()
     t = time.monotonic()
-    with pytest.raises(MocapConnectError, match=r"qualisys at 127\.0\.0\.1:\d+: TCP connect to 127\.0\.0\.1:\d+ failed"):
-        await LibMocapSource.connect(LibMocapConfig("qualisys", "127.0.0.1", port=port - 1),
-                                     MocapFrameConfig("zup", east_axis="+x"), [RigidBodyConfig(0, "vehicle0")])
+    with pytest.raises(
+        MocapConnectError, match=r"qualisys at 127\.0\.0\.1:\d+: TCP connect to 127\.0\.0\.1:\d+ failed"
+    ):
+        await LibMocapSource.connect(
+            LibMocapConfig("qualisys", "127.0.0.1", port=port - 1),
+            MocapFrameConfig("zup", east_axis="+x"),
+            [RigidBodyConfig(0, "vehicle0")],
+        )
     assert time.monotonic() - t < 1.0
     assert not [th for th in threading.enumerate() if th.name.startswith("motioncapture")]
 
@@ -233,24 +250,32 @@ def test_config_checks():
     assert LibMocapConfig("mock").probe_address is None
     assert LibMocapConfig("vicon", "h", port=802).sdk_options() == {"hostname": "h:802"}
     assert LibMocapConfig("qualisys", "h", port=23000).sdk_options() == {"hostname": "h", "port": "23000"}
-    assert LibMocapConfig("optitrack", "h", port=1600, options={"interface_ip": "10.0.0.2"}).sdk_options() == \
-        {"interface_ip": "10.0.0.2", "hostname": "h", "port_command": "1600"}
-    for kw, msg in [(dict(system="vicon"), "hostname: required"),
-                    (dict(system="vicon", hostname="h:801"), "the port goes in `port`"),
-                    (dict(system="vicon", hostname="h", probe=False), "cannot be off for vicon"),
-                    (dict(system="optitrack", hostname="h", probe=False), "cannot be off for optitrack"),
-                    (dict(system="foo", hostname="h"), "system: one of"),
-                    (dict(system="vrpn", hostname="h", options={"hostname": "x"}), "set from hostname"),
-                    (dict(system="mock", options={"frequency": "fast"}), "positive integer"),
-                    (dict(system="mock", options={"rigid_bodies": "x" * 150 + "(0,0,0,1,0,0,0)"}), "1..99 characters")]:
+    assert LibMocapConfig("optitrack", "h", port=1600, options={"interface_ip": "10.0.0.2"}).sdk_options() == {
+        "interface_ip": "10.0.0.2",
+        "hostname": "h",
+        "port_command": "1600",
+    }
+    for kw, msg in [
+        (dict(system="vicon"), "hostname: required"),
+        (dict(system="vicon", hostname="h:801"), "the port goes in `port`"),
+        (dict(system="vicon", hostname="h", probe=False), "cannot be off for vicon"),
+        (dict(system="optitrack", hostname="h", probe=False), "cannot be off for optitrack"),
+        (dict(system="foo", hostname="h"), "system: one of"),
+        (dict(system="vrpn", hostname="h", options={"hostname": "x"}), "set from hostname"),
+        (dict(system="mock", options={"frequency": "fast"}), "positive integer"),
+        (dict(system="mock", options={"rigid_bodies": "x" * 150 + "(0,0,0,1,0,0,0)"}), "1..99 characters"),
+    ]:
         with pytest.raises(ValueError, match=msg):
             LibMocapConfig(**kw)
     assert LibMocapConfig("vrpn", "h", probe=False).probe_address is None
     with pytest.raises(ValueError, match="none of"):
         mock_rigid_bodies({"a(b": ((0, 0, 0), (1, 0, 0, 0))})
     with pytest.raises(ValueError, match="unique"):
-        LibMocapSource(LibMocapConfig("mock"), ZUP_EAST_Y,
-                       [RigidBodyConfig(0, "vehicle0", mocap_name="cf"), RigidBodyConfig(1, "vehicle1", mocap_name="cf")])
+        LibMocapSource(
+            LibMocapConfig("mock"),
+            ZUP_EAST_Y,
+            [RigidBodyConfig(0, "vehicle0", mocap_name="cf"), RigidBodyConfig(1, "vehicle1", mocap_name="cf")],
+        )
 
 
 # -- CLI and flight wiring -------------------------------------------------------------------------
@@ -273,8 +298,11 @@ def test_cli_parses_vicon_host_into_the_config():
     assert m.libmocap().probe_address == ("tcp", "192.168.1.4", 22301)
     assert _parse_mocap("vrpn:mocap.lab", cfg).libmocap().probe_address == ("tcp", "mocap.lab", 3883)
     n = _parse_mocap("natnet:10.0.0.9:1600", cfg)
-    assert n.system == "natnet" and (n.natnet.server_address, n.natnet.command_port, n.natnet.data_port) == \
-        ("10.0.0.9", 1600, 1601)
+    assert n.system == "natnet" and (n.natnet.server_address, n.natnet.command_port, n.natnet.data_port) == (
+        "10.0.0.9",
+        1600,
+        1601,
+    )
     assert _parse_mocap("natnet", cfg).system == "natnet"
     assert _parse_mocap("odometry", cfg) is None
 
@@ -293,9 +321,13 @@ def test_cli_refuses_what_it_cannot_fly():
 async def test_open_mocap_dispatches_on_the_system():
     poses = mock_rigid_bodies({"cf1": ((0.0, 0.0, 1.0), (1, 0, 0, 0)), "cf2": ((1.0, 0.0, 1.0), (1, 0, 0, 0))})
     mocap = dataclasses.replace(
-        CFG.links.mocap, system="mock", options={"rigid_bodies": poses, "frequency": "100"},
-        frame=MocapFrameConfig("zup", east_axis="+x"), forward_rate_hz=0.0,
-        bodies=(RigidBodyConfig(0, "vehicle0", mocap_name="cf1"), RigidBodyConfig(0, "vehicle1", mocap_name="cf2")))
+        CFG.links.mocap,
+        system="mock",
+        options={"rigid_bodies": poses, "frequency": "100"},
+        frame=MocapFrameConfig("zup", east_axis="+x"),
+        forward_rate_hz=0.0,
+        bodies=(RigidBodyConfig(0, "vehicle0", mocap_name="cf1"), RigidBodyConfig(0, "vehicle1", mocap_name="cf2")),
+    )
     source = await flight_module._open_mocap(mocap, (None, None), CFG, server_clock=False)
     try:
         assert isinstance(source.source, LibMocapSource)

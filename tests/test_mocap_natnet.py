@@ -11,12 +11,15 @@ import socket
 import struct
 import time
 
-import natnet
 import numpy as np
 import pytest
+
+pytest.importorskip("natnet")  # the optional extra groundstation[mocap]
+
+import natnet
 from natnet.packet_buffer import PacketBuffer
 
-from groundstation.link.quat import euler_from_quat, quat_from_euler
+from groundstation.core.quaternion import euler_from_quat, quat_from_euler
 from groundstation.mocap import (
     MocapConnectError,
     MocapFrameConfig,
@@ -34,8 +37,14 @@ KNOWN_Q = quat_from_euler(0.1, -0.05, YAW)
 
 
 def _cfg(server: NatNetServer, **kw) -> NatNetConfig:
-    return NatNetConfig(server_address="127.0.0.1", command_port=server.command_port, data_port=server.data_port,
-                        local_address="127.0.0.1", connect_timeout_s=2.0, **kw)
+    return NatNetConfig(
+        server_address="127.0.0.1",
+        command_port=server.command_port,
+        data_port=server.data_port,
+        local_address="127.0.0.1",
+        connect_timeout_s=2.0,
+        **kw,
+    )
 
 
 async def _next(source, timeout_s: float = 2.0):
@@ -68,13 +77,16 @@ def test_server_streams_the_optitrack_yup_convention():
 @pytest.mark.parametrize("east", ["+x", "-z"])
 @pytest.mark.parametrize("version", [(3, 0), (3, 1), (4, 0), (4, 1)])
 async def test_natnet_source_recovers_a_known_enu_pose(version, east):
-    async with NatNetServer("127.0.0.1", 0, 0, protocol_version=version, east_axis=east,
-                            body_names={1: "drone_a", 2: "drone_b", 3: "bar"}) as server:
+    async with NatNetServer(
+        "127.0.0.1", 0, 0, protocol_version=version, east_axis=east, body_names={1: "drone_a", 2: "drone_b", 3: "bar"}
+    ) as server:
         source = await NatNetSource.connect(_cfg(server), MocapFrameConfig("optitrack_yup", east_axis=east), BODIES)
         try:
             assert source.protocol_version == natnet.Version(*version, 0, 0)
             assert server.clients  # registered as a unicast client
-            server.publish(time.monotonic(), {1: (KNOWN_POS, KNOWN_Q), 2: None, 9: (np.zeros(3), np.array([1.0, 0, 0, 0]))})
+            server.publish(
+                time.monotonic(), {1: (KNOWN_POS, KNOWN_Q), 2: None, 9: (np.zeros(3), np.array([1.0, 0, 0, 0]))}
+            )
             frame = await _next(source)
             assert set(frame.bodies) == {"vehicle0"} and frame.untracked == ("vehicle1",)
             pose = frame.bodies["vehicle0"]
@@ -116,8 +128,9 @@ async def test_receive_timestamps_subtract_the_reported_latency():
 
 async def test_server_timestamps_pass_through():
     async with NatNetServer("127.0.0.1", 0, 0) as server:
-        source = await NatNetSource.connect(_cfg(server, timestamps=MocapTimestamps.SERVER),
-                                            MocapFrameConfig("optitrack_yup", east_axis="+x"), BODIES)
+        source = await NatNetSource.connect(
+            _cfg(server, timestamps=MocapTimestamps.SERVER), MocapFrameConfig("optitrack_yup", east_axis="+x"), BODIES
+        )
         try:
             server.publish(123.456, {1: (KNOWN_POS, KNOWN_Q)})  # e.g. simulation time
             frame = await _next(source)
@@ -127,8 +140,7 @@ async def test_server_timestamps_pass_through():
 
 
 async def test_streaming_rate_and_noise():
-    async with NatNetServer("127.0.0.1", 0, 0, rate_hz=100.0, pos_noise_m=0.002, att_noise_rad=0.002,
-                            seed=4) as server:
+    async with NatNetServer("127.0.0.1", 0, 0, rate_hz=100.0, pos_noise_m=0.002, att_noise_rad=0.002, seed=4) as server:
         source = await NatNetSource.connect(_cfg(server), MocapFrameConfig("optitrack_yup", east_axis="+x"), BODIES)
         try:
             server.publish(time.monotonic(), {1: (KNOWN_POS, KNOWN_Q)})
@@ -168,8 +180,7 @@ async def test_no_server_is_a_clear_error_within_the_timeout():
     probe.bind(("127.0.0.1", 0))
     port = probe.getsockname()[1]
     probe.close()
-    cfg = NatNetConfig(server_address="127.0.0.1", command_port=port, local_address="127.0.0.1",
-                       connect_timeout_s=0.3)
+    cfg = NatNetConfig(server_address="127.0.0.1", command_port=port, local_address="127.0.0.1", connect_timeout_s=0.3)
     t0 = time.monotonic()
     with pytest.raises(MocapConnectError, match=f"127.0.0.1:{port} did not answer NAT_CONNECT within 0.3 s"):
         await NatNetSource.connect(cfg, MocapFrameConfig("optitrack_yup", east_axis="+x"), BODIES)
@@ -179,8 +190,9 @@ async def test_no_server_is_a_clear_error_within_the_timeout():
 async def test_latest_and_callback():
     seen = []
     async with NatNetServer("127.0.0.1", 0, 0) as server:
-        source = await NatNetSource.connect(_cfg(server), MocapFrameConfig("optitrack_yup", east_axis="+x"),
-                                            BODIES, on_frame=seen.append)
+        source = await NatNetSource.connect(
+            _cfg(server), MocapFrameConfig("optitrack_yup", east_axis="+x"), BODIES, on_frame=seen.append
+        )
         try:
             assert source.latest() is None
             for i in range(3):
@@ -198,9 +210,13 @@ async def test_latest_and_callback():
 async def test_the_natnet_package_client_reads_our_server():
     """natnet 0.3.0's own (threaded) NatNetClient against sitl/natnet_server.py, unicast."""
     async with NatNetServer("127.0.0.1", 0, 0, protocol_version=(3, 1)) as server:
-        client = natnet.NatNetClient(server_ip_address="127.0.0.1", local_ip_address="127.0.0.1",
-                                     command_port=server.command_port, data_port=server.data_port,
-                                     use_multicast=False)
+        client = natnet.NatNetClient(
+            server_ip_address="127.0.0.1",
+            local_ip_address="127.0.0.1",
+            command_port=server.command_port,
+            data_port=server.data_port,
+            use_multicast=False,
+        )
         got: list = []
         client.on_data_frame_received_event.handlers.append(got.append)
         try:
@@ -227,8 +243,11 @@ def _multicast_loopback_works() -> bool:
         rx.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         rx.bind(("", 0))
         port = rx.getsockname()[1]
-        rx.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
-                      socket.inet_aton("239.255.42.98") + socket.inet_aton("127.0.0.1"))
+        rx.setsockopt(
+            socket.IPPROTO_IP,
+            socket.IP_ADD_MEMBERSHIP,
+            socket.inet_aton("239.255.42.98") + socket.inet_aton("127.0.0.1"),
+        )
         rx.settimeout(0.2)
         tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, socket.inet_aton("127.0.0.1"))
@@ -250,8 +269,15 @@ async def test_multicast():
     data_port = probe.getsockname()[1]
     probe.close()
     async with NatNetServer("127.0.0.1", 0, data_port, multicast_address=group) as server:
-        cfg = NatNetConfig(server_address="127.0.0.1", command_port=server.command_port, data_port=data_port,
-                           local_address="127.0.0.1", multicast=True, multicast_address=group, connect_timeout_s=2.0)
+        cfg = NatNetConfig(
+            server_address="127.0.0.1",
+            command_port=server.command_port,
+            data_port=data_port,
+            local_address="127.0.0.1",
+            multicast=True,
+            multicast_address=group,
+            connect_timeout_s=2.0,
+        )
         source = await NatNetSource.connect(cfg, MocapFrameConfig("optitrack_yup", east_axis="+x"), BODIES)
         try:
             assert source.server.multicast is True

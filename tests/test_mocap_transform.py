@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from groundstation.link.quat import euler_from_quat, quat_from_euler, quat_to_matrix
+from groundstation.core.quaternion import euler_from_quat, quat_from_euler, quat_to_matrix
 from groundstation.mocap import FramePreset, MocapFrameConfig, MocapTransform, RigidBodyConfig
 from groundstation.mocap.transform import world_from_mocap_matrix
 
@@ -23,21 +23,30 @@ def _axis_quat(axis, angle):
 
 
 # OptiTrack y-up (x, y up, z). For each choice of east: where our ENU point (2, 1, 3) is in mocap.
-@pytest.mark.parametrize("east, mocap_point", [
-    ("+x", (2.0, 3.0, -1.0)),   # east = x, north = -z
-    ("-x", (-2.0, 3.0, 1.0)),   # east = -x, north = +z
-    ("+z", (1.0, 3.0, 2.0)),    # east = z, north = up x east = y x z = +x
-    ("-z", (-1.0, 3.0, -2.0)),  # east = -z, north = -x
-])
+@pytest.mark.parametrize(
+    "east, mocap_point",
+    [
+        ("+x", (2.0, 3.0, -1.0)),  # east = x, north = -z
+        ("-x", (-2.0, 3.0, 1.0)),  # east = -x, north = +z
+        ("+z", (1.0, 3.0, 2.0)),  # east = z, north = up x east = y x z = +x
+        ("-z", (-1.0, 3.0, -2.0)),  # east = -z, north = -x
+    ],
+)
 def test_optitrack_yup_positions(east, mocap_point):
     t = MocapTransform.from_config(MocapFrameConfig(FramePreset.OPTITRACK_YUP, east_axis=east))
     np.testing.assert_allclose(t.position(mocap_point), [2.0, 1.0, 3.0], atol=1e-12)
     assert np.linalg.det(t.matrix) == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("east, mocap_point", [
-    ("+x", (2.0, 1.0, 3.0)), ("-x", (-2.0, -1.0, 3.0)), ("+y", (-1.0, 2.0, 3.0)), ("-y", (1.0, -2.0, 3.0)),
-])
+@pytest.mark.parametrize(
+    "east, mocap_point",
+    [
+        ("+x", (2.0, 1.0, 3.0)),
+        ("-x", (-2.0, -1.0, 3.0)),
+        ("+y", (-1.0, 2.0, 3.0)),
+        ("-y", (1.0, -2.0, 3.0)),
+    ],
+)
 def test_zup_positions(east, mocap_point):
     t = MocapTransform.from_config(MocapFrameConfig("zup", east_axis=east))
     np.testing.assert_allclose(t.position(mocap_point), [2.0, 1.0, 3.0], atol=1e-12)
@@ -92,15 +101,18 @@ def test_origin_offset():
     np.testing.assert_allclose(t.position([0.0, 0.0, 0.0]), [1.0, -2.0, 0.5])
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(preset="optitrack_yup"), "east_axis: required for preset optitrack_yup"),
-    (dict(preset="optitrack_yup", east_axis="+y"), "one of"),
-    (dict(preset="zup", east_axis="+z"), "one of"),
-    (dict(preset="matrix", matrix=(1, 0, 0)), "9 finite numbers"),
-    (dict(preset="matrix", matrix=(1, 0, 0, 0, 1, 0, 0, 0, -1)), "not a rotation"),
-    (dict(preset="quaternion", quat_wxyz=(1, 1, 0, 0)), "unit quaternion"),
-    (dict(preset="zup", east_axis="+x", origin_offset_m=(0, 0)), "origin_offset_m"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(preset="optitrack_yup"), "east_axis: required for preset optitrack_yup"),
+        (dict(preset="optitrack_yup", east_axis="+y"), "one of"),
+        (dict(preset="zup", east_axis="+z"), "one of"),
+        (dict(preset="matrix", matrix=(1, 0, 0)), "9 finite numbers"),
+        (dict(preset="matrix", matrix=(1, 0, 0, 0, 1, 0, 0, 0, -1)), "not a rotation"),
+        (dict(preset="quaternion", quat_wxyz=(1, 1, 0, 0)), "unit quaternion"),
+        (dict(preset="zup", east_axis="+x", origin_offset_m=(0, 0)), "origin_offset_m"),
+    ],
+)
 def test_frame_config_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
         MocapFrameConfig(**kwargs)

@@ -17,8 +17,9 @@ import io
 import math
 import socket
 import time
+from collections.abc import AsyncIterator, Callable
 from pathlib import Path
-from typing import Any, AsyncIterator, Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -32,8 +33,9 @@ from groundstation.dashboard import render
 from groundstation.log.flightlog import read_timeseries
 from groundstation.mission import load_mission
 from groundstation.runtime import flight as flight_module
-from groundstation.runtime.flight import CycleSnapshot, FlightReport, FlyOptions, fly
+from groundstation.runtime.flight import CycleSnapshot, FlightReport, FlyOptions, VehicleSnapshot, fly
 from groundstation.runtime.sources import OdometrySource
+from groundstation.setup import resolve_setup
 from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 from sitl.px4.interfaces import Link
 from sitl.px4.modes import FlightMode
@@ -67,8 +69,9 @@ def _mocap():
         mocap.natnet, server_address="127.0.0.1", command_port=NATNET, data_port=NATNET + 1))
 
 
-def _options(mission, tmp_path: Path | None, **kw: Any) -> FlyOptions:
-    base: dict[str, Any] = dict(mission=mission, config=CFG, controller=CONTROLLER, vehicle_urls=URLS,
+def _options(mission, tmp_path: Path | None, *, config=None, **kw: Any) -> FlyOptions:
+    setup = resolve_setup(config or CFG, CONTROLLER, mission, simulated=False)
+    base: dict[str, Any] = dict(setup=setup, vehicle_urls=URLS,
                                 log_dir=None if tmp_path is None else tmp_path / "log", vehicle_clock=True,
                                 connect_timeout_s=8.0, state_timeout_s=0.5, landing_timeout_s=20.0)
     base.update(kw)
@@ -128,7 +131,7 @@ class SimWatch:
 @contextlib.asynccontextmanager
 async def running_sitl(*, mission: Any = None, lockstep: bool = True, natnet: bool = True,
                        config: Any = CFG) -> AsyncIterator[SimWatch]:
-    opts = SitlServiceOptions(config=config, mission=mission, lockstep=lockstep, natnet=natnet,
+    opts = SitlServiceOptions(setup=resolve_setup(config, CONTROLLER, mission), lockstep=lockstep, natnet=natnet,
                               natnet_ports=(NATNET, NATNET + 1), api_base_port=API_BIND,
                               api_remote_base_port=API_REMOTE, gcs_base_port=GCS_BIND, gcs_remote_port=GCS_REMOTE)
     servers: list[Any] = []
@@ -251,9 +254,9 @@ def test_preflight_fails_when_vehicles_are_not_a_bar_length_apart(tmp_path: Path
 
     report, sim = _run(main(), 30.0)
     assert report.outcome == "aborted", report
-    failed = [c for c in report.checks if c.startswith("FAIL")]
+    failed = [c for c in report.checks if not c.ok]
     assert len(failed) == 1, report.checks
-    assert "1.45 m apart for a 2.20 m bar" in failed[0]
+    assert "1.45 m apart for a 2.20 m bar" in failed[0].text
     assert "1.45 m apart for a 2.20 m bar" in report.reason and report.reason.startswith("pre-flight checks failed")
     assert sim.ever_armed == [False, False]
     assert all(not sp for sp in sim.setpoints)  # not even the idle stream started
@@ -279,8 +282,8 @@ def test_dry_run_against_real_time_simulator_checks_and_never_arms(tmp_path: Pat
     assert report.outcome == "checked", (report.reason, report.checks)
     assert report.reason is None and report.cycles == 0
     assert len(report.checks) >= 10
-    assert all(c.startswith("ok: ") for c in report.checks), report.checks
-    joined = "\n".join(report.checks)
+    assert all(c.ok for c in report.checks), report.checks
+    joined = "\n".join(str(c) for c in report.checks)
     for what in ("uav1 (sysid 1): PX4 autopilot", "uav2 (sysid 2): disarmed", "1.45 m apart",
                  "motion capture fresh" if source == "mocap" else "vehicle odometry fresh"):
         assert what in joined, joined
@@ -579,12 +582,11 @@ def _snapshot(*, nan: bool = False) -> CycleSnapshot:
         t_s=12.5, mission_t_s=x if nan else 3.25, phase="mission",
         q_tilde=np.full(6, math.nan) if nan else np.array([0.012, -0.034, 0.05, 0.02, -0.01, 0.003]),
         payload_error_m=math.nan if nan else 0.0421,
-        vehicles=[{"name": "uav1", "mode": "OFFBOARD", "armed": True, "link_age_s": math.nan if nan else 0.2,
-                   "pos_m": np.array([math.nan, 0.0, 0.6]) if nan else np.array([-0.72, 0.01, 1.4]),
-                   "command": VehicleCommand(12.5, math.nan if nan else 0.01, 0.02, 0.0, thrust=0.52)},
-                  {"name": "uav2", "mode": None if nan else "AUTO.LAND", "armed": False, "link_age_s": math.inf,
-                   "pos_m": np.array([0.73, 0.0, 1.4]),
-                   "command": VehicleCommand(12.5, 0.0, 0.0, 0.0, climb_rate_m_s=math.nan if nan else -0.2)}],
+        vehicles=(VehicleSnapshot("uav1", "OFFBOARD", True, math.nan if nan else 0.2,
+                                  np.array([math.nan, 0.0, 0.6]) if nan else np.array([-0.72, 0.01, 1.4]),
+                                  VehicleCommand(12.5, math.nan if nan else 0.01, 0.02, 0.0, thrust=0.52)),
+                  VehicleSnapshot("uav2", None if nan else "AUTO.LAND", False, math.inf, np.array([0.73, 0.0, 1.4]),
+                                  VehicleCommand(12.5, 0.0, 0.0, 0.0, climb_rate_m_s=math.nan if nan else -0.2))),
         theta_names=names,
         theta=(np.array([0.39, math.nan if nan else 0.40, 0.5]), np.array([0.38, 0.41, 0.52])),
         cycles=1250, loop_rate_hz=math.nan if nan else 99.8)
@@ -633,15 +635,13 @@ def test_dashboard_survives_nan_inf_and_missing_values() -> None:
 ])
 def test_cycle_schedule_on_the_measurement_clock(vehicle_clock: bool, frame_dt: float, period: float,
                                                  expected: int) -> None:
-    from groundstation.runtime.flight import LiveFlight
+    from groundstation.cycle import CycleSchedule
 
-    mission = load_mission(Path(__file__).resolve().parent.parent / "missions" / "examples" / "hover-and-move.yaml")
-    flight = LiveFlight(FlyOptions(mission=mission, config=load_pair_config(DEFAULT_LIVE_CONFIG),
-                                   controller=load_controller("adaptive"), vehicle_clock=vehicle_clock))
+    schedule = CycleSchedule(period, every_measurement=vehicle_clock)
     cycles = 0
     for k in range(int(round(1.0 / frame_dt)) + 1):
         t = k * frame_dt
-        if flight._cycle_due(t, period):
+        if schedule.due(t):
             cycles += 1
-            flight._cycle_done(t, period)
+            schedule.done(t)
     assert abs(cycles - expected) <= 1, cycles

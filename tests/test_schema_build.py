@@ -6,7 +6,7 @@ import enum
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar, Literal, Union
+from typing import ClassVar, Literal
 
 import pytest
 
@@ -60,7 +60,7 @@ class Pear:
 
 @dataclass(frozen=True)
 class Basket:
-    fruit: tuple[Union[Apple, Pear], ...]
+    fruit: tuple[Apple | Pear, ...]
     note: str | Inner | None = None
 
 

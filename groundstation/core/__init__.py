@@ -1,11 +1,12 @@
 """Pure control core: numpy and the standard library only, no clock, no I/O.
 
-Modules: ``geometry`` (angles, rotations), ``formation`` (eqs. (1)-(6)), ``kinematic`` (eq. (3)),
-``adaptive`` (eqs. (15)-(20)), ``pid`` (the baseline), ``shaping`` (cable-flatness references),
-``command_mapping`` (u -> attitude + climb rate / thrust), ``estimator`` (velocity from
-positions), ``predictor`` (delay compensation: state prediction through the commands already
-sent, reference preview), ``params`` (configuration), ``controller`` (the step), ``types``
-(shared types).
+Modules: ``geometry`` (angles, rotation matrices), ``quaternion`` (quaternions, for the whole
+ground station), ``formation`` (eqs. (1)-(6)), ``kinematic`` (eq. (3)), ``compensator`` (the
+dynamic layer's protocol), ``adaptive`` (eqs. (15)-(20)), ``pid`` (the baseline), ``shaping``
+(cable-flatness references), ``command_mapping`` (u -> attitude + climb rate / thrust),
+``estimator`` (velocity from positions), ``predictor`` (delay compensation: state prediction
+through the commands already sent, reference preview), ``params`` (configuration),
+``validation`` (field constraints), ``controller`` (the step), ``types`` (shared types).
 """
 
 from groundstation.core.controller import (

@@ -15,14 +15,19 @@ Yaw, ``R_psi^{-1}``: the small-angle model eq. (14) gives ``[x_dd, y_dd] ~ M [th
 ``u_theta = c_psi w_x + s_psi w_y``, ``u_phi = s_psi w_x - c_psi w_y``, ``u_z = w_z``.
 
 ``kappa_Theta`` is diagonal with one gain per parameter (the paper's "3x3" is a typo).
+
+:class:`AdaptiveCompensator` puts eqs. (16)-(19) together as the controller's
+:class:`~groundstation.core.compensator.Compensator` for one vehicle.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from groundstation.core.compensator import NO_FROZEN_AXES, CompensatorInput, CompensatorOutput
 from groundstation.core.params import (
     AdaptationTimeBase,
     ControllerParams,
@@ -48,7 +53,8 @@ def regressor(x_ddot_ref: np.ndarray, x_dot: np.ndarray, bias_terms: bool = Fals
 
 def virtual_command(theta: np.ndarray, g: np.ndarray, v: np.ndarray, kappa_d: np.ndarray) -> np.ndarray:
     """World-frame command ``w = G Theta_hat + kappa_D v`` (eq. (17) before ``R_psi^{-1}``)."""
-    return g @ theta + kappa_d * v  # eq. (17)
+    w: np.ndarray = g @ theta + kappa_d * v  # eq. (17)
+    return w
 
 
 def world_to_body(w: np.ndarray, yaw_rad: float) -> np.ndarray:
@@ -107,7 +113,7 @@ def adapt(
         return theta
     step = dt_s if params.adaptation_time_base is AdaptationTimeBase.PER_SECOND else 1.0
     kappa = np.asarray(params.kappa_theta, dtype=float)
-    new = theta + step * kappa * (g.T @ v)  # eq. (19)
+    new: np.ndarray = theta + step * kappa * (g.T @ v)  # eq. (19)
     if params.parameter_bounds is ParameterBounds.SIGMA:
         decay = math.exp(-params.sigma_per_s * step)
         new = theta_nominal + (new - theta_nominal) * decay
@@ -123,3 +129,87 @@ def adapt(
 def lyapunov(v: np.ndarray, theta_tilde: np.ndarray, a_diag: np.ndarray, kappa_theta: np.ndarray) -> float:
     """Eq. (20): ``V = v^T A v / 2 + Theta_tilde^T kappa_Theta^{-1} Theta_tilde / 2`` (one vehicle)."""
     return 0.5 * float(v @ (a_diag * v)) + 0.5 * float(theta_tilde @ (theta_tilde / kappa_theta))
+
+
+@dataclass(frozen=True, eq=False)
+class AdaptiveState:
+    """Memory of the adaptive compensator for one vehicle (arrays are never mutated).
+
+    Attributes:
+        theta: the adapted parameters ``Theta_hat``, eq. (18) order (6, or 9 with bias terms).
+        theta_nominal: the initial estimate (sigma-modification target).
+    """
+
+    theta: np.ndarray
+    theta_nominal: np.ndarray
+
+
+class AdaptiveCompensator:
+    """The paper's adaptive compensator for one vehicle, eqs. (16)-(19).
+
+    ``w = G(x_ddot_ref, x_dot) Theta_hat + kappa_D v`` with ``Theta_hat`` adapted by eq. (19);
+    with delayed-regressor adaptation (delay compensation on) the adaptation uses the regressor
+    of the cycle whose prediction target has just been measured, paired with the measured error.
+
+    Raises:
+        ValueError: (constructor) with projection bounds, an initial parameter outside
+            ``[theta_min, theta_max]``.
+    """
+
+    def __init__(self, params: ControllerParams, vehicle: VehicleModel, vehicle_index: int) -> None:
+        self._params = params
+        self._kd = np.array(params.kappa_d, dtype=float)
+        self._theta_initial = initial_theta(vehicle, params)
+        dc = params.delay_compensation
+        self._delayed = dc.enabled and dc.delayed_adaptation
+        if params.parameter_bounds is ParameterBounds.PROJECTION:
+            th = self._theta_initial
+            lo, hi = np.array(params.theta_min), np.array(params.theta_max)
+            bad = np.nonzero((th < lo) | (th > hi))[0]
+            if bad.size:
+                k = int(bad[0])
+                raise ValueError(
+                    f"theta_min/theta_max: vehicle {vehicle_index} initial {params.theta_names[k]}={th[k]} "
+                    f"is outside [{lo[k]}, {hi[k]}]"
+                )
+
+    @property
+    def theta_names(self) -> tuple[str, ...]:
+        """The adapted parameters' names."""
+        return self._params.theta_names
+
+    @property
+    def delayed_regressors(self) -> bool:
+        """True with delay compensation and delayed-regressor adaptation."""
+        return self._delayed
+
+    def initial_state(self) -> AdaptiveState:
+        """``params.theta_initial`` or the identified A, B (+ zero bias)."""
+        th = self._theta_initial.copy()
+        return AdaptiveState(theta=th, theta_nominal=th.copy())
+
+    def model(self, state: AdaptiveState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Eq. (15) with the adapted parameters: ``a``, ``b``, and the bias terms as ``c`` (else 0)."""
+        th = state.theta
+        c = th[6:9] if self._params.bias_terms else np.zeros(3)
+        return th[0:6:2], th[1:6:2], c
+
+    def step(self, state: AdaptiveState, sample: CompensatorInput) -> CompensatorOutput[AdaptiveState]:
+        """Adapt (eq. (19)), then ``w`` (eq. (17))."""
+        p = self._params
+        g = regressor(sample.x_ddot_ref_m_s2, sample.x_dot_m_s, p.bias_terms)  # eq. (18)
+        if self._delayed:
+            due = sample.delayed
+            if due is not None:
+                frozen = due.saturated_axes if p.freeze_adaptation_when_saturated else NO_FROZEN_AXES
+                theta = adapt(
+                    state.theta, due.regressor, due.velocity_error_m_s, sample.dt_s, p, state.theta_nominal, frozen
+                )  # eq. (19)
+            else:
+                theta = state.theta
+        else:
+            frozen = sample.saturated_axes if p.freeze_adaptation_when_saturated else NO_FROZEN_AXES
+            theta = adapt(state.theta, g, sample.v_m_s, sample.dt_s, p, state.theta_nominal, frozen)  # eq. (19)
+        w = virtual_command(theta, g, sample.v_m_s, self._kd)  # eq. (17)
+        new_state = state if theta is state.theta else AdaptiveState(theta=theta, theta_nominal=state.theta_nominal)
+        return CompensatorOutput(w=w, state=new_state, theta=theta, regressor=g)

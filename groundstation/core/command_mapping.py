@@ -146,8 +146,13 @@ def map_command(
 
     if vehicle.autopilot is AutopilotKind.CLIMB_RATE:
         cmd = VehicleCommand(
-            t_s=float(t_s), roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
-            climb_rate_m_s=climb, thrust=None, u_normalized=u_eff,
+            t_s=float(t_s),
+            roll_rad=roll,
+            pitch_rad=pitch,
+            yaw_rad=yaw,
+            climb_rate_m_s=climb,
+            thrust=None,
+            u_normalized=u_eff,
         )
         return MappedCommand(cmd, (sat_xy, sat_xy, sat_z), 0, t_hover)
 
@@ -161,7 +166,12 @@ def map_command(
     thrust = _clip(thrust_raw, vehicle.min_thrust, vehicle.max_thrust)
     t_sat = 1 if thrust_raw > vehicle.max_thrust else -1 if thrust_raw < vehicle.min_thrust else 0
     cmd = VehicleCommand(
-        t_s=float(t_s), roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
-        climb_rate_m_s=None, thrust=thrust, u_normalized=u_eff,
+        t_s=float(t_s),
+        roll_rad=roll,
+        pitch_rad=pitch,
+        yaw_rad=yaw,
+        climb_rate_m_s=None,
+        thrust=thrust,
+        u_normalized=u_eff,
     )
     return MappedCommand(cmd, (sat_xy, sat_xy, sat_z or t_sat != 0), t_sat, t_hover)

@@ -11,8 +11,9 @@ Data flow of :meth:`FormationController.step` (design.md section 1):
    accelerate the bar ends (``shaping.py``);
 3. kinematic law eq. (3) -> ``q_ref_dot`` -> ``x_ref_dot = J^{-1}(q) q_ref_dot`` (eq. (5)) and
    ``x_ddot_ref`` (analytic, or filtered difference);
-4. per vehicle, ``v = x_ref_dot - x_dot`` (eq. (13)) -> world command ``w`` from the adaptive
-   compensator (eqs. (16)-(19)) or the PID baseline -> ``u = R_psi^{-1} w``;
+4. per vehicle, ``v = x_ref_dot - x_dot`` (eq. (13)) -> world command ``w`` from the vehicle's
+   compensator (``compensator.py``: the adaptive one of eqs. (16)-(19), ``adaptive.py``, or the
+   PID baseline, ``pid.py``, chosen once from ``params.compensator``) -> ``u = R_psi^{-1} w``;
 5. ``u`` -> attitude + climb rate / thrust (``command_mapping.py``).
 
 The clock is ``vehicles[0].t_s`` (measurement time). Integration steps use the difference of
@@ -36,18 +37,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from groundstation.core.adaptive import (
-    adapt,
-    body_to_world,
-    initial_theta,
-    regressor,
-    virtual_command,
-    world_to_body,
-)
+from groundstation.core.adaptive import AdaptiveCompensator, AdaptiveState, body_to_world, world_to_body
 from groundstation.core.command_mapping import map_command
+from groundstation.core.compensator import Compensator, CompensatorInput, DelayedSample
 from groundstation.core.formation import (
     FormationReference,
     formation_from_positions,
@@ -59,13 +55,11 @@ from groundstation.core.params import (
     AccelerationReference,
     CompensatorKind,
     ControllerParams,
-    ParameterBounds,
     PayloadGeometry,
     ReferenceShaping,
-    THETA_NAMES,
     VehicleModel,
 )
-from groundstation.core.pid import PidState, pid_command
+from groundstation.core.pid import PID_INTEGRAL_NAMES, PidCompensator, PidState
 from groundstation.core.predictor import (
     CommandHistory,
     PendingRegressor,
@@ -83,8 +77,27 @@ from groundstation.core.types import (
     VehicleState,
 )
 
-PID_INTEGRAL_NAMES = ("int_x", "int_y", "int_z")
+__all__ = [
+    "HOVER_THRUST_NAME",
+    "PID_INTEGRAL_NAMES",
+    "CompensatorState",
+    "ControlOutput",
+    "ControlTelemetry",
+    "ControllerState",
+    "FormationController",
+    "VehicleControllerState",
+    "check_reference",
+]
+
 HOVER_THRUST_NAME = "hover_thrust"
+
+CompensatorState = AdaptiveState | PidState
+"""The per-vehicle state of the compensators (``adaptive.py``, ``pid.py``)."""
+
+_COMPENSATORS: dict[CompensatorKind, type[AdaptiveCompensator] | type[PidCompensator]] = {
+    CompensatorKind.ADAPTIVE: AdaptiveCompensator,
+    CompensatorKind.PID: PidCompensator,
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,19 +105,16 @@ class VehicleControllerState:
     """What the core remembers of one vehicle between cycles (arrays are never mutated).
 
     Attributes:
-        theta: adapted parameters (adaptive) or the fixed nominal ones (PID), eq. (18) order.
-        theta_nominal: the initial estimate (sigma-modification target).
+        compensator: the compensator's memory: ``AdaptiveState`` (the adapted parameters) or
+            ``PidState`` (the PID baseline's integral and derivative filter).
         hover_thrust: hover-thrust estimate (thrust autopilots; the initial value otherwise).
-        pid: PID baseline memory.
         saturated_axes: whether last cycle's command saturated, per world axis x, y, z.
         thrust_saturation: last cycle's thrust saturation (+1 high, -1 low, 0 none).
         last_w: last cycle's world-frame command.
     """
 
-    theta: np.ndarray
-    theta_nominal: np.ndarray
+    compensator: CompensatorState
     hover_thrust: float
-    pid: PidState
     saturated_axes: tuple[bool, bool, bool] = (False, False, False)
     thrust_saturation: int = 0
     last_w: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -210,7 +220,7 @@ def _check_vector(name: str, value: object) -> np.ndarray:
 
 def _check_scalar(name: str, value: object) -> float:
     try:
-        x = float(value)  # type: ignore[arg-type]
+        x = float(value)  # type: ignore[arg-type]  # any object float() takes (numpy scalars, 0-d arrays); others raise below
     except (TypeError, ValueError):
         raise NonFiniteInputError(f"{name} is not a number") from None
     if not math.isfinite(x):
@@ -229,8 +239,15 @@ def _check_vectors(items: list[tuple[str, object]]) -> list[np.ndarray]:
 
 
 _REF_VECTORS = ("pos_m", "vel_m_s", "acc_m_s2", "jerk_m_s3", "snap_m_s4")
-_REF_SCALARS = ("t_s", "yaw_rad", "yaw_rate_rad_s", "yaw_acc_rad_s2", "pitch_rad", "pitch_rate_rad_s",
-                "pitch_acc_rad_s2")
+_REF_SCALARS = (
+    "t_s",
+    "yaw_rad",
+    "yaw_rate_rad_s",
+    "yaw_acc_rad_s2",
+    "pitch_rad",
+    "pitch_rate_rad_s",
+    "pitch_acc_rad_s2",
+)
 
 
 def check_reference(reference: PayloadReference) -> None:
@@ -263,28 +280,18 @@ class FormationController:
         self.payload = payload
         self._k1 = np.array(params.kappa_1, dtype=float)
         self._k2 = np.array(params.kappa_2, dtype=float)
-        self._kd = np.array(params.kappa_d, dtype=float)
-        self._a_nom = tuple(np.array(v.identified_a, dtype=float) for v in self.vehicles)
-        self._b_nom = tuple(np.array(v.identified_b, dtype=float) for v in self.vehicles)
-        self._adaptive = params.compensator is CompensatorKind.ADAPTIVE
         self._thrust_any = any(v.autopilot is AutopilotKind.THRUST for v in self.vehicles)
         self._lag_taus = lag_taus(params.delay_compensation.attitude_tau_s)
-        if params.parameter_bounds is ParameterBounds.PROJECTION and self._adaptive:
-            lo, hi = np.array(params.theta_min), np.array(params.theta_max)
-            for i, v in enumerate(self.vehicles):
-                th = initial_theta(v, params)
-                bad = np.nonzero((th < lo) | (th > hi))[0]
-                if bad.size:
-                    k = int(bad[0])
-                    raise ValueError(
-                        f"theta_min/theta_max: vehicle {i} initial {params.theta_names[k]}={th[k]} "
-                        f"is outside [{lo[k]}, {hi[k]}]"
-                    )
-        names = params.theta_names if self._adaptive else THETA_NAMES + PID_INTEGRAL_NAMES
-        self.theta_names: tuple[str, ...] = names + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
+        # One compensator per vehicle, chosen once; its state type is opaque to the step.
+        kind = _COMPENSATORS[params.compensator]
+        c0: Compensator[Any] = kind(params, self.vehicles[0], 0)
+        c1: Compensator[Any] = kind(params, self.vehicles[1], 1)
+        self._compensators = (c0, c1)
+        self._delayed_regressors = c0.delayed_regressors
+        self.theta_names: tuple[str, ...] = c0.theta_names + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
 
     def _model_vectors(self, state: ControllerState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The compensator's current model eq. (15), both vehicles stacked: ``a``, ``b``, ``c`` (6,).
+        """The compensators' current model eq. (15), both vehicles stacked: ``a``, ``b``, ``c`` (6,).
 
         Adaptive: the adapted ``Theta`` (bias terms as ``c``, else 0); PID: the fixed nominal
         A, B and no bias. ``a`` is floored at 0.05 (a prediction divides by it).
@@ -292,25 +299,18 @@ class FormationController:
         a = np.empty(6)
         b = np.empty(6)
         c = np.zeros(6)
-        for i, vs in enumerate(state.vehicles):
-            th = vs.theta
-            a[3 * i:3 * i + 3] = th[0:6:2]
-            b[3 * i:3 * i + 3] = th[1:6:2]
-            if self._adaptive and self.params.bias_terms:
-                c[3 * i:3 * i + 3] = th[6:9]
+        for i, (comp, vs) in enumerate(zip(self._compensators, state.vehicles)):
+            a[3 * i : 3 * i + 3], b[3 * i : 3 * i + 3], c[3 * i : 3 * i + 3] = comp.model(vs.compensator)
         return np.maximum(a, 0.05), b, c
 
     def initial_state(self) -> ControllerState:
         """State before the first measurement: identified parameters, empty filters."""
         vs = []
-        for v in self.vehicles:
-            th = initial_theta(v, self.params) if self._adaptive else np.array(
-                [v.identified_a[0], v.identified_b[0], v.identified_a[1], v.identified_b[1],
-                 v.identified_a[2], v.identified_b[2]])
-            vs.append(VehicleControllerState(theta=th, theta_nominal=th.copy(), hover_thrust=float(v.hover_thrust),
-                                             pid=PidState.initial()))
-        return ControllerState(t_s=None, cycle=0, vehicles=(vs[0], vs[1]),
-                               accel_filter=DifferenceFilterState.initial(6))
+        for comp, v in zip(self._compensators, self.vehicles):
+            vs.append(VehicleControllerState(compensator=comp.initial_state(), hover_thrust=float(v.hover_thrust)))
+        return ControllerState(
+            t_s=None, cycle=0, vehicles=(vs[0], vs[1]), accel_filter=DifferenceFilterState.initial(6)
+        )
 
     def formation_reference(
         self, reference: PayloadReference, lift_offset_m: float = 0.0, lift_offset_rate_m_s: float = 0.0
@@ -352,10 +352,14 @@ class FormationController:
         for i, vs in enumerate(vehicles):
             _check_scalar(f"vehicles[{i}].t_s", vs.t_s)
             yaws.append(_check_scalar(f"vehicles[{i}].yaw_rad", vs.yaw_rad))
-        p0, v0, p1, v1 = _check_vectors([
-            ("vehicles[0].pos_m", vehicles[0].pos_m), ("vehicles[0].vel_m_s", vehicles[0].vel_m_s),
-            ("vehicles[1].pos_m", vehicles[1].pos_m), ("vehicles[1].vel_m_s", vehicles[1].vel_m_s),
-        ])
+        p0, v0, p1, v1 = _check_vectors(
+            [
+                ("vehicles[0].pos_m", vehicles[0].pos_m),
+                ("vehicles[0].vel_m_s", vehicles[0].vel_m_s),
+                ("vehicles[1].pos_m", vehicles[1].pos_m),
+                ("vehicles[1].vel_m_s", vehicles[1].vel_m_s),
+            ]
+        )
         pos, vel = (p0, p1), (v0, v1)
         check_reference(reference)
         lift = _check_scalar("lift_offset_m", lift_offset_m)
@@ -369,7 +373,7 @@ class FormationController:
         x_dot_measured = x_dot
         q = formation_from_positions(pos[0], pos[1])  # eq. (4)
         dc = p.delay_compensation
-        delayed_adaptation = dc.enabled and dc.delayed_adaptation and self._adaptive
+        delayed_adaptation = self._delayed_regressors
         # Delayed-regressor adaptation: the regressor and velocity reference of the cycle whose
         # prediction target is the time the measured velocity is valid, paired with that velocity.
         pending = state.pending_regressors
@@ -388,8 +392,16 @@ class FormationController:
             # this command takes effect, predicted through the commands already sent.
             a_m, b_m, c_m = self._model_vectors(state)
             x_pred, v_pred = predict(
-                state.history, t, np.concatenate((pos[0], pos[1])), x_dot, a_m, b_m, c_m,
-                latency_s=dc.latency_s, horizon_s=dc.horizon_s, velocity_lag_s=dc.velocity_lag_s,
+                state.history,
+                t,
+                np.concatenate((pos[0], pos[1])),
+                x_dot,
+                a_m,
+                b_m,
+                c_m,
+                latency_s=dc.latency_s,
+                horizon_s=dc.horizon_s,
+                velocity_lag_s=dc.velocity_lag_s,
                 taus=self._lag_taus,
             )
             predicted = (x_pred, v_pred)
@@ -411,7 +423,7 @@ class FormationController:
         v_all = kin.x_ref_dot - x_dot  # eq. (13)
 
         commands = []
-        new_vs = []
+        new_vs: list[VehicleControllerState] = []
         thetas = []
         us = []
         ws = []
@@ -421,47 +433,56 @@ class FormationController:
         gs: list[np.ndarray] = []
         for i in range(2):
             model = self.vehicles[i]
-            vs = state.vehicles[i]
+            mem = state.vehicles[i]
             sl = slice(3 * i, 3 * i + 3)
             xdd, xd, v = x_ddot_ref[sl], x_dot[sl], v_all[sl]
-            if self._adaptive:
-                g = regressor(xdd, xd, p.bias_terms)  # eq. (18)
-                if delayed_adaptation:
-                    if due is not None:
-                        frozen = due.saturated[i] if p.freeze_adaptation_when_saturated else (False, False, False)
-                        v_true = due.x_ref_dot[sl] - x_dot_measured[sl]
-                        theta = adapt(vs.theta, due.g[i], v_true, dt_int, p, vs.theta_nominal, frozen)  # eq. (19)
-                    else:
-                        theta = vs.theta
-                else:
-                    frozen = vs.saturated_axes if p.freeze_adaptation_when_saturated else (False, False, False)
-                    theta = adapt(vs.theta, g, v, dt_int, p, vs.theta_nominal, frozen)  # eq. (19)
-                gs.append(g)
-                w = virtual_command(theta, g, v, self._kd)  # eq. (17)
-                pid_state = vs.pid
-                theta_tel = theta
-            else:
-                w, pid_state = pid_command(
-                    vs.pid, v, xdd, xd, t, dt_int, self._a_nom[i], self._b_nom[i], p.pid,
-                    vs.saturated_axes, vs.last_w, p.max_dt_s,
-                )
-                theta = vs.theta
-                theta_tel = np.concatenate((theta, np.asarray(p.pid.ki) * pid_state.integral))
+            delayed = None
+            if due is not None:
+                delayed = DelayedSample(due.g[i], due.x_ref_dot[sl] - x_dot_measured[sl], due.saturated[i])
+            comp = self._compensators[i].step(
+                mem.compensator,
+                CompensatorInput(
+                    x_ddot_ref_m_s2=xdd,
+                    x_dot_m_s=xd,
+                    v_m_s=v,
+                    t_s=t,
+                    dt_s=dt_int,
+                    saturated_axes=mem.saturated_axes,
+                    last_w=mem.last_w,
+                    delayed=delayed,
+                ),
+            )
+            w = comp.w
+            theta_tel = comp.theta
+            if comp.regressor is not None:
+                gs.append(comp.regressor)
             thrust_kind = model.autopilot is AutopilotKind.THRUST
             yaw_tilt = model.yaw_rad if thrust_kind else yaws[i]
             u_raw = world_to_body(w, yaw_tilt)  # eq. (16): R_psi^{-1}
             mapped = map_command(
-                u_raw, model, p.thrust, t_s=t, yaw_cmd_rad=model.yaw_rad, z_dot_m_s=float(xd[2]),
-                hover_thrust=vs.hover_thrust, dt_s=dt_int, previous_thrust_saturation=vs.thrust_saturation,
+                u_raw,
+                model,
+                p.thrust,
+                t_s=t,
+                yaw_cmd_rad=model.yaw_rad,
+                z_dot_m_s=float(xd[2]),
+                hover_thrust=mem.hover_thrust,
+                dt_s=dt_int,
+                previous_thrust_saturation=mem.thrust_saturation,
             )
             if self._thrust_any:
                 theta_tel = np.concatenate((theta_tel, [mapped.hover_thrust if thrust_kind else math.nan]))
             commands.append(mapped.command)
-            w_sent[3 * i:3 * i + 3] = body_to_world(mapped.command.u_normalized, yaw_tilt)
-            new_vs.append(VehicleControllerState(
-                theta=theta, theta_nominal=vs.theta_nominal, hover_thrust=mapped.hover_thrust, pid=pid_state,
-                saturated_axes=mapped.saturated_axes, thrust_saturation=mapped.thrust_saturation, last_w=w,
-            ))
+            w_sent[3 * i : 3 * i + 3] = body_to_world(mapped.command.u_normalized, yaw_tilt)
+            new_vs.append(
+                VehicleControllerState(
+                    compensator=comp.state,
+                    hover_thrust=mapped.hover_thrust,
+                    saturated_axes=mapped.saturated_axes,
+                    thrust_saturation=mapped.thrust_saturation,
+                    last_w=w,
+                )
+            )
             thetas.append(theta_tel)
             us.append(mapped.command.u_normalized)
             ws.append(w)
@@ -472,15 +493,20 @@ class FormationController:
         t_clock = t if state.t_s is None or t > state.t_s else state.t_s
         history = state.history
         if dc.enabled:
-            history = push_command(history, t, w_sent, self._lag_taus,
-                                   keep_s=dc.latency_s + dc.velocity_lag_s + 0.05)
+            history = push_command(history, t, w_sent, self._lag_taus, keep_s=dc.latency_s + dc.velocity_lag_s + 0.05)
         if delayed_adaptation:
             sat = (new_vs[0].saturated_axes, new_vs[1].saturated_axes)
             pending = pending + (PendingRegressor(t + dc.horizon_s, (gs[0], gs[1]), kin.x_ref_dot, sat),)
-            if len(pending) > 64:   # never grows without bound (e.g. a clock running backwards)
+            if len(pending) > 64:  # never grows without bound (e.g. a clock running backwards)
                 pending = pending[-64:]
-        new_state = ControllerState(t_s=t_clock, cycle=state.cycle + 1, vehicles=(new_vs[0], new_vs[1]),
-                                    accel_filter=accel_state, history=history, pending_regressors=pending)
+        new_state = ControllerState(
+            t_s=t_clock,
+            cycle=state.cycle + 1,
+            vehicles=(new_vs[0], new_vs[1]),
+            accel_filter=accel_state,
+            history=history,
+            pending_regressors=pending,
+        )
         telemetry = ControlTelemetry(
             t_s=t,
             q=q,

@@ -23,6 +23,7 @@ from enum import Enum
 import numpy as np
 
 from groundstation.core.types import NonFiniteInputError
+from groundstation.core.validation import choice, integer, non_negative, positive, validate_fields
 
 _MIN_DT_S = 1e-6
 
@@ -46,26 +47,15 @@ class VelocityEstimatorParams:
         max_gap_s: a longer gap between samples restarts the estimator [s].
     """
 
-    method: VelocityMethod = VelocityMethod.LINEAR_FIT
-    window_s: float = 0.05
-    max_samples: int = 12
-    alpha: float = 0.5
-    beta: float = 0.15
-    max_gap_s: float = 0.5
+    method: VelocityMethod = choice(VelocityMethod, VelocityMethod.LINEAR_FIT)
+    window_s: float = positive(0.05)
+    max_samples: int = integer(12, ge=2)
+    alpha: float = positive(0.5, le=1.0)
+    beta: float = non_negative(0.15, lt=2.0)
+    max_gap_s: float = positive(0.5)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.method, VelocityMethod):
-            raise ValueError(f"method: must be one of {[m.value for m in VelocityMethod]}")
-        if not (math.isfinite(self.window_s) and self.window_s > 0.0):
-            raise ValueError("window_s: must be > 0")
-        if not isinstance(self.max_samples, int) or self.max_samples < 2:
-            raise ValueError("max_samples: must be an integer >= 2")
-        if not (0.0 < self.alpha <= 1.0):
-            raise ValueError("alpha: must be in (0, 1]")
-        if not (0.0 <= self.beta < 2.0):
-            raise ValueError("beta: must be in [0, 2)")
-        if not (math.isfinite(self.max_gap_s) and self.max_gap_s > 0.0):
-            raise ValueError("max_gap_s: must be > 0")
+        validate_fields(self)
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,12 +88,17 @@ def _linear_fit(times: tuple[float, ...], positions: np.ndarray) -> np.ndarray:
     den = float(tc @ tc)
     if den <= 0.0:
         return np.zeros(3)
-    return (tc @ (positions - positions.mean(axis=0))) / den
+    slope: np.ndarray = (tc @ (positions - positions.mean(axis=0))) / den
+    return slope
 
 
 def update_velocity(
-    params: VelocityEstimatorParams, state: VelocityEstimatorState, t_s: float, pos_m: np.ndarray,
-    *, fit: bool = True,
+    params: VelocityEstimatorParams,
+    state: VelocityEstimatorState,
+    t_s: float,
+    pos_m: np.ndarray,
+    *,
+    fit: bool = True,
 ) -> tuple[np.ndarray, VelocityEstimatorState]:
     """Add one timestamped position sample; return ``(velocity [m/s], new state)``.
 

@@ -169,9 +169,7 @@ def inverse_jacobian_dot(q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
     return out
 
 
-def formation_rates(
-    x: np.ndarray, x_dot: np.ndarray, x_ddot: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def formation_rates(x: np.ndarray, x_dot: np.ndarray, x_ddot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Formation variables and derivatives of a robot-space trajectory (all (6,)).
 
     ``q = f(x)`` (eq. (4)), ``q_dot = J(q) x_dot``, and from
@@ -203,7 +201,8 @@ def payload_offset(alpha_rad: float, beta_rad: float, rho_m: float, cable_length
 def payload_from_formation(q: np.ndarray, cable_length_m: float) -> np.ndarray:
     """Payload centre eq. (2) [m]: ``x_bar = q_p + x_bar/q`` (internal equilibrium assumed)."""
     q = np.asarray(q, dtype=float)
-    return q[0:3] + payload_offset(float(q[3]), float(q[4]), float(q[5]), cable_length_m)
+    centre: np.ndarray = q[0:3] + payload_offset(float(q[3]), float(q[4]), float(q[5]), cable_length_m)
+    return centre
 
 
 def payload_pose_from_formation(q: np.ndarray, cable_length_m: float) -> tuple[np.ndarray, float, float]:

@@ -58,17 +58,16 @@ class KinematicOutput:
 
 def formation_error(q_des: np.ndarray, q: np.ndarray) -> np.ndarray:
     """``q_tilde = q_des - q`` (6,) with alpha and beta differences wrapped to [-pi, pi)."""
-    e = np.asarray(q_des, dtype=float) - np.asarray(q, dtype=float)
+    e: np.ndarray = np.asarray(q_des, dtype=float) - np.asarray(q, dtype=float)
     for i in ANGLE_INDICES:
         e[i] = angle_diff(float(q_des[i]), float(q[i]))
     return e
 
 
-def kinematic_law(
-    q_tilde: np.ndarray, q_des_dot: np.ndarray, kappa_1: np.ndarray, kappa_2: np.ndarray
-) -> np.ndarray:
+def kinematic_law(q_tilde: np.ndarray, q_des_dot: np.ndarray, kappa_1: np.ndarray, kappa_2: np.ndarray) -> np.ndarray:
     """Eq. (3): ``q_ref_dot = q_des_dot + kappa_1 tanh(kappa_2 q_tilde)``; kappas are diagonals (6,)."""
-    return np.asarray(q_des_dot, dtype=float) + kappa_1 * np.tanh(kappa_2 * q_tilde)  # eq. (3)
+    q_ref_dot: np.ndarray = np.asarray(q_des_dot, dtype=float) + kappa_1 * np.tanh(kappa_2 * q_tilde)  # eq. (3)
+    return q_ref_dot
 
 
 def kinematic_law_dot(
@@ -80,7 +79,8 @@ def kinematic_law_dot(
 ) -> np.ndarray:
     """Time derivative of eq. (3): ``q_des_ddot + kappa_1 kappa_2 sech^2(kappa_2 q_tilde) q_tilde_dot``."""
     t = np.tanh(kappa_2 * q_tilde)
-    return np.asarray(q_des_ddot, dtype=float) + kappa_1 * kappa_2 * (1.0 - t * t) * q_tilde_dot
+    q_ref_ddot: np.ndarray = np.asarray(q_des_ddot, dtype=float) + kappa_1 * kappa_2 * (1.0 - t * t) * q_tilde_dot
+    return q_ref_ddot
 
 
 def kinematic_reference(

@@ -3,8 +3,9 @@
 Frozen dataclasses with YAML-friendly field types only (``float``, ``int``, ``bool``, ``str``,
 ``tuple[float, ...]``, ``tuple[float, float, float]``, ``str`` enums, nested frozen dataclasses,
 ``X | None``) so that ``groundstation.schema.build`` can construct them from YAML. Defaults are
-the paper's values (Section VI; design.md section 3). Every ``__post_init__`` raises
-``ValueError("field: reason")``.
+the paper's values (Section VI; design.md section 3). Each field declares its range
+(``core/validation.py``); every ``__post_init__`` checks them, then the cross-field rules, and
+raises ``ValueError("field: reason")``.
 
 Adapted parameter vector per vehicle (eq. (18)): ``Theta = [a1, b1, a2, b2, a3, b3]``, extended
 with bias terms ``[c1, c2, c3]`` when ``bias_terms`` is true (see ``adaptive.py``).
@@ -17,6 +18,16 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from groundstation.core.types import AutopilotKind
+from groundstation.core.validation import (
+    choice,
+    flag,
+    non_negative,
+    number,
+    numbers,
+    positive,
+    text,
+    validate_fields,
+)
 
 PAPER_KAPPA_1 = (2.5, 2.5, 3.0, 2.0, 2.0, 2.0)
 PAPER_KAPPA_2 = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
@@ -73,41 +84,10 @@ class AccelerationReference(str, Enum):
     """Low-pass filtered difference of ``x_ref_dot`` over measurement time."""
 
 
-def _finite(name: str, value: float) -> None:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-        raise ValueError(f"{name}: must be a finite number, got {value!r}")
-
-
-def _positive(name: str, value: float) -> None:
-    _finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"{name}: must be > 0, got {value!r}")
-
-
-def _non_negative(name: str, value: float) -> None:
-    _finite(name, value)
-    if value < 0.0:
-        raise ValueError(f"{name}: must be >= 0, got {value!r}")
-
-
-def _vector(name: str, values: tuple[float, ...], length: int | None, *, positive: bool = False,
-            non_negative: bool = False) -> None:
-    if not isinstance(values, tuple):
-        raise ValueError(f"{name}: must be a list of numbers, got {type(values).__name__}")
-    if length is not None and len(values) != length:
+def _check_length(name: str, values: tuple[float, ...], length: int) -> None:
+    """A tuple field whose length depends on another field (``n_theta``)."""
+    if len(values) != length:
         raise ValueError(f"{name}: must have {length} entries, got {len(values)}")
-    for i, v in enumerate(values):
-        if positive:
-            _positive(f"{name}[{i}]", v)
-        elif non_negative:
-            _non_negative(f"{name}[{i}]", v)
-        else:
-            _finite(f"{name}[{i}]", v)
-
-
-def _enum(name: str, value: object, cls: type[Enum]) -> None:
-    if not isinstance(value, cls):
-        raise ValueError(f"{name}: must be one of {[m.value for m in cls]}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -117,7 +97,8 @@ class VehicleModel:
     Attributes:
         autopilot: command style (climb rate or collective thrust).
         mass_kg: vehicle mass [kg] (reporting).
-        max_tilt_deg: |roll|, |pitch| and combined tilt limit [deg]; ``u = 1`` <-> this tilt.
+        max_tilt_deg: |roll|, |pitch| and combined tilt limit [deg], at most 45 (the small-angle
+            model eq. (14)); ``u = 1`` <-> this tilt.
         max_climb_rate_m_s: ``u_z = 1`` <-> this climb rate [m/s].
         hover_thrust: initial hover-thrust estimate [0, 1] (thrust autopilots).
         min_thrust, max_thrust: normalized thrust command limits (thrust autopilots).
@@ -125,34 +106,25 @@ class VehicleModel:
         yaw_deg: commanded heading [deg, ENU] (the paper leaves yaw free).
     """
 
-    autopilot: AutopilotKind = AutopilotKind.CLIMB_RATE
-    mass_kg: float = 0.5
-    max_tilt_deg: float = 15.0
-    max_climb_rate_m_s: float = 1.0
-    hover_thrust: float = 0.5
-    min_thrust: float = 0.05
-    max_thrust: float = 0.95
-    identified_a: tuple[float, float, float] = (0.39, 0.40, 0.25)
-    identified_b: tuple[float, float, float] = (0.21, 0.20, 1.01)
-    yaw_deg: float = 0.0
+    autopilot: AutopilotKind = choice(AutopilotKind, AutopilotKind.CLIMB_RATE)
+    mass_kg: float = positive(0.5)
+    max_tilt_deg: float = positive(15.0, le=45.0)
+    max_climb_rate_m_s: float = positive(1.0)
+    hover_thrust: float = number(0.5)
+    min_thrust: float = number(0.05)
+    max_thrust: float = number(0.95)
+    identified_a: tuple[float, float, float] = numbers((0.39, 0.40, 0.25), length=3, gt=0.0)
+    identified_b: tuple[float, float, float] = numbers((0.21, 0.20, 1.01), length=3, ge=0.0)
+    yaw_deg: float = number(0.0)
 
     def __post_init__(self) -> None:
-        _enum("autopilot", self.autopilot, AutopilotKind)
-        _positive("mass_kg", self.mass_kg)
-        _positive("max_tilt_deg", self.max_tilt_deg)
-        if self.max_tilt_deg > 45.0:
-            raise ValueError(f"max_tilt_deg: must be <= 45 (small-angle model), got {self.max_tilt_deg}")
-        _positive("max_climb_rate_m_s", self.max_climb_rate_m_s)
-        _finite("min_thrust", self.min_thrust)
-        _finite("max_thrust", self.max_thrust)
-        _finite("hover_thrust", self.hover_thrust)
+        validate_fields(self)
         if not 0.0 <= self.min_thrust < self.max_thrust <= 1.0:
             raise ValueError("min_thrust: need 0 <= min_thrust < max_thrust <= 1")
         if not self.min_thrust < self.hover_thrust < self.max_thrust:
-            raise ValueError(f"hover_thrust: must lie strictly between min_thrust and max_thrust, got {self.hover_thrust}")
-        _vector("identified_a", self.identified_a, 3, positive=True)
-        _vector("identified_b", self.identified_b, 3, non_negative=True)
-        _finite("yaw_deg", self.yaw_deg)
+            raise ValueError(
+                f"hover_thrust: must lie strictly between min_thrust and max_thrust, got {self.hover_thrust}"
+            )
 
     @property
     def max_tilt_rad(self) -> float:
@@ -175,14 +147,12 @@ class PayloadGeometry:
         bar_mass_kg: nominal bar mass [kg] (reporting).
     """
 
-    bar_length_m: float = 1.45
-    cable_length_m: float = 0.8
-    bar_mass_kg: float = 0.155
+    bar_length_m: float = positive(1.45)
+    cable_length_m: float = positive(0.8)
+    bar_mass_kg: float = non_negative(0.155)
 
     def __post_init__(self) -> None:
-        _positive("bar_length_m", self.bar_length_m)
-        _positive("cable_length_m", self.cable_length_m)
-        _non_negative("bar_mass_kg", self.bar_mass_kg)
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -197,18 +167,14 @@ class PidGains:
         derivative_tau_s: time constant of the first-order filter on ``dv/dt`` [s].
     """
 
-    kp: tuple[float, float, float] = (2.7, 2.7, 3.0)
-    ki: tuple[float, float, float] = (0.8, 0.8, 0.8)
-    kd: tuple[float, float, float] = (0.1, 0.1, 0.05)
-    integral_limit: tuple[float, float, float] = (0.3, 0.3, 0.5)
-    derivative_tau_s: float = 0.05
+    kp: tuple[float, float, float] = numbers((2.7, 2.7, 3.0), length=3, ge=0.0)
+    ki: tuple[float, float, float] = numbers((0.8, 0.8, 0.8), length=3, ge=0.0)
+    kd: tuple[float, float, float] = numbers((0.1, 0.1, 0.05), length=3, ge=0.0)
+    integral_limit: tuple[float, float, float] = numbers((0.3, 0.3, 0.5), length=3, ge=0.0)
+    derivative_tau_s: float = non_negative(0.05)
 
     def __post_init__(self) -> None:
-        _vector("kp", self.kp, 3, non_negative=True)
-        _vector("ki", self.ki, 3, non_negative=True)
-        _vector("kd", self.kd, 3, non_negative=True)
-        _vector("integral_limit", self.integral_limit, 3, non_negative=True)
-        _non_negative("derivative_tau_s", self.derivative_tau_s)
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -224,25 +190,20 @@ class ThrustEmulation:
             the paper's ``a3 / b3 = 0.25 / 1.01`` suggests 0.25 s.
         hover_thrust_gain: ``d T_hover / dt = gain (c - z_dot)`` [1/m].
         hover_thrust_min, hover_thrust_max: bounds of the hover-thrust estimate.
-        max_vertical_acc_m_s2: bound of the emulated vertical acceleration command [m/s^2].
+        max_vertical_acc_m_s2: bound of the emulated vertical acceleration command [m/s^2], below
+            9 m/s^2 (the thrust must stay positive).
     """
 
-    tau_z_s: float = 0.25
-    hover_thrust_gain: float = 0.2
-    hover_thrust_min: float = 0.1
-    hover_thrust_max: float = 0.9
-    max_vertical_acc_m_s2: float = 5.0
+    tau_z_s: float = positive(0.25)
+    hover_thrust_gain: float = non_negative(0.2)
+    hover_thrust_min: float = number(0.1)
+    hover_thrust_max: float = number(0.9)
+    max_vertical_acc_m_s2: float = positive(5.0, lt=9.0)
 
     def __post_init__(self) -> None:
-        _positive("tau_z_s", self.tau_z_s)
-        _non_negative("hover_thrust_gain", self.hover_thrust_gain)
-        _finite("hover_thrust_min", self.hover_thrust_min)
-        _finite("hover_thrust_max", self.hover_thrust_max)
+        validate_fields(self)
         if not 0.0 < self.hover_thrust_min < self.hover_thrust_max < 1.0:
             raise ValueError("hover_thrust_min: need 0 < hover_thrust_min < hover_thrust_max < 1")
-        _positive("max_vertical_acc_m_s2", self.max_vertical_acc_m_s2)
-        if self.max_vertical_acc_m_s2 >= 9.0:
-            raise ValueError("max_vertical_acc_m_s2: must be < 9 m/s^2 (thrust must stay positive)")
 
 
 @dataclass(frozen=True)
@@ -257,7 +218,8 @@ class DelayCompensation:
     Attributes:
         enabled: predict (True) or use the measurements as they are (False, the paper).
         latency_s: measurement (capture) time -> setpoint acting on the autopilot [s]: mocap
-            latency + wait for the control tick + command link.
+            latency + wait for the control tick + command link. This and the next three times
+            are each in [0, 1] s.
         horizon_s: how far ahead of the measurement time the state is predicted [s].
         attitude_tau_s: first-order model of the autopilot's roll/pitch response [s] (0: none).
         velocity_lag_s: age of the velocity estimate relative to the position [s] (linear fit:
@@ -267,22 +229,15 @@ class DelayCompensation:
             with the predicted velocity error of the cycle itself (False).
     """
 
-    enabled: bool = False
-    latency_s: float = 0.05
-    horizon_s: float = 0.1
-    attitude_tau_s: float = 0.15
-    velocity_lag_s: float = 0.025
-    delayed_adaptation: bool = False
+    enabled: bool = flag(False)
+    latency_s: float = non_negative(0.05, le=1.0)
+    horizon_s: float = non_negative(0.1, le=1.0)
+    attitude_tau_s: float = non_negative(0.15, le=1.0)
+    velocity_lag_s: float = non_negative(0.025, le=1.0)
+    delayed_adaptation: bool = flag(False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.enabled, bool):
-            raise ValueError("enabled: must be true or false")
-        if not isinstance(self.delayed_adaptation, bool):
-            raise ValueError("delayed_adaptation: must be true or false")
-        for name in ("latency_s", "horizon_s", "attitude_tau_s", "velocity_lag_s"):
-            _non_negative(name, getattr(self, name))
-            if getattr(self, name) > 1.0:
-                raise ValueError(f"{name}: must be <= 1 s, got {getattr(self, name)}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -315,46 +270,39 @@ class ControllerParams:
         delay_compensation: state prediction across the loop delay (off in the paper).
     """
 
-    name: str = "paper"
-    kappa_1: tuple[float, ...] = PAPER_KAPPA_1
-    kappa_2: tuple[float, ...] = PAPER_KAPPA_2
-    compensator: CompensatorKind = CompensatorKind.ADAPTIVE
-    kappa_d: tuple[float, float, float] = PAPER_KAPPA_D
-    kappa_theta: tuple[float, ...] = PAPER_KAPPA_THETA
-    adaptation_time_base: AdaptationTimeBase = AdaptationTimeBase.PER_SECOND
-    bias_terms: bool = False
-    theta_initial: tuple[float, ...] = ()
-    parameter_bounds: ParameterBounds = ParameterBounds.NONE
-    theta_min: tuple[float, ...] = ()
-    theta_max: tuple[float, ...] = ()
-    sigma_per_s: float = 0.0
-    freeze_adaptation_when_saturated: bool = False
-    acceleration_reference: AccelerationReference = AccelerationReference.ANALYTIC
-    acceleration_filter_tau_s: float = 0.05
-    shaping: ReferenceShaping = ReferenceShaping.NONE
-    max_dt_s: float = 0.2
+    name: str = text("paper")
+    kappa_1: tuple[float, ...] = numbers(PAPER_KAPPA_1, length=6, gt=0.0)
+    kappa_2: tuple[float, ...] = numbers(PAPER_KAPPA_2, length=6, gt=0.0)
+    compensator: CompensatorKind = choice(CompensatorKind, CompensatorKind.ADAPTIVE)
+    kappa_d: tuple[float, float, float] = numbers(PAPER_KAPPA_D, length=3, gt=0.0)
+    kappa_theta: tuple[float, ...] = numbers(PAPER_KAPPA_THETA, ge=0.0)  # length: n_theta
+    adaptation_time_base: AdaptationTimeBase = choice(AdaptationTimeBase, AdaptationTimeBase.PER_SECOND)
+    bias_terms: bool = flag(False)
+    theta_initial: tuple[float, ...] = numbers((), allow_empty=True)  # length: n_theta if given
+    parameter_bounds: ParameterBounds = choice(ParameterBounds, ParameterBounds.NONE)
+    theta_min: tuple[float, ...] = numbers((), allow_empty=True)  # length: n_theta if given or projection
+    theta_max: tuple[float, ...] = numbers((), allow_empty=True)
+    sigma_per_s: float = non_negative(0.0)
+    freeze_adaptation_when_saturated: bool = flag(False)
+    acceleration_reference: AccelerationReference = choice(AccelerationReference, AccelerationReference.ANALYTIC)
+    acceleration_filter_tau_s: float = non_negative(0.05)
+    shaping: ReferenceShaping = choice(ReferenceShaping, ReferenceShaping.NONE)
+    max_dt_s: float = positive(0.2)
     pid: PidGains = field(default_factory=PidGains)
     thrust: ThrustEmulation = field(default_factory=ThrustEmulation)
     delay_compensation: DelayCompensation = field(default_factory=DelayCompensation)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ValueError("name: must be a non-empty string")
-        _vector("kappa_1", self.kappa_1, 6, positive=True)
-        _vector("kappa_2", self.kappa_2, 6, positive=True)
-        _enum("compensator", self.compensator, CompensatorKind)
-        _vector("kappa_d", self.kappa_d, 3, positive=True)
-        _enum("adaptation_time_base", self.adaptation_time_base, AdaptationTimeBase)
-        if not isinstance(self.bias_terms, bool):
-            raise ValueError("bias_terms: must be true or false")
+        validate_fields(self)
         n = self.n_theta
-        _vector("kappa_theta", self.kappa_theta, n, non_negative=True)
+        _check_length("kappa_theta", self.kappa_theta, n)
         if self.theta_initial:
-            _vector("theta_initial", self.theta_initial, n)
-        _enum("parameter_bounds", self.parameter_bounds, ParameterBounds)
-        if self.parameter_bounds is ParameterBounds.PROJECTION:
-            _vector("theta_min", self.theta_min, n)
-            _vector("theta_max", self.theta_max, n)
+            _check_length("theta_initial", self.theta_initial, n)
+        projection = self.parameter_bounds is ParameterBounds.PROJECTION
+        for name in ("theta_min", "theta_max"):
+            if projection or getattr(self, name):
+                _check_length(name, getattr(self, name), n)
+        if projection:
             for i, (lo, hi) in enumerate(zip(self.theta_min, self.theta_max)):
                 if lo > hi:
                     raise ValueError(f"theta_min[{i}]: must be <= theta_max[{i}] ({lo} > {hi})")
@@ -362,20 +310,8 @@ class ControllerParams:
                 for i, (lo, hi, v) in enumerate(zip(self.theta_min, self.theta_max, self.theta_initial)):
                     if not lo <= v <= hi:
                         raise ValueError(f"theta_initial[{i}]: {v} is outside [{lo}, {hi}]")
-        else:
-            if self.theta_min:
-                _vector("theta_min", self.theta_min, n)
-            if self.theta_max:
-                _vector("theta_max", self.theta_max, n)
-        _non_negative("sigma_per_s", self.sigma_per_s)
         if self.parameter_bounds is ParameterBounds.SIGMA and self.sigma_per_s <= 0.0:
             raise ValueError("sigma_per_s: must be > 0 with parameter_bounds: sigma")
-        if not isinstance(self.freeze_adaptation_when_saturated, bool):
-            raise ValueError("freeze_adaptation_when_saturated: must be true or false")
-        _enum("acceleration_reference", self.acceleration_reference, AccelerationReference)
-        _non_negative("acceleration_filter_tau_s", self.acceleration_filter_tau_s)
-        _enum("shaping", self.shaping, ReferenceShaping)
-        _positive("max_dt_s", self.max_dt_s)
         if not isinstance(self.pid, PidGains):
             raise ValueError("pid: must be a PID gains mapping")
         if not isinstance(self.thrust, ThrustEmulation):

@@ -17,6 +17,9 @@ difference of ``v`` over measurement time. ``w`` is a world-frame virtual comman
 Anti-windup: (1) the integral contribution is clamped, ``|Ki_k int v_k| <= integral_limit_k``;
 (2) conditional integration: an axis whose command saturated in the previous cycle does not
 integrate an error that pushes further into that saturation (``v_k w_k > 0``).
+
+:class:`PidCompensator` is this baseline as the controller's
+:class:`~groundstation.core.compensator.Compensator` for one vehicle.
 """
 
 from __future__ import annotations
@@ -25,8 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groundstation.core.compensator import CompensatorInput, CompensatorOutput
 from groundstation.core.kinematic import DifferenceFilterState, filtered_difference
-from groundstation.core.params import PidGains
+from groundstation.core.params import THETA_NAMES, ControllerParams, PidGains, VehicleModel
+
+PID_INTEGRAL_NAMES = ("int_x", "int_y", "int_z")
+"""Telemetry names of the integral contributions ``Ki int(v dt)`` per world axis."""
 
 
 @dataclass(frozen=True)
@@ -93,3 +100,59 @@ def pid_command(
     dv, deriv_state = filtered_difference(state.derivative, v, t_s, gains.derivative_tau_s, max_dt_s)
     w = a_nom * x_ddot_ref + b_nom * x_dot + kp * v + ki * integral + kd * dv
     return w, PidState(integral=integral, derivative=deriv_state)
+
+
+class PidCompensator:
+    """The PID baseline for one vehicle (module docstring): fixed nominal ``A``, ``B`` plus a PID on ``v``.
+
+    Telemetry ``theta``: the fixed nominal ``[a1, b1, a2, b2, a3, b3]`` followed by the integral
+    contributions ``Ki int(v dt)`` (``PID_INTEGRAL_NAMES``).
+    """
+
+    def __init__(self, params: ControllerParams, vehicle: VehicleModel, vehicle_index: int) -> None:
+        del vehicle_index  # nothing to report per vehicle
+        self._params = params
+        self._a_nom = np.array(vehicle.identified_a, dtype=float)
+        self._b_nom = np.array(vehicle.identified_b, dtype=float)
+        a, b = vehicle.identified_a, vehicle.identified_b
+        self._theta_nominal = np.array([a[0], b[0], a[1], b[1], a[2], b[2]])
+
+    @property
+    def theta_names(self) -> tuple[str, ...]:
+        """The nominal parameters' and the integral contributions' names."""
+        return THETA_NAMES + PID_INTEGRAL_NAMES
+
+    @property
+    def delayed_regressors(self) -> bool:
+        """Always False: nothing is adapted."""
+        return False
+
+    def initial_state(self) -> PidState:
+        """Zero integral, derivative filter empty."""
+        return PidState.initial()
+
+    def model(self, state: PidState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Eq. (15) with the fixed nominal ``A``, ``B`` and no bias."""
+        del state  # the model is fixed
+        th = self._theta_nominal
+        return th[0:6:2], th[1:6:2], np.zeros(3)
+
+    def step(self, state: PidState, sample: CompensatorInput) -> CompensatorOutput[PidState]:
+        """The PID command (:func:`pid_command`) and the telemetry."""
+        p = self._params
+        w, new_state = pid_command(
+            state,
+            sample.v_m_s,
+            sample.x_ddot_ref_m_s2,
+            sample.x_dot_m_s,
+            sample.t_s,
+            sample.dt_s,
+            self._a_nom,
+            self._b_nom,
+            p.pid,
+            sample.saturated_axes,
+            sample.last_w,
+            p.max_dt_s,
+        )
+        theta = np.concatenate((self._theta_nominal, np.asarray(p.pid.ki) * new_state.integral))
+        return CompensatorOutput(w=w, state=new_state, theta=theta)

@@ -96,8 +96,7 @@ def lag_taus(attitude_tau_s: float) -> np.ndarray:
     return np.array([attitude_tau_s, attitude_tau_s, 0.0, attitude_tau_s, attitude_tau_s, 0.0])
 
 
-def push_command(history: CommandHistory, t_s: float, w: np.ndarray, taus: np.ndarray,
-                 keep_s: float) -> CommandHistory:
+def push_command(history: CommandHistory, t_s: float, w: np.ndarray, taus: np.ndarray, keep_s: float) -> CommandHistory:
     """Append the command computed at measurement time ``t_s``; drop entries no longer needed.
 
     A command whose time is not later than the last one replaces it (a repeated measurement
@@ -126,8 +125,9 @@ def push_command(history: CommandHistory, t_s: float, w: np.ndarray, taus: np.nd
     return CommandHistory(tuple(times[first:]), ws[first:], ys[first:])
 
 
-def _segment(x0: float, v0: float, y0: float, w: float, lam: float, k: float, c: float, mu: float, t: float,
-             move_x: bool) -> tuple[float, float, float]:
+def _segment(
+    x0: float, v0: float, y0: float, w: float, lam: float, k: float, c: float, mu: float, t: float, move_x: bool
+) -> tuple[float, float, float]:
     """Exact solution over ``t`` of ``v' = k (y - c) - lam v``, ``x' = v``, ``y' = mu (w - y)``
     (``mu = 0``: no lag, ``y = w``). Returns ``(x, v, y)`` at the end; ``x`` stays put unless
     ``move_x``."""
@@ -135,7 +135,7 @@ def _segment(x0: float, v0: float, y0: float, w: float, lam: float, k: float, c:
     if abs(lt) < 1e-6:
         e = 1.0 - lt
         big_e = t - 0.5 * lam * t * t
-        big_f = 0.5 * t * t - lam * t ** 3 / 6.0
+        big_f = 0.5 * t * t - lam * t**3 / 6.0
     else:
         e = math.exp(-lt)
         big_e = (1.0 - e) / lam
@@ -147,7 +147,7 @@ def _segment(x0: float, v0: float, y0: float, w: float, lam: float, k: float, c:
         g = math.exp(-mu * t)
         e_mu = (1.0 - g) / mu
         d = lam - mu
-        if abs(d * t) < 1e-9:   # lam == mu: the limits of the two quotients below
+        if abs(d * t) < 1e-9:  # lam == mu: the limits of the two quotients below
             big_d = t * g
             int_d = (1.0 - g * (1.0 + mu * t)) / (mu * mu)
         else:
@@ -235,7 +235,7 @@ def advance_reference(ref: PayloadReference, h_s: float) -> PayloadReference:
     if h_s == 0.0:
         return ref
     h = float(h_s)
-    h2, h3, h4 = h * h / 2.0, h ** 3 / 6.0, h ** 4 / 24.0
+    h2, h3, h4 = h * h / 2.0, h**3 / 6.0, h**4 / 24.0
     p = np.asarray(ref.pos_m, dtype=float)
     v = np.asarray(ref.vel_m_s, dtype=float)
     a = np.asarray(ref.acc_m_s2, dtype=float)

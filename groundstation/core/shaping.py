@@ -136,7 +136,9 @@ def cable_direction(
     """
     f = (float(acc[0]), float(acc[1]), float(acc[2]) + gravity_m_s2)
     n, n1, n2 = _cable_direction_f(
-        f, (float(jerk[0]), float(jerk[1]), float(jerk[2])), (float(snap[0]), float(snap[1]), float(snap[2])),
+        f,
+        (float(jerk[0]), float(jerk[1]), float(jerk[2])),
+        (float(snap[0]), float(snap[1]), float(snap[2])),
         MIN_SPECIFIC_FORCE_FRACTION * gravity_m_s2,
     )
     return np.array(n), np.array(n1), np.array(n2)
@@ -153,8 +155,12 @@ def shaped_vehicle_references(
     half = 0.5 * float(geometry.bar_length_m)
     ell = float(geometry.cable_length_m)
     du = bar_direction_derivatives(
-        float(ref.yaw_rad), float(ref.yaw_rate_rad_s), float(ref.yaw_acc_rad_s2),
-        float(ref.pitch_rad), float(ref.pitch_rate_rad_s), float(ref.pitch_acc_rad_s2),
+        float(ref.yaw_rad),
+        float(ref.yaw_rate_rad_s),
+        float(ref.yaw_acc_rad_s2),
+        float(ref.pitch_rad),
+        float(ref.pitch_rate_rad_s),
+        float(ref.pitch_acc_rad_s2),
     ).tolist()
     p = [
         np.asarray(ref.pos_m, dtype=float).tolist(),
@@ -172,7 +178,7 @@ def shaped_vehicle_references(
         # attachment point e and its derivatives 0..4
         e = [[p[k][j] + sh * du[k][j] for j in range(3)] for k in range(5)]
         f = (e[2][0], e[2][1], e[2][2] + gravity_m_s2)
-        n, n1, n2 = _cable_direction_f(f, tuple(e[3]), tuple(e[4]), r_min)  # type: ignore[arg-type]
+        n, n1, n2 = _cable_direction_f(f, tuple(e[3]), tuple(e[4]), r_min)
         x.extend(e[0][j] + ell * n[j] for j in range(3))
         x_dot.extend(e[1][j] + ell * n1[j] for j in range(3))
         x_ddot.extend(e[2][j] + ell * n2[j] for j in range(3))

@@ -37,7 +37,8 @@ class Constraint:
         gt, ge, lt, le: strict / inclusive lower and upper bounds (None: unbounded).
         length: required number of entries of a tuple field (None: any).
         finite: numbers must be finite (NaN and infinities refused).
-        kind: ``"number"``, ``"numbers"`` (tuple of numbers), ``"bool"``, ``"enum"`` or ``"text"``.
+        kind: ``"number"``, ``"integer"``, ``"numbers"`` (tuple of numbers), ``"bool"``, ``"enum"``
+            or ``"text"``.
         enum: the enum class of an ``"enum"`` field.
         allow_empty: a ``"numbers"`` field may be the empty tuple (meaning "not given").
     """
@@ -79,6 +80,10 @@ class Constraint:
         """Raise ``ValueError("name: why")`` if ``value`` is not accepted."""
         if self.kind == "number":
             self.check_number(name, value)
+        elif self.kind == "integer":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"{name}: must be an integer, got {value!r}")
+            self.check_number(name, value)
         elif self.kind == "numbers":
             if not isinstance(value, tuple):
                 raise ValueError(f"{name}: must be a list of numbers, got {type(value).__name__}")
@@ -108,10 +113,29 @@ def _field(default: Any, constraint: Constraint) -> Any:
     return dataclasses.field(default=default, metadata={_KEY: constraint})
 
 
-def number(default: Any = dataclasses.MISSING, *, gt: float | None = None, ge: float | None = None,
-           lt: float | None = None, le: float | None = None, finite: bool = True) -> Any:
+def number(
+    default: Any = dataclasses.MISSING,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    finite: bool = True,
+) -> Any:
     """A number field with optional bounds (``default`` MISSING: required)."""
     return _field(default, Constraint(gt=gt, ge=ge, lt=lt, le=le, finite=finite))
+
+
+def integer(
+    default: Any = dataclasses.MISSING,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+) -> Any:
+    """An integer field (``bool`` refused) with optional bounds."""
+    return _field(default, Constraint(gt=gt, ge=ge, lt=lt, le=le, kind="integer"))
 
 
 def positive(default: Any = dataclasses.MISSING, *, lt: float | None = None, le: float | None = None) -> Any:
@@ -129,12 +153,20 @@ def fraction(default: Any = dataclasses.MISSING) -> Any:
     return number(default, ge=0.0, le=1.0)
 
 
-def numbers(default: Any = dataclasses.MISSING, *, length: int | None = None, gt: float | None = None,
-            ge: float | None = None, lt: float | None = None, le: float | None = None,
-            allow_empty: bool = False) -> Any:
+def numbers(
+    default: Any = dataclasses.MISSING,
+    *,
+    length: int | None = None,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    allow_empty: bool = False,
+) -> Any:
     """A tuple of finite numbers, each within the bounds, of ``length`` entries if given."""
-    return _field(default, Constraint(gt=gt, ge=ge, lt=lt, le=le, length=length, kind="numbers",
-                                      allow_empty=allow_empty))
+    return _field(
+        default, Constraint(gt=gt, ge=ge, lt=lt, le=le, length=length, kind="numbers", allow_empty=allow_empty)
+    )
 
 
 def flag(default: Any = dataclasses.MISSING) -> Any:
@@ -161,24 +193,38 @@ def constraint_of(f: dataclasses.Field[Any]) -> Constraint | None:
 def validate_fields(obj: Any) -> None:
     """Check every declared field constraint of the dataclass instance ``obj``.
 
+    A field whose default is None is optional: None passes, any other value must meet the constraint.
+
     Raises:
         ValueError: ``"field: why"`` for the first field that is out of its range.
     """
     for f in dataclasses.fields(obj):
         c = constraint_of(f)
-        if c is not None:
-            c.check(f.name, getattr(obj, f.name))
+        if c is None:
+            continue
+        value = getattr(obj, f.name)
+        if value is None and f.default is None:
+            continue  # an optional field (default None) that was not given
+        c.check(f.name, value)
 
 
-def check_number(name: str, value: Any, *, gt: float | None = None, ge: float | None = None,
-                 lt: float | None = None, le: float | None = None) -> float:
+def check_number(
+    name: str,
+    value: Any,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+) -> float:
     """Check one value that is not a dataclass field (a function argument); return it as float."""
     Constraint(gt=gt, ge=ge, lt=lt, le=le).check_number(name, value)
     return float(value)
 
 
-def check_numbers(name: str, values: Any, *, length: int | None = None, gt: float | None = None,
-                  ge: float | None = None) -> tuple[float, ...]:
+def check_numbers(
+    name: str, values: Any, *, length: int | None = None, gt: float | None = None, ge: float | None = None
+) -> tuple[float, ...]:
     """Check a sequence of numbers that is not a dataclass field; return it as a tuple of floats."""
     t = tuple(values)
     Constraint(gt=gt, ge=ge, length=length, kind="numbers").check(name, t)

@@ -18,15 +18,17 @@ import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import TracebackType
+from typing import Any, TypeAlias
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from .transport import ConnectionSpec, Datagram, Peer, Transport, open_transport
 from .errors import TransportClosed
+from .transport import ConnectionSpec, Datagram, Peer, Transport, open_transport
 
 log = logging.getLogger("groundstation.link")
 
-Message = mavlink.MAVLink_message
+Message: TypeAlias = Any  # pymavlink has no type stubs: a decoded message is ``mavlink.MAVLink_message``
 Subscriber = Callable[[Message, float], None]
 """Called with each decoded message and its receive time [s, the connection's clock]."""
 
@@ -38,8 +40,8 @@ MAV_STATE_ACTIVE = 4
 @dataclass
 class ConnectionStats:
     rx_messages: int = 0
-    rx_bad: int = 0          # bad prefix, CRC, length, signature: skipped
-    rx_unknown: int = 0      # well-formed packets with a message id this dialect does not know
+    rx_bad: int = 0  # bad prefix, CRC, length, signature: skipped
+    rx_unknown: int = 0  # well-formed packets with a message id this dialect does not know
     tx_messages: int = 0
     callback_errors: int = 0
 
@@ -77,11 +79,13 @@ class MavConnection:
         self._routes: dict[int, Peer] = {}
         self._last_heard: dict[int, float] = {}
         self._subscribers: dict[int | None, list[Subscriber]] = {}
-        self._tasks: list[asyncio.Task] = []
+        self._tasks: list[asyncio.Task[None]] = []
         self._closed = False
 
     @classmethod
-    async def open(cls, url: str | ConnectionSpec, *, transport_options: dict | None = None, **kw) -> MavConnection:
+    async def open(
+        cls, url: str | ConnectionSpec, *, transport_options: dict[str, Any] | None = None, **kw: Any
+    ) -> MavConnection:
         """Open ``url`` (see :mod:`groundstation.link.transport`) and start receiving and heartbeating."""
         clock = kw.get("clock", time.monotonic)
         transport = await open_transport(url, clock=clock, **(transport_options or {}))
@@ -107,7 +111,7 @@ class MavConnection:
         for t in self._tasks:
             try:
                 await t
-            except (asyncio.CancelledError, Exception):  # noqa: BLE001 - shutting down
+            except (asyncio.CancelledError, Exception):
                 pass
         self._tasks.clear()
         await self.transport.close()
@@ -115,7 +119,9 @@ class MavConnection:
     async def __aenter__(self) -> MavConnection:
         return self
 
-    async def __aexit__(self, *exc) -> None:
+    async def __aexit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         await self.close()
 
     # -- sending -----------------------------------------------------------------------------
@@ -165,7 +171,7 @@ class MavConnection:
             self._parsers[datagram.peer] = parser
         try:
             msgs = parser.parse_buffer(datagram.data) or []
-        except Exception as exc:  # noqa: BLE001 - robust mode should not raise; never let it escape
+        except Exception as exc:
             self.stats.rx_bad += 1
             log.debug("%s: parser error %s; parser reset", self.transport.spec, exc)
             self._parsers.pop(datagram.peer, None)
@@ -194,7 +200,7 @@ class MavConnection:
                 for cb in tuple(self._subscribers.get(key, ())):
                     try:
                         cb(msg, datagram.t_rx_s)
-                    except Exception:  # noqa: BLE001 - a bad subscriber must not stop reception
+                    except Exception:
                         self.stats.callback_errors += 1
                         log.exception("%s: subscriber failed on %s", self.transport.spec, msg.get_type())
 

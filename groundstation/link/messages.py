@@ -18,23 +18,29 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pymavlink.dialects.v20 import common as mavlink
 
 from groundstation import frames
+from groundstation.core.quaternion import euler_from_quat, quat_from_euler, quat_normalize, rotate, yaw_from_quat
 from groundstation.core.types import AutopilotKind, VehicleCommand, VehicleState
+from groundstation.core.validation import fraction, number, positive, validate_fields
 
 from .errors import SetpointError
-from .quat import euler_from_quat, quat_from_euler, quat_normalize, rotate, yaw_from_quat
+
+if TYPE_CHECKING:
+    from .connection import Message
 
 ATTITUDE_TARGET_IGNORE_BODY_RATES = 1 | 2 | 4
 """SET_ATTITUDE_TARGET type_mask: attitude + thrust, body rates ignored (as MAVSDK's set_attitude)."""
 
-MAV_FRAME_LOCAL_NED = mavlink.MAV_FRAME_LOCAL_NED        # 1
-MAV_FRAME_BODY_NED = mavlink.MAV_FRAME_BODY_NED          # 8 (older PX4: body-frame velocity)
-MAV_FRAME_BODY_FRD = mavlink.MAV_FRAME_BODY_FRD          # 12
-MAV_FRAME_LOCAL_FRD = mavlink.MAV_FRAME_LOCAL_FRD        # 20
+MAV_FRAME_LOCAL_NED = mavlink.MAV_FRAME_LOCAL_NED  # 1
+MAV_FRAME_BODY_NED = mavlink.MAV_FRAME_BODY_NED  # 8 (older PX4: body-frame velocity)
+MAV_FRAME_BODY_FRD = mavlink.MAV_FRAME_BODY_FRD  # 12
+MAV_FRAME_LOCAL_FRD = mavlink.MAV_FRAME_LOCAL_FRD  # 20
 MAV_ESTIMATOR_TYPE_VISION = mavlink.MAV_ESTIMATOR_TYPE_VISION  # 2
 
 _WORLD_FRAMES = (MAV_FRAME_LOCAL_NED, MAV_FRAME_LOCAL_FRD)
@@ -49,21 +55,21 @@ class SetpointLimits:
         max_tilt_deg: largest combined tilt ``acos(cos(roll) cos(pitch))`` accepted [deg].
         max_climb_rate_m_s: climb-rate autopilots: the rate encoded by thrust field 1.0 (and
             -rate by 0.0); commands beyond it are refused. Must match the vehicle's setting.
-        min_thrust, max_thrust: accepted normalized thrust range (thrust autopilots), within [0, 1].
+        min_thrust, max_thrust: accepted normalized thrust range (thrust autopilots), within [0, 1],
+            ``min_thrust < max_thrust``.
     """
 
-    max_tilt_deg: float = 35.0
-    max_climb_rate_m_s: float = 1.0
-    min_thrust: float = 0.0
-    max_thrust: float = 1.0
+    max_tilt_deg: float = number(35.0, gt=0.0, lt=90.0)
+    max_climb_rate_m_s: float = positive(1.0)
+    min_thrust: float = fraction(0.0)
+    max_thrust: float = fraction(1.0)
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.max_tilt_deg < 90.0:
-            raise ValueError(f"max_tilt_deg: must be in (0, 90), got {self.max_tilt_deg}")
-        if not (math.isfinite(self.max_climb_rate_m_s) and self.max_climb_rate_m_s > 0.0):
-            raise ValueError(f"max_climb_rate_m_s: must be > 0, got {self.max_climb_rate_m_s}")
-        if not 0.0 <= self.min_thrust < self.max_thrust <= 1.0:
-            raise ValueError(f"min_thrust/max_thrust: need 0 <= min < max <= 1, got {self.min_thrust}/{self.max_thrust}")
+        validate_fields(self)
+        if not self.min_thrust < self.max_thrust:
+            raise ValueError(
+                f"min_thrust/max_thrust: need 0 <= min < max <= 1, got {self.min_thrust}/{self.max_thrust}"
+            )
 
 
 @dataclass(frozen=True)
@@ -85,7 +91,13 @@ def thrust_field_to_climb_rate(thrust_field: float, max_climb_rate_m_s: float) -
     return (thrust_field - 0.5) * 2.0 * max_climb_rate_m_s
 
 
-def _finite(name: str, value: float | None, who: str) -> float:
+def _finite(name: str, value: Any, who: str) -> float:
+    """``value`` as a finite float, else :class:`SetpointError` (the one check of outgoing numbers).
+
+    Not :func:`groundstation.core.validation.check_number`: values on their way to the wire may be
+    any numpy scalar (``float32`` is no ``float``), and the refusal is a :class:`SetpointError`
+    saying the field ``is missing`` / ``is not a number`` / ``is not finite``.
+    """
     if value is None:
         raise SetpointError(f"{who}: {name} is missing")
     try:
@@ -97,8 +109,9 @@ def _finite(name: str, value: float | None, who: str) -> float:
     return v
 
 
-def attitude_target(cmd: VehicleCommand, autopilot: AutopilotKind, limits: SetpointLimits,
-                    who: str = "setpoint") -> AttitudeTarget:
+def attitude_target(
+    cmd: VehicleCommand, autopilot: AutopilotKind, limits: SetpointLimits, who: str = "setpoint"
+) -> AttitudeTarget:
     """Check ``cmd`` and turn it into SET_ATTITUDE_TARGET fields; :class:`SetpointError` if unsafe."""
     roll = _finite("roll_rad", cmd.roll_rad, who)
     pitch = _finite("pitch_rad", cmd.pitch_rad, who)
@@ -112,43 +125,56 @@ def attitude_target(cmd: VehicleCommand, autopilot: AutopilotKind, limits: Setpo
     if autopilot == AutopilotKind.THRUST:
         thrust = _finite("thrust", cmd.thrust, who)
         if not limits.min_thrust - 1e-9 <= thrust <= limits.max_thrust + 1e-9:
-            raise SetpointError(f"{who}: thrust {thrust:.4f} outside [{limits.min_thrust:g}, {limits.max_thrust:g}]; nothing sent")
+            raise SetpointError(
+                f"{who}: thrust {thrust:.4f} outside [{limits.min_thrust:g}, {limits.max_thrust:g}]; nothing sent"
+            )
         field = frames.thrust_to_px4(thrust)
     elif autopilot == AutopilotKind.CLIMB_RATE:
         climb = _finite("climb_rate_m_s", cmd.climb_rate_m_s, who)
         if abs(climb) > limits.max_climb_rate_m_s + 1e-9:
             raise SetpointError(
-                f"{who}: climb_rate_m_s {climb:.3f} beyond +-{limits.max_climb_rate_m_s:g} m/s; nothing sent")
+                f"{who}: climb_rate_m_s {climb:.3f} beyond +-{limits.max_climb_rate_m_s:g} m/s; nothing sent"
+            )
         field = min(1.0, max(0.0, climb_rate_to_thrust_field(climb, limits.max_climb_rate_m_s)))
     else:  # pragma: no cover - enum is closed
         raise SetpointError(f"{who}: unknown autopilot kind {autopilot!r}")
     q_enu = quat_from_euler(roll, pitch, yaw)
     q_ned = quat_normalize(frames.quat_enu_flu_to_ned_frd(q_enu))
-    return AttitudeTarget(q_wxyz=tuple(float(c) for c in q_ned), thrust=float(field))
+    w, x, y, z = (float(c) for c in q_ned)
+    return AttitudeTarget(q_wxyz=(w, x, y, z), thrust=float(field))
 
 
-def set_attitude_target_msg(target: AttitudeTarget, time_boot_ms: int, target_system: int,
-                            target_component: int) -> mavlink.MAVLink_set_attitude_target_message:
+def set_attitude_target_msg(
+    target: AttitudeTarget, time_boot_ms: int, target_system: int, target_component: int
+) -> mavlink.MAVLink_set_attitude_target_message:
     return mavlink.MAVLink_set_attitude_target_message(
-        int(time_boot_ms) & 0xFFFFFFFF, target_system, target_component, target.type_mask,
-        list(target.q_wxyz), 0.0, 0.0, 0.0, target.thrust,
+        int(time_boot_ms) & 0xFFFFFFFF,
+        target_system,
+        target_component,
+        target.type_mask,
+        list(target.q_wxyz),
+        0.0,
+        0.0,
+        0.0,
+        target.thrust,
     )
 
 
 # -- telemetry in ------------------------------------------------------------------------------
 
+
 def _vec(*values: float) -> np.ndarray:
     return np.array([float(v) for v in values])
 
 
-def _valid_quat(q) -> np.ndarray | None:  # noqa: ANN001 - list from pymavlink
+def _valid_quat(q: ArrayLike) -> np.ndarray | None:
     arr = np.asarray(q, dtype=float)
     if arr.shape != (4,) or not np.all(np.isfinite(arr)) or np.linalg.norm(arr) < 0.5:
         return None
     return quat_normalize(arr)
 
 
-def odometry_to_state(msg, t_s: float) -> VehicleState | None:  # noqa: ANN001 - pymavlink message
+def odometry_to_state(msg: Message, t_s: float) -> VehicleState | None:
     """ODOMETRY (pose frame LOCAL_NED or LOCAL_FRD) -> ENU :class:`VehicleState` at ``t_s``.
 
     Velocity in a world frame (child_frame_id LOCAL_NED/LOCAL_FRD, PX4's EKF2) is converted
@@ -170,15 +196,21 @@ def odometry_to_state(msg, t_s: float) -> VehicleState | None:  # noqa: ANN001 -
         vel = rotate(q_enu, frames.frd_to_flu(v))
     else:
         vel = np.full(3, np.nan)
-    return VehicleState(t_s=t_s, pos_m=pos, vel_m_s=vel,
-                        yaw_rad=yaw_from_quat(q_enu) if q_enu is not None else float("nan"),
-                        quat_wxyz=q_enu)
+    return VehicleState(
+        t_s=t_s,
+        pos_m=pos,
+        vel_m_s=vel,
+        yaw_rad=yaw_from_quat(q_enu) if q_enu is not None else float("nan"),
+        quat_wxyz=q_enu,
+    )
 
 
-def attitude_enu(attitude_quaternion=None, attitude=None) -> np.ndarray | None:  # noqa: ANN001
+def attitude_enu(attitude_quaternion: Message | None = None, attitude: Message | None = None) -> np.ndarray | None:
     """Body FLU -> ENU quaternion from ATTITUDE_QUATERNION (preferred) or ATTITUDE; None if neither is usable."""
     if attitude_quaternion is not None:
-        q_ned = _valid_quat([attitude_quaternion.q1, attitude_quaternion.q2, attitude_quaternion.q3, attitude_quaternion.q4])
+        q_ned = _valid_quat(
+            [attitude_quaternion.q1, attitude_quaternion.q2, attitude_quaternion.q3, attitude_quaternion.q4]
+        )
         if q_ned is not None:
             return quat_normalize(frames.quat_ned_frd_to_enu_flu(q_ned))
     if attitude is not None and all(math.isfinite(v) for v in (attitude.roll, attitude.pitch, attitude.yaw)):
@@ -187,7 +219,9 @@ def attitude_enu(attitude_quaternion=None, attitude=None) -> np.ndarray | None: 
     return None
 
 
-def local_position_to_state(lpos, t_s: float, attitude_quaternion=None, attitude=None) -> VehicleState:  # noqa: ANN001
+def local_position_to_state(
+    lpos: Message, t_s: float, attitude_quaternion: Message | None = None, attitude: Message | None = None
+) -> VehicleState:
     """LOCAL_POSITION_NED (+ ATTITUDE_QUATERNION, else ATTITUDE) -> ENU :class:`VehicleState`."""
     pos = frames.ned_to_enu(_vec(lpos.x, lpos.y, lpos.z))
     vel = frames.ned_to_enu(_vec(lpos.vx, lpos.vy, lpos.vz))
@@ -197,6 +231,7 @@ def local_position_to_state(lpos, t_s: float, attitude_quaternion=None, attitude
 
 
 # -- vision out --------------------------------------------------------------------------------
+
 
 class VisionMessage(str, Enum):
     """How mocap poses are sent to the vehicle."""
@@ -212,7 +247,9 @@ class VisionFrame(str, Enum):
     LOCAL_NED = "local_ned"
 
 
-def _check_pose(t_s: float, pos_enu, quat_enu_flu, who: str) -> tuple[int, np.ndarray, np.ndarray]:  # noqa: ANN001
+def _check_pose(
+    t_s: float, pos_enu: ArrayLike, quat_enu_flu: ArrayLike, who: str
+) -> tuple[int, np.ndarray, np.ndarray]:
     t = _finite("t_s", t_s, who)
     if t < 0:
         raise SetpointError(f"{who}: t_s {t} is negative; nothing sent")
@@ -222,7 +259,11 @@ def _check_pose(t_s: float, pos_enu, quat_enu_flu, who: str) -> tuple[int, np.nd
     q = np.asarray(quat_enu_flu, dtype=float)
     if q.shape != (4,) or not np.all(np.isfinite(q)) or abs(np.linalg.norm(q) - 1.0) > 0.1:
         raise SetpointError(f"{who}: quaternion {q.tolist()} is not a finite unit quaternion; nothing sent")
-    return int(round(t * 1e6)), frames.enu_to_ned(pos), quat_normalize(frames.quat_enu_flu_to_ned_frd(quat_normalize(q)))
+    return (
+        int(round(t * 1e6)),
+        frames.enu_to_ned(pos),
+        quat_normalize(frames.quat_enu_flu_to_ned_frd(quat_normalize(q))),
+    )
 
 
 def _covariance(pos_var_m2: float | None, att_var_rad2: float | None) -> list[float]:
@@ -237,22 +278,43 @@ def _covariance(pos_var_m2: float | None, att_var_rad2: float | None) -> list[fl
     return cov
 
 
-def vision_position_estimate_msg(t_s: float, pos_enu, quat_enu_flu, *, reset_counter: int = 0,  # noqa: ANN001
-                                 pos_var_m2: float | None = None, att_var_rad2: float | None = None,
-                                 who: str = "vision") -> mavlink.MAVLink_vision_position_estimate_message:
+def vision_position_estimate_msg(
+    t_s: float,
+    pos_enu: ArrayLike,
+    quat_enu_flu: ArrayLike,
+    *,
+    reset_counter: int = 0,
+    pos_var_m2: float | None = None,
+    att_var_rad2: float | None = None,
+    who: str = "vision",
+) -> mavlink.MAVLink_vision_position_estimate_message:
     """VISION_POSITION_ESTIMATE: ``usec`` = ``t_s`` in microseconds (our clock), NED position, NED/FRD Euler."""
     usec, pos_ned, q_ned = _check_pose(t_s, pos_enu, quat_enu_flu, who)
     roll, pitch, yaw = euler_from_quat(q_ned)
     return mavlink.MAVLink_vision_position_estimate_message(
-        usec, *(float(c) for c in pos_ned), roll, pitch, yaw,
-        _covariance(pos_var_m2, att_var_rad2), reset_counter & 0xFF,
+        usec,
+        *(float(c) for c in pos_ned),
+        roll,
+        pitch,
+        yaw,
+        _covariance(pos_var_m2, att_var_rad2),
+        reset_counter & 0xFF,
     )
 
 
-def vision_odometry_msg(t_s: float, pos_enu, quat_enu_flu, *, vel_enu=None,  # noqa: ANN001
-                        frame: VisionFrame = VisionFrame.LOCAL_FRD, reset_counter: int = 0,
-                        pos_var_m2: float | None = None, att_var_rad2: float | None = None,
-                        quality: int = 100, who: str = "vision") -> mavlink.MAVLink_odometry_message:
+def vision_odometry_msg(
+    t_s: float,
+    pos_enu: ArrayLike,
+    quat_enu_flu: ArrayLike,
+    *,
+    vel_enu: ArrayLike | None = None,
+    frame: VisionFrame = VisionFrame.LOCAL_FRD,
+    reset_counter: int = 0,
+    pos_var_m2: float | None = None,
+    att_var_rad2: float | None = None,
+    quality: int = 100,
+    who: str = "vision",
+) -> mavlink.MAVLink_odometry_message:
     """ODOMETRY with estimator VISION: NED/FRD pose; velocity (world) only if given, else NaN (BODY_FRD)."""
     usec, pos_ned, q_ned = _check_pose(t_s, pos_enu, quat_enu_flu, who)
     frame_id = MAV_FRAME_LOCAL_FRD if VisionFrame(frame) == VisionFrame.LOCAL_FRD else MAV_FRAME_LOCAL_NED
@@ -270,7 +332,18 @@ def vision_odometry_msg(t_s: float, pos_enu, quat_enu_flu, *, vel_enu=None,  # n
         child = MAV_FRAME_BODY_FRD
         vel_cov = [nan] * 21
     return mavlink.MAVLink_odometry_message(
-        usec, frame_id, child, *(float(c) for c in pos_ned), [float(c) for c in q_ned],
-        *vel, nan, nan, nan, _covariance(pos_var_m2, att_var_rad2), vel_cov,
-        reset_counter & 0xFF, MAV_ESTIMATOR_TYPE_VISION, max(-1, min(100, int(quality))),
+        usec,
+        frame_id,
+        child,
+        *(float(c) for c in pos_ned),
+        [float(c) for c in q_ned],
+        *vel,
+        nan,
+        nan,
+        nan,
+        _covariance(pos_var_m2, att_var_rad2),
+        vel_cov,
+        reset_counter & 0xFF,
+        MAV_ESTIMATOR_TYPE_VISION,
+        max(-1, min(100, int(quality))),
     )

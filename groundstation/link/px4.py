@@ -37,8 +37,16 @@ PX4_MODES: dict[str, tuple[int, int]] = {
 }
 _BY_MAIN_SUB = {v: k for k, v in PX4_MODES.items()}
 # Aliases accepted by set_mode(); decoding always gives the canonical name above.
-_ALIASES = {"HOLD": "AUTO.LOITER", "LOITER": "AUTO.LOITER", "LAND": "AUTO.LAND", "RTL": "AUTO.RTL",
-            "TAKEOFF": "AUTO.TAKEOFF", "MISSION": "AUTO.MISSION", "POSITION": "POSCTL", "ALTITUDE": "ALTCTL"}
+_ALIASES = {
+    "HOLD": "AUTO.LOITER",
+    "LOITER": "AUTO.LOITER",
+    "LAND": "AUTO.LAND",
+    "RTL": "AUTO.RTL",
+    "TAKEOFF": "AUTO.TAKEOFF",
+    "MISSION": "AUTO.MISSION",
+    "POSITION": "POSCTL",
+    "ALTITUDE": "ALTCTL",
+}
 
 
 def px4_mode_name(custom_mode: int) -> str:
@@ -102,9 +110,9 @@ def enum_name(enum: str, value: int, strip_prefix: bool = True) -> str:
     entry = mavlink.enums.get(enum, {}).get(int(value))
     if entry is None:
         return f"{enum}({value})"
-    name = entry.name
+    name = str(entry.name)
     prefix = enum + "_"
-    return name[len(prefix):] if strip_prefix and name.startswith(prefix) else name
+    return name[len(prefix) :] if strip_prefix and name.startswith(prefix) else name
 
 
 def command_name(command: int) -> str:

@@ -24,7 +24,7 @@ import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from .errors import ConnectionStringError, TransportClosed
 
@@ -134,11 +134,11 @@ class Datagram(NamedTuple):
 class TransportStats:
     rx_packets: int = 0
     rx_bytes: int = 0
-    rx_dropped: int = 0       # receive queue full (the consumer is too slow): oldest dropped
+    rx_dropped: int = 0  # receive queue full (the consumer is too slow): oldest dropped
     tx_packets: int = 0
     tx_bytes: int = 0
-    tx_dropped: int = 0       # no peer yet, link down or send buffer full
-    errors: int = 0           # socket/device errors (ICMP refused, EIO, ...)
+    tx_dropped: int = 0  # no peer yet, link down or send buffer full
+    errors: int = 0  # socket/device errors (ICMP refused, EIO, ...)
     reconnects: int = 0
     last_error: str = field(default="")
 
@@ -146,7 +146,9 @@ class TransportStats:
 class Transport(abc.ABC):
     """Base class: a receive queue fed by the I/O callbacks, bounded, dropping the oldest."""
 
-    def __init__(self, spec: ConnectionSpec, *, clock: Callable[[], float] = time.monotonic, queue_size: int = 4096):
+    def __init__(
+        self, spec: ConnectionSpec, *, clock: Callable[[], float] = time.monotonic, queue_size: int = 4096
+    ) -> None:
         self.spec = spec
         self.stats = TransportStats()
         self._clock = clock
@@ -210,10 +212,10 @@ class Transport(abc.ABC):
 
 
 class _UdpProtocol(asyncio.DatagramProtocol):
-    def __init__(self, owner: _UdpTransportBase):
+    def __init__(self, owner: _UdpTransportBase) -> None:
         self.owner = owner
 
-    def datagram_received(self, data: bytes, addr) -> None:  # noqa: ANN001 - asyncio signature
+    def datagram_received(self, data: bytes, addr: tuple[Any, ...]) -> None:  # (host, port[, flow, scope])
         self.owner._on_datagram(data, (addr[0], addr[1]))
 
     def error_received(self, exc: Exception) -> None:
@@ -264,7 +266,7 @@ class UdpInTransport(_UdpTransportBase):
     dropped (counted in ``stats.tx_dropped``). ``send(data, peer)`` goes to that peer only.
     """
 
-    def __init__(self, spec: ConnectionSpec, *, peer_timeout_s: float = 5.0, **kw):
+    def __init__(self, spec: ConnectionSpec, *, peer_timeout_s: float = 5.0, **kw: Any) -> None:
         super().__init__(spec, **kw)
         self.peer_timeout_s = peer_timeout_s
         self._peers: dict[Peer, float] = {}
@@ -277,7 +279,9 @@ class UdpInTransport(_UdpTransportBase):
                 lambda: _UdpProtocol(self), local_addr=(self.spec.host, self.spec.port)
             )
         except OSError as exc:
-            raise OSError(exc.errno, f"{self.spec}: cannot listen on {self.spec.host}:{self.spec.port}: {exc.strerror}") from exc
+            raise OSError(
+                exc.errno, f"{self.spec}: cannot listen on {self.spec.host}:{self.spec.port}: {exc.strerror}"
+            ) from exc
 
     def _on_datagram(self, data: bytes, peer: Peer) -> None:
         self._peers[peer] = self._clock()
@@ -313,7 +317,9 @@ class UdpOutTransport(_UdpTransportBase):
                 lambda: _UdpProtocol(self), remote_addr=(self.spec.host, self.spec.port)
             )
         except OSError as exc:
-            raise OSError(exc.errno, f"{self.spec}: cannot open UDP to {self.spec.host}:{self.spec.port}: {exc.strerror}") from exc
+            raise OSError(
+                exc.errno, f"{self.spec}: cannot open UDP to {self.spec.host}:{self.spec.port}: {exc.strerror}"
+            ) from exc
 
     def send(self, data: bytes, peer: Peer | None = None) -> bool:
         return self._sendto(data, None)
@@ -322,12 +328,14 @@ class UdpOutTransport(_UdpTransportBase):
 class TcpTransport(Transport):
     """TCP client that keeps reconnecting (0.5 s, then up to ``max_backoff_s``) while open."""
 
-    def __init__(self, spec: ConnectionSpec, *, max_backoff_s: float = 2.0, max_buffer_bytes: int = 256 * 1024, **kw):
+    def __init__(
+        self, spec: ConnectionSpec, *, max_backoff_s: float = 2.0, max_buffer_bytes: int = 256 * 1024, **kw: Any
+    ) -> None:
         super().__init__(spec, **kw)
         self.max_backoff_s = max_backoff_s
         self.max_buffer_bytes = max_buffer_bytes
         self._writer: asyncio.StreamWriter | None = None
-        self._task: asyncio.Task | None = None
+        self._task: asyncio.Task[None] | None = None
         self._connected_event = asyncio.Event()
 
     @property
@@ -388,7 +396,7 @@ class TcpTransport(Transport):
             self._task.cancel()
             try:
                 await self._task
-            except (asyncio.CancelledError, Exception):  # noqa: BLE001 - shutting down
+            except (asyncio.CancelledError, Exception):
                 pass
         if self._writer is not None:
             self._writer.close()
@@ -401,7 +409,7 @@ class SerialTransport(Transport):
     On a read/write error (device unplugged) it closes the device and tries to reopen it every second.
     """
 
-    def __init__(self, spec: ConnectionSpec, *, max_buffer_bytes: int = 64 * 1024, **kw):
+    def __init__(self, spec: ConnectionSpec, *, max_buffer_bytes: int = 64 * 1024, **kw: Any) -> None:
         super().__init__(spec, **kw)
         self.max_buffer_bytes = max_buffer_bytes
         self._fd: int | None = None
@@ -439,7 +447,7 @@ class SerialTransport(Transport):
             os.close(fd)
             if raise_errors:
                 raise OSError(errno.EINVAL, f"{self.spec}: cannot configure {self.spec.device}: {exc}") from exc
-            self._error(exc)  # type: ignore[arg-type]
+            self._error(exc)
             self._schedule_reopen()
             return
         self._fd = fd
@@ -532,7 +540,7 @@ _CLASSES: dict[str, type[Transport]] = {
 }
 
 
-async def open_transport(spec: str | ConnectionSpec, **kw) -> Transport:
+async def open_transport(spec: str | ConnectionSpec, **kw: Any) -> Transport:
     """Open a transport from a connection string (or parsed spec).
 
     Raises :class:`ConnectionStringError` for a bad string and ``OSError`` (message naming the

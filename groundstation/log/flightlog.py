@@ -20,9 +20,10 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Iterable, Sequence
+from typing import IO, Any
 
 
 @dataclass(frozen=True)
@@ -46,10 +47,11 @@ class FlightLog:
         (self.directory / "columns.json").write_text(
             json.dumps([c.__dict__ for c in self.columns], indent=1) + "\n", encoding="utf-8"
         )
-        self._csv_file: IO[str] = open(self.directory / "timeseries.csv", "w", newline="", encoding="utf-8")
+        # Open for the whole flight (closed by close()): a context manager cannot span the flight.
+        self._csv_file: IO[str] = open(self.directory / "timeseries.csv", "w", newline="", encoding="utf-8")  # noqa: SIM115
         self._csv = csv.writer(self._csv_file)
         self._csv.writerow([c.name for c in self.columns])
-        self._events: IO[str] = open(self.directory / "events.log", "w", encoding="utf-8")
+        self._events: IO[str] = open(self.directory / "events.log", "w", encoding="utf-8")  # noqa: SIM115
 
     def write_file(self, name: str, text: str) -> None:
         """Store a side file (mission, config) in the log directory."""
@@ -84,7 +86,7 @@ class FlightLog:
         if not self._events.closed:
             self._events.close()
 
-    def __enter__(self) -> "FlightLog":
+    def __enter__(self) -> FlightLog:
         return self
 
     def __exit__(self, *exc: object) -> None:

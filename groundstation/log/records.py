@@ -8,8 +8,8 @@ or odometry), and NaN where nothing was measured (e.g. no payload body in the mo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -21,13 +21,17 @@ from groundstation.mission.flightplan import PHASE_CODES, PlanSample
 _NAN3 = (math.nan, math.nan, math.nan)
 
 
+Vector3 = Sequence[float] | np.ndarray
+"""Three values: a tuple, a list or a numpy array."""
+
+
 @dataclass(frozen=True)
 class BodyRecord:
     """A vehicle or the payload as logged: position [m], velocity [m/s], ZYX Euler angles [rad]."""
 
-    pos_m: Sequence[float] = _NAN3
-    vel_m_s: Sequence[float] = _NAN3
-    euler_rad: Sequence[float] = _NAN3
+    pos_m: Vector3 = _NAN3
+    vel_m_s: Vector3 = _NAN3
+    euler_rad: Vector3 = _NAN3
 
 
 def control_columns(theta_names: tuple[str, ...], *, truth: bool) -> list[Column]:
@@ -82,6 +86,7 @@ def control_row(ps: PlanSample, tel: ControlTelemetry, cmds: tuple[VehicleComman
                 vehicles: tuple[BodyRecord, BodyRecord], payload: BodyRecord | None) -> list[float]:
     """The values of :func:`control_columns` for one cycle (``payload`` None: not measured)."""
     ref = ps.reference
+    centre: Vector3
     if payload is None:
         centre, yaw, pitch, err = _NAN3, math.nan, math.nan, math.nan
     else:

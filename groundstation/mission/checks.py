@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from groundstation.core.types import GRAVITY_M_S2, PayloadReference
+from groundstation.core.validation import non_negative, number, numbers, positive, validate_fields
 from groundstation.mission.events import AddMass
 from groundstation.mission.loader import Mission
 from groundstation.mission.trajectories import Trajectory
@@ -25,23 +27,27 @@ from groundstation.mission.trajectories import Trajectory
 __all__ = [
     "Finding",
     "MissionLimits",
+    "RoomLimits",
     "SimulationOnlyItem",
     "TrajectoryStats",
     "check_mission",
     "max_acceleration",
-    "trajectory_stats",
     "simulation_only_items",
+    "trajectory_stats",
 ]
 
 
 @dataclass(frozen=True)
-class MissionLimits:
-    """Limits of the room, the vehicles and the payload, and the geometry to check with.
+class RoomLimits:
+    """Limits of the room and of the motion, as a vehicle-pair config states them (``limits:``).
+
+    The geometry (bar, cables) and the vehicles' tilt limit are not here: they have one source
+    each (the config's ``payload`` and ``vehicles[i].model``, after the mission's overrides), and
+    :class:`MissionLimits` adds them when the flight setup is resolved.
 
     Attributes:
         max_acc_m_s2: largest payload/vehicle acceleration [m/s^2].
-        max_tilt_deg: largest tilt the vehicles may need (the controller's u = 1) [deg].
-        tilt_warning_fraction: warn above this fraction of ``max_tilt_deg`` (feedback needs margin).
+        tilt_warning_fraction: warn above this fraction of the tilt limit (feedback needs margin).
         max_speed_m_s: largest payload/vehicle speed [m/s].
         max_yaw_rate_deg_s: largest bar yaw rate [deg/s].
         max_pitch_deg: largest |bar pitch| [deg].
@@ -51,50 +57,56 @@ class MissionLimits:
         ceiling_z_m: ceiling height [m; world z].
         room_x_m, room_y_m: room extent (min, max) [m; world x / y].
         wall_margin_m: vehicles keep this distance from walls and ceiling [m].
-        bar_length_m, cable_length_m: geometry from the vehicle-pair config; the mission's
-            ``payload:`` overrides win.
         sample_dt_s: sampling step of the checks [s].
         max_velocity_jump_m_s, max_acceleration_jump_m_s2: warn about steps this large at
             segment joins and at the start/end (the flight plan holds still before and after).
     """
 
-    max_acc_m_s2: float = 2.5
-    max_tilt_deg: float = 15.0
-    tilt_warning_fraction: float = 0.8
-    max_speed_m_s: float = 2.0
-    max_yaw_rate_deg_s: float = 90.0
-    max_pitch_deg: float = 60.0
-    min_clearance_m: float = 0.05
-    floor_z_m: float = 0.0
-    ceiling_z_m: float = 3.0
-    room_x_m: tuple[float, float] = (-3.0, 3.0)
-    room_y_m: tuple[float, float] = (-3.0, 3.0)
-    wall_margin_m: float = 0.3
-    bar_length_m: float = 1.45
-    cable_length_m: float = 0.8
-    sample_dt_s: float = 0.02
-    max_velocity_jump_m_s: float = 0.05
-    max_acceleration_jump_m_s2: float = 0.25
+    max_acc_m_s2: float = positive(2.5)
+    tilt_warning_fraction: float = number(0.8, gt=0.0, le=1.0)
+    max_speed_m_s: float = positive(2.0)
+    max_yaw_rate_deg_s: float = positive(90.0)
+    max_pitch_deg: float = positive(60.0, lt=90.0)
+    min_clearance_m: float = number(0.05)
+    floor_z_m: float = number(0.0)
+    ceiling_z_m: float = number(3.0)
+    room_x_m: tuple[float, float] = numbers((-3.0, 3.0), length=2)
+    room_y_m: tuple[float, float] = numbers((-3.0, 3.0), length=2)
+    wall_margin_m: float = non_negative(0.3)
+    sample_dt_s: float = positive(0.02, le=1.0)
+    max_velocity_jump_m_s: float = non_negative(0.05)
+    max_acceleration_jump_m_s2: float = non_negative(0.25)
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            values = v if isinstance(v, tuple) else (v,)
-            for x in values:
-                if not math.isfinite(x):
-                    raise ValueError(f"{f.name}: must be finite")
-        for name in ("max_acc_m_s2", "max_tilt_deg", "max_speed_m_s", "max_yaw_rate_deg_s", "max_pitch_deg",
-                     "bar_length_m", "cable_length_m", "sample_dt_s"):
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f"{name}: must be > 0")
-        if not 0.0 < self.max_tilt_deg < 90.0:
-            raise ValueError("max_tilt_deg: must be between 0 and 90")
+        validate_fields(self)
         for name in ("room_x_m", "room_y_m"):
             lo, hi = getattr(self, name)
             if lo >= hi:
                 raise ValueError(f"{name}: (min, max) with min < max")
         if self.ceiling_z_m <= self.floor_z_m:
             raise ValueError("ceiling_z_m: must be above floor_z_m")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionLimits(RoomLimits):
+    """Everything a mission is checked against: the room limits plus the vehicles' tilt limit
+    and the payload geometry of this flight (built by ``groundstation.setup.resolve_setup``).
+
+    Attributes:
+        max_tilt_deg: largest tilt the vehicles may need (the controller's u = 1) [deg].
+        bar_length_m, cable_length_m: the flight's geometry, the mission's overrides applied.
+    """
+
+    max_tilt_deg: float = number(gt=0.0, lt=90.0)
+    bar_length_m: float = positive()
+    cable_length_m: float = positive()
+
+    @classmethod
+    def for_geometry(cls, room: RoomLimits, *, max_tilt_deg: float, bar_length_m: float,
+                     cable_length_m: float) -> MissionLimits:
+        """``room`` with the tilt limit and the geometry of one flight."""
+        values = {f.name: getattr(room, f.name) for f in dataclasses.fields(RoomLimits)}
+        return cls(**values, max_tilt_deg=max_tilt_deg, bar_length_m=bar_length_m, cable_length_m=cable_length_m)
 
 
 @dataclass(frozen=True)
@@ -125,7 +137,7 @@ class SimulationOnlyItem:
     """Something in a mission that exists only in simulation.
 
     Attributes:
-        kind: ``event``, ``extra_mass``, ``wind``, ``drag_plates`` or ``model_error``.
+        kind: ``event``, ``extra_mass``, ``wind``, ``drag_plates``, ``truth`` or ``model_error``.
         description: what it does, for people.
         source, line: where it was written (line when known).
         blocking: True for timed events (``fly`` must refuse the mission); False for scenario
@@ -159,7 +171,7 @@ def simulation_only_items(mission: Mission) -> list[SimulationOnlyItem]:
     for ev in mission.events:
         src = sc.source if id(ev) in scenario_ids and sc is not None else mission.source
         items.append(SimulationOnlyItem(
-            "event", f"{type(ev).yaml_type}: {ev.describe()}", src, lines.get(id(ev)), True, ev.t_s))  # type: ignore[union-attr]
+            "event", f"{type(ev).yaml_type}: {ev.describe()}", src, lines.get(id(ev)), True, ev.t_s))
     if sc is not None:
         for m in sc.extra_masses:
             items.append(SimulationOnlyItem(
@@ -172,6 +184,8 @@ def simulation_only_items(mission: Mission) -> list[SimulationOnlyItem]:
             items.append(SimulationOnlyItem(
                 "drag_plates", f"plates {p.area_m2:g} m^2, Cd {p.drag_coefficient:g}, {p.mass_kg * 1000:.0f} g on each vehicle",
                 sc.source, None, False))
+        if sc.truth is not None:
+            items.append(SimulationOnlyItem("truth", sc.truth.describe(), sc.source, None, False))
         if sc.model_error is not None:
             me = sc.model_error
             items.append(SimulationOnlyItem(
@@ -323,11 +337,8 @@ def check_mission(mission: Mission, limits: MissionLimits, *, real_flight: bool 
     With ``real_flight=True`` timed simulation events are errors and scenario items warnings.
     """
     lim = limits
-    bar = lim.bar_length_m
+    bar = lim.bar_length_m  # the flight's geometry: the mission's overrides are already in the limits
     cable = lim.cable_length_m
-    if mission.payload is not None:
-        bar = mission.payload.bar_length_m or bar
-        cable = mission.payload.cable_length_m or cable
     traj = mission.trajectory
     st = trajectory_stats(traj, bar, cable, lim.sample_dt_s)
     out: list[Finding] = []
@@ -392,7 +403,7 @@ def check_mission(mission: Mission, limits: MissionLimits, *, real_flight: bool 
     return out
 
 
-def _check_joins(traj: Trajectory, lim: MissionLimits, warn) -> None:  # type: ignore[no-untyped-def]
+def _check_joins(traj: Trajectory, lim: MissionLimits, warn: Callable[[str, float | None, str], None]) -> None:
     starts = tuple(getattr(traj, "start_times_s", (0.0,)))
     segments = getattr(traj, "segments", None)
     first = traj.sample(0.0)
@@ -415,9 +426,9 @@ def _check_joins(traj: Trajectory, lim: MissionLimits, warn) -> None:  # type: i
             warn("acceleration_jump", t, f"desired acceleration jumps by {da:.2f} m/s^2 {where}")
 
 
-def _check_events(mission: Mission, bar_length_m: float, err) -> None:  # type: ignore[no-untyped-def]
+def _check_events(mission: Mission, bar_length_m: float, err: Callable[[str, float | None, str], None]) -> None:
     half = 0.5 * bar_length_m
-    masses = [(ev.offset_m, ev.t_s) for ev in mission.events if isinstance(ev, AddMass)]
+    masses: list[tuple[float, float | None]] = [(ev.offset_m, ev.t_s) for ev in mission.events if isinstance(ev, AddMass)]
     if mission.scenario is not None:
         masses += [(m.offset_m, None) for m in mission.scenario.extra_masses]
     for offset, t in masses:

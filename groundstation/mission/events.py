@@ -14,25 +14,16 @@ vehicle index 0 (the paper's vehicle 1, ``x_1``, the formation origin), negative
 
 from __future__ import annotations
 
-import math
+import dataclasses
 from dataclasses import dataclass, field
-from typing import ClassVar, Protocol, Union
+from typing import TYPE_CHECKING, ClassVar, Protocol, TypeVar
 
+from groundstation.core.validation import flag, non_negative, number, numbers, positive, validate_fields
 
-def _finite(name: str, value: float) -> None:
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: must be a finite number, got {value!r}")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
-
-def _time(t_s: float) -> None:
-    _finite("t_s", t_s)
-    if t_s < 0.0:
-        raise ValueError(f"t_s: must be >= 0 (mission clock starts at the first segment), got {t_s:g}")
-
-
-def _vector(name: str, values: tuple[float, ...]) -> None:
-    for v in values:
-        _finite(name, v)
+    G = TypeVar("G", bound=DataclassInstance)
 
 
 class SimulatedWorld(Protocol):
@@ -43,8 +34,9 @@ class SimulatedWorld(Protocol):
 
     def set_wind(self, velocity_m_s: tuple[float, float, float], gust_std_m_s: float = 0.0) -> None: ...
 
-    def set_drag_plates(self, enabled: bool, area_m2: float = ..., drag_coefficient: float = ...,
-                        mass_kg: float = ...) -> None: ...
+    def set_drag_plates(
+        self, enabled: bool, area_m2: float = ..., drag_coefficient: float = ..., mass_kg: float = ...
+    ) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -59,16 +51,12 @@ class AddMass:
 
     yaml_type: ClassVar[str] = "add_mass"
 
-    t_s: float
-    offset_m: float
-    mass_kg: float
+    t_s: float = non_negative()
+    offset_m: float = number()
+    mass_kg: float = positive()
 
     def __post_init__(self) -> None:
-        _time(self.t_s)
-        _finite("offset_m", self.offset_m)
-        _finite("mass_kg", self.mass_kg)
-        if self.mass_kg <= 0.0:
-            raise ValueError(f"mass_kg: must be > 0, got {self.mass_kg:g}")
+        validate_fields(self)
 
     def describe(self) -> str:
         return f"add {self.mass_kg * 1000:.0f} g at {self.offset_m:+.3f} m on the bar at t={self.t_s:g} s"
@@ -89,16 +77,12 @@ class SetWind:
 
     yaml_type: ClassVar[str] = "set_wind"
 
-    t_s: float
-    velocity_m_s: tuple[float, float, float]
-    gust_std_m_s: float = 0.0
+    t_s: float = non_negative()
+    velocity_m_s: tuple[float, float, float] = numbers(length=3)
+    gust_std_m_s: float = non_negative(0.0)
 
     def __post_init__(self) -> None:
-        _time(self.t_s)
-        _vector("velocity_m_s", self.velocity_m_s)
-        _finite("gust_std_m_s", self.gust_std_m_s)
-        if self.gust_std_m_s < 0.0:
-            raise ValueError(f"gust_std_m_s: must be >= 0, got {self.gust_std_m_s:g}")
+        validate_fields(self)
 
     def describe(self) -> str:
         v = ", ".join(f"{c:g}" for c in self.velocity_m_s)
@@ -118,19 +102,14 @@ class DragPlates:
 
     yaml_type: ClassVar[str] = "drag_plates"
 
-    t_s: float
-    enabled: bool = True
-    area_m2: float = 0.0625
-    drag_coefficient: float = 1.2
-    mass_kg: float = 0.06
+    t_s: float = non_negative()
+    enabled: bool = flag(True)
+    area_m2: float = non_negative(0.0625)
+    drag_coefficient: float = non_negative(1.2)
+    mass_kg: float = non_negative(0.06)
 
     def __post_init__(self) -> None:
-        _time(self.t_s)
-        for name in ("area_m2", "drag_coefficient", "mass_kg"):
-            value = getattr(self, name)
-            _finite(name, value)
-            if value < 0.0:
-                raise ValueError(f"{name}: must be >= 0, got {value:g}")
+        validate_fields(self)
 
     def describe(self) -> str:
         if not self.enabled:
@@ -138,11 +117,12 @@ class DragPlates:
         return f"drag plates {self.area_m2:g} m^2 (Cd {self.drag_coefficient:g}, {self.mass_kg * 1000:.0f} g each) at t={self.t_s:g} s"
 
     def apply(self, world: SimulatedWorld) -> None:
-        world.set_drag_plates(self.enabled, area_m2=self.area_m2, drag_coefficient=self.drag_coefficient,
-                              mass_kg=self.mass_kg)
+        world.set_drag_plates(
+            self.enabled, area_m2=self.area_m2, drag_coefficient=self.drag_coefficient, mass_kg=self.mass_kg
+        )
 
 
-SimEvent = Union[AddMass, SetWind, DragPlates]
+SimEvent = AddMass | SetWind | DragPlates
 """A timed simulation event (tagged by ``type:`` in YAML)."""
 
 EVENT_TYPES: tuple[type, ...] = (AddMass, SetWind, DragPlates)
@@ -157,44 +137,34 @@ class PointMass:
         mass_kg: [kg] (> 0).
     """
 
-    offset_m: float
-    mass_kg: float
+    offset_m: float = number()
+    mass_kg: float = positive()
 
     def __post_init__(self) -> None:
-        _finite("offset_m", self.offset_m)
-        _finite("mass_kg", self.mass_kg)
-        if self.mass_kg <= 0.0:
-            raise ValueError(f"mass_kg: must be > 0, got {self.mass_kg:g}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
 class Wind:
     """Wind from the start: mean velocity [m/s; ENU] and gust standard deviation [m/s]."""
 
-    velocity_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gust_std_m_s: float = 0.0
+    velocity_m_s: tuple[float, float, float] = numbers((0.0, 0.0, 0.0), length=3)
+    gust_std_m_s: float = non_negative(0.0)
 
     def __post_init__(self) -> None:
-        _vector("velocity_m_s", self.velocity_m_s)
-        _finite("gust_std_m_s", self.gust_std_m_s)
-        if self.gust_std_m_s < 0.0:
-            raise ValueError(f"gust_std_m_s: must be >= 0, got {self.gust_std_m_s:g}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
 class PlateSpec:
     """Drag plates mounted on both vehicles from the start (paper task 3 defaults)."""
 
-    area_m2: float = 0.0625
-    drag_coefficient: float = 1.2
-    mass_kg: float = 0.06
+    area_m2: float = non_negative(0.0625)
+    drag_coefficient: float = non_negative(1.2)
+    mass_kg: float = non_negative(0.06)
 
     def __post_init__(self) -> None:
-        for name in ("area_m2", "drag_coefficient", "mass_kg"):
-            value = getattr(self, name)
-            _finite(name, value)
-            if value < 0.0:
-                raise ValueError(f"{name}: must be >= 0, got {value:g}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -206,15 +176,11 @@ class ModelError:
     around 20 % in the identified values". Scales must be > 0.
     """
 
-    a_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    b_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    a_scale: tuple[float, float, float] = numbers((1.0, 1.0, 1.0), length=3, gt=0.0)
+    b_scale: tuple[float, float, float] = numbers((1.0, 1.0, 1.0), length=3, gt=0.0)
 
     def __post_init__(self) -> None:
-        for name in ("a_scale", "b_scale"):
-            for v in getattr(self, name):
-                _finite(name, v)
-                if v <= 0.0:
-                    raise ValueError(f"{name}: every scale must be > 0, got {v:g}")
+        validate_fields(self)
 
     def apply(self, a: tuple[float, ...], b: tuple[float, ...]) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """The degraded ``(a, b)`` diagonals."""
@@ -229,6 +195,37 @@ class ModelError:
 
 
 @dataclass(frozen=True)
+class PayloadTruth:
+    """A simulated payload that differs from the one the ground station is configured with.
+
+    ``None`` fields keep the configured value. The controller, the flight plan and the checks keep
+    the configured geometry; only the simulated bar and cables change (a cable cut 5 cm longer
+    than stated, a heavier bar than weighed).
+
+    Attributes:
+        bar_length_m: true distance between the cable attachments [m].
+        cable_length_m: true cable length [m].
+        bar_mass_kg: true bar mass [kg].
+    """
+
+    bar_length_m: float | None = positive(None)
+    cable_length_m: float | None = positive(None)
+    bar_mass_kg: float | None = positive(None)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def apply(self, geometry: G) -> G:
+        """``geometry`` (a ``PayloadGeometry``) with the given fields replaced."""
+        given = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if getattr(self, f.name) is not None}
+        return dataclasses.replace(geometry, **given)
+
+    def describe(self) -> str:
+        given = [f"{f.name} {getattr(self, f.name):g}" for f in dataclasses.fields(self) if getattr(self, f.name) is not None]
+        return "simulated payload: " + ", ".join(given) if given else "simulated payload as configured"
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Simulation truth and deliberate model error for one run.
 
@@ -240,6 +237,7 @@ class Scenario:
         wind: wind from the start, or None for still air.
         drag_plates: drag plates on both vehicles from the start, or None.
         model_error: scaling of the ground station's identified model, or None.
+        truth: a simulated payload that differs from the configured one, or None.
         events: timed events (mission clock), sorted by time.
         event_lines: line of each event in ``source`` (for messages; not compared).
     """
@@ -251,6 +249,7 @@ class Scenario:
     wind: Wind | None = None
     drag_plates: PlateSpec | None = None
     model_error: ModelError | None = None
+    truth: PayloadTruth | None = None
     events: tuple[SimEvent, ...] = ()
     event_lines: tuple[int | None, ...] = field(default=(), compare=False, repr=False)
 
@@ -259,7 +258,8 @@ class Scenario:
 
     @property
     def is_empty(self) -> bool:
-        return not (self.extra_masses or self.wind or self.drag_plates or self.model_error or self.events)
+        return not (self.extra_masses or self.wind or self.drag_plates or self.model_error or self.truth
+                    or self.events)
 
     @property
     def extra_mass_kg(self) -> float:

@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 from enum import Enum
 
 from groundstation.core.types import PayloadReference
+from groundstation.core.validation import non_negative, positive, validate_fields
 from groundstation.mission.trajectories import Pose, Segment, Trajectory, goto, hold
 
 
@@ -73,21 +74,16 @@ class FlightPlanParams:
         bar_rest_height_m: height of the bar's centre when it rests on the floor.
     """
 
-    takeoff_s: float = 4.0
-    settle_s: float = 1.0
-    lift_s: float = 4.0
-    hold_s: float = 2.0
-    setdown_s: float = 4.0
-    land_s: float = 4.0
-    bar_rest_height_m: float = 0.01
+    takeoff_s: float = positive(4.0)
+    settle_s: float = non_negative(1.0)
+    lift_s: float = positive(4.0)
+    hold_s: float = non_negative(2.0)
+    setdown_s: float = positive(4.0)
+    land_s: float = positive(4.0)
+    bar_rest_height_m: float = non_negative(0.01)
 
     def __post_init__(self) -> None:
-        for name in ("takeoff_s", "lift_s", "setdown_s", "land_s"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
-        for name in ("settle_s", "hold_s", "bar_rest_height_m"):
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)!r}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,12 @@ optitrack   NatNet ``NAT_CONNECT`` ("Ping") to UDP ``hostname:1510``, waiting fo
             ``NAT_SERVERINFO`` (as :class:`NatNetSource` does)
 mock        nothing
 ==========  ==================================================================================
+
+The ``motioncapture`` package is optional (``pip install "groundstation[mocap]"``): it is imported
+when a source connects, never when this module is imported; without it ``connect`` raises
+:class:`~groundstation.mocap.types.MocapPackageMissing` saying how to install it.
+:class:`LibMocapConfig`, :data:`SYSTEMS` (``LIBMOCAP_SYSTEMS``) and :func:`mock_rigid_bodies` live in
+:mod:`groundstation.mocap.config`.
 """
 
 from __future__ import annotations
@@ -61,138 +67,23 @@ from typing import Any
 
 import numpy as np
 
-from .natnet_source import NAT_CONNECT, NAT_SERVERINFO, MocapConnectError, request_packet
+from .config import DEFAULT_PORTS, LIBMOCAP_SYSTEMS, LibMocapConfig, mock_rigid_bodies
+from .natnet_source import NAT_CONNECT, NAT_SERVERINFO, request_packet
 from .transform import MocapFrameConfig, MocapTransform, RigidBodyConfig
-from .types import BodyPose, MocapFrame, QueuedSource, SourceStats
+from .types import BodyPose, MocapConnectError, MocapFrame, QueuedSource, SourceStats, require_package
 
 log = logging.getLogger("groundstation.mocap")
 
-SYSTEMS = ("optitrack", "vicon", "qualisys", "vrpn", "mock")
-"""The motioncapture backends we use (``motioncapture.connect``'s first argument)."""
+SYSTEMS = LIBMOCAP_SYSTEMS
+"""The motioncapture backends we use (old name of :data:`groundstation.mocap.config.LIBMOCAP_SYSTEMS`)."""
 
-DEFAULT_PORTS = {"optitrack": 1510, "vicon": 801, "qualisys": 22222, "vrpn": 3883}
-"""The port each SDK uses when none is given (Qualisys: the base port, see the module docstring)."""
-
-_FREEZES_WITHOUT_SERVER = ("vicon", "optitrack")
-_RESERVED_OPTIONS = ("hostname", "port", "port_command")
-_MOCK_NAME_MAX = 99  # the mock backend scans names into a char[100]
 _LIVE: weakref.WeakSet[LibMocapSource] = weakref.WeakSet()
-
-
-@dataclass(frozen=True)
-class LibMocapConfig:
-    """Which motion-capture system motioncapture should talk to.
-
-    Attributes:
-        system: ``optitrack``, ``vicon``, ``qualisys``, ``vrpn`` or ``mock``.
-        hostname: the server (IP address or name; required except for ``mock``).
-        port: the server's port, 0 for the SDK's default (:data:`DEFAULT_PORTS`; Qualisys: the
-            base port). Vicon and VRPN get it as ``hostname:port``, Qualisys as ``port``,
-            OptiTrack as ``port_command``.
-        options: further motioncapture options, strings (e.g. ``interface_ip`` for optitrack;
-            ``rigid_bodies`` and ``frequency`` for mock, see :func:`mock_rigid_bodies`).
-        probe: check the server answers before ``connect`` (see module docstring). Cannot be
-            switched off for vicon and optitrack, whose ``connect`` would freeze the process.
-        probe_timeout_s: how long the probe waits.
-        connect_timeout_s: how long ``connect`` may take in its thread (see module docstring).
-        stop_timeout_s: how long ``close`` waits for the reader thread (it returns at the next
-            frame).
-    """
-
-    system: str
-    hostname: str = ""
-    port: int = 0
-    options: Mapping[str, str] = field(default_factory=dict)
-    probe: bool = True
-    probe_timeout_s: float = 2.0
-    connect_timeout_s: float = 8.0
-    stop_timeout_s: float = 2.0
-
-    def __post_init__(self) -> None:
-        if self.system not in SYSTEMS:
-            raise ValueError(f"system: one of {', '.join(SYSTEMS)}, got {self.system!r}")
-        if self.system != "mock":
-            if not self.hostname:
-                raise ValueError(f"hostname: required for {self.system}")
-            if ":" in self.hostname or any(c.isspace() for c in self.hostname):
-                raise ValueError(f"hostname: a host name or IPv4 address (the port goes in `port`), got {self.hostname!r}")
-        top = 65534 if self.system == "qualisys" else 65535  # Qualisys: base port, the SDK uses base + 1
-        if not 0 <= self.port <= top:
-            raise ValueError(f"port: 0 (the SDK's default) or 1..{top}, got {self.port}")
-        for k, v in self.options.items():
-            if not isinstance(k, str) or not isinstance(v, str):
-                raise ValueError(f"options: keys and values must be strings, got {k!r}: {v!r}")
-            if k in _RESERVED_OPTIONS:
-                raise ValueError(f"options: {k!r} is set from hostname/port, not from options")
-        if self.system == "mock" and "frequency" in self.options:
-            f = self.options["frequency"]
-            if not f.isdigit() or int(f) <= 0:
-                raise ValueError(f"options: mock frequency must be a positive integer [Hz], got {f!r}")
-        if self.system == "mock":
-            for part in filter(None, self.options.get("rigid_bodies", "").split(";")):
-                name = part.partition("(")[0]
-                if not name or len(name) > _MOCK_NAME_MAX or not part.endswith(")"):
-                    raise ValueError(f"options: mock rigid_bodies entry {part[:40]!r}: want name(x,y,z,qw,qx,qy,qz), "
-                                     f"name 1..{_MOCK_NAME_MAX} characters")
-        if not self.probe and self.system in _FREEZES_WITHOUT_SERVER:
-            raise ValueError(f"probe: cannot be off for {self.system} (motioncapture's connect would "
-                             "freeze the whole process if the server does not answer)")
-        for name in ("probe_timeout_s", "connect_timeout_s", "stop_timeout_s"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
-
-    @property
-    def effective_port(self) -> int:
-        return self.port or DEFAULT_PORTS.get(self.system, 0)
-
-    @property
-    def probe_address(self) -> tuple[str, str, int] | None:
-        """``(protocol, host, port)`` the probe checks, or None (mock, or probe off)."""
-        if self.system == "mock" or not self.probe:
-            return None
-        if self.system == "optitrack":
-            return ("natnet", self.hostname, self.effective_port)
-        if self.system == "qualisys":
-            return ("tcp", self.hostname, self.effective_port + 1)
-        return ("tcp", self.hostname, self.effective_port)
-
-    def sdk_options(self) -> dict[str, str]:
-        """The dict handed to ``motioncapture.connect``."""
-        cfg = dict(self.options)
-        if self.system == "mock":
-            return cfg
-        host = self.hostname
-        if self.system in ("vicon", "vrpn") and self.port:
-            host = f"{host}:{self.port}"
-        cfg["hostname"] = host
-        if self.system == "qualisys" and self.port:
-            cfg["port"] = str(self.port)
-        if self.system == "optitrack" and self.port:
-            cfg["port_command"] = str(self.port)
-        return cfg
-
-    def describe(self) -> str:
-        return "mock" if self.system == "mock" else f"{self.system} at {self.hostname}:{self.effective_port}"
-
-
-def mock_rigid_bodies(poses: Mapping[str, tuple[Sequence[float], Sequence[float]]]) -> str:
-    """The mock backend's ``rigid_bodies`` option: ``{name: (position_m, quat_wxyz)}`` in the mocap's
-    own frame -> ``"name(x,y,z,qw,qx,qy,qz);..."``. The mock streams these poses, unchanging."""
-    parts = []
-    for name, (pos, q) in poses.items():
-        if not name or len(name) > _MOCK_NAME_MAX or any(c in name for c in "();,"):
-            raise ValueError(f"mock rigid body name {name!r}: 1..{_MOCK_NAME_MAX} characters, none of ( ) ; ,")
-        values = [float(v) for v in (*pos, *q)]
-        if len(values) != 7 or not all(math.isfinite(v) for v in values):
-            raise ValueError(f"mock rigid body {name!r}: need 3 finite position and 4 quaternion numbers")
-        parts.append(f"{name}({','.join(f'{v:.9g}' for v in values)})")
-    return ";".join(parts)
 
 
 @dataclass
 class LibMocapStats(SourceStats):
     unknown_names: set[str] = field(default_factory=set)  # streamed bodies not in the config
-    errors: int = 0             # exceptions from waitForNextFrame / rigidBodies (reader goes on)
+    errors: int = 0  # exceptions from waitForNextFrame / rigidBodies (reader goes on)
 
 
 # -- probes -------------------------------------------------------------------------------------
@@ -201,12 +92,16 @@ class LibMocapStats(SourceStats):
 async def _probe_tcp(what: str, host: str, port: int, timeout_s: float) -> None:
     try:
         _, writer = await asyncio.wait_for(asyncio.open_connection(host, port), timeout_s)
-    except asyncio.TimeoutError:
-        raise MocapConnectError(f"{what}: no answer to a TCP connect to {host}:{port} within {timeout_s:g} s "
-                                "(server down, wrong address, or a firewall?)") from None
+    except TimeoutError:
+        raise MocapConnectError(
+            f"{what}: no answer to a TCP connect to {host}:{port} within {timeout_s:g} s "
+            "(server down, wrong address, or a firewall?)"
+        ) from None
     except OSError as exc:
-        raise MocapConnectError(f"{what}: TCP connect to {host}:{port} failed: {exc.strerror or exc} "
-                                "(is the server running and streaming on this address?)") from None
+        raise MocapConnectError(
+            f"{what}: TCP connect to {host}:{port} failed: {exc.strerror or exc} "
+            "(is the server running and streaming on this address?)"
+        ) from None
     writer.close()
     with contextlib.suppress(Exception):
         await asyncio.wait_for(writer.wait_closed(), 1.0)
@@ -216,7 +111,7 @@ class _NatNetPing(asyncio.DatagramProtocol):
     def __init__(self) -> None:
         self.answered = asyncio.Event()
 
-    def datagram_received(self, data: bytes, addr) -> None:  # noqa: ANN001
+    def datagram_received(self, data: bytes, addr: tuple[Any, ...]) -> None:
         if len(data) >= 4 and struct.unpack_from("<H", data, 0)[0] == NAT_SERVERINFO:
             self.answered.set()
 
@@ -237,8 +132,10 @@ async def _probe_natnet(what: str, host: str, port: int, timeout_s: float) -> No
         while not proto.answered.is_set():
             remaining = deadline - loop.time()
             if remaining <= 0:
-                raise MocapConnectError(f"{what}: no NAT_SERVERINFO answer to a NatNet ping on UDP {host}:{port} "
-                                        f"within {timeout_s:g} s (is Motive streaming, on this address?)")
+                raise MocapConnectError(
+                    f"{what}: no NAT_SERVERINFO answer to a NatNet ping on UDP {host}:{port} "
+                    f"within {timeout_s:g} s (is Motive streaming, on this address?)"
+                )
             transport.sendto(request_packet(NAT_CONNECT), addr)
             with contextlib.suppress(asyncio.TimeoutError):
                 await asyncio.wait_for(proto.answered.wait(), min(0.5, remaining))
@@ -276,9 +173,16 @@ class LibMocapSource(QueuedSource):
         clock: monotonic clock for receive timestamps (read in the reader thread).
     """
 
-    def __init__(self, config: LibMocapConfig, frame: MocapFrameConfig | MocapTransform,
-                 bodies: Sequence[RigidBodyConfig], *, clock: Callable[[], float] = time.monotonic,
-                 on_frame: Callable[[MocapFrame], None] | None = None, queue_size: int = 8) -> None:
+    def __init__(
+        self,
+        config: LibMocapConfig,
+        frame: MocapFrameConfig | MocapTransform,
+        bodies: Sequence[RigidBodyConfig],
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        on_frame: Callable[[MocapFrame], None] | None = None,
+        queue_size: int = 8,
+    ) -> None:
         super().__init__(queue_size=queue_size, on_frame=on_frame)
         self.stats: LibMocapStats = LibMocapStats()
         self.config = config
@@ -297,8 +201,13 @@ class LibMocapSource(QueuedSource):
         self._names_checked = False
 
     @classmethod
-    async def connect(cls, config: LibMocapConfig, frame: MocapFrameConfig | MocapTransform,  # type: ignore[override]
-                      bodies: Sequence[RigidBodyConfig], **kw: Any) -> LibMocapSource:
+    async def connect(
+        cls,
+        config: LibMocapConfig,
+        frame: MocapFrameConfig | MocapTransform,
+        bodies: Sequence[RigidBodyConfig],
+        **kw: Any,
+    ) -> LibMocapSource:
         """Probe the server, ``motioncapture.connect`` (in a thread, with a timeout), start reading.
 
         Raises :class:`MocapConnectError` naming system and host if the server does not answer,
@@ -312,15 +221,11 @@ class LibMocapSource(QueuedSource):
 
     async def _connect(self) -> None:
         c = self.config
-        try:
-            import motioncapture
-        except ImportError as exc:  # pragma: no cover - it is a dependency
-            raise MocapConnectError(f"{c.describe()}: the motioncapture package is not installed "
-                                    f"(pip install motioncapture): {exc}") from None
+        motioncapture = require_package("motioncapture", c.describe())  # before the probe: nothing opened yet
         await probe(c)
         self._loop = loop = asyncio.get_running_loop()
         t0 = time.monotonic()
-        result: asyncio.Future = loop.create_future()
+        result: asyncio.Future[Any] = loop.create_future()  # Any: motioncapture has no type stubs
 
         def settle(mc: Any, exc: BaseException | None) -> None:
             if result.done():
@@ -334,7 +239,7 @@ class LibMocapSource(QueuedSource):
             mc = exc = None
             try:
                 mc = motioncapture.connect(c.system, c.sdk_options())
-            except BaseException as e:  # noqa: BLE001 - handed to the loop
+            except BaseException as e:
                 exc = e
             with contextlib.suppress(RuntimeError):  # loop closed: nobody is waiting any more
                 loop.call_soon_threadsafe(settle, mc, exc)
@@ -342,15 +247,15 @@ class LibMocapSource(QueuedSource):
         threading.Thread(target=run, name=f"motioncapture connect {c.system}", daemon=True).start()
         try:
             self._mc = await asyncio.wait_for(result, c.connect_timeout_s)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             raise MocapConnectError(
                 f"{c.describe()}: motioncapture.connect did not return within {c.connect_timeout_s:g} s "
-                "although the server answered the probe (its thread is left behind)") from None
-        except Exception as exc:  # noqa: BLE001 - RuntimeError from the SDKs, ValueError from bad options
+                "although the server answered the probe (its thread is left behind)"
+            ) from None
+        except Exception as exc:
             raise MocapConnectError(f"{c.describe()}: motioncapture.connect failed: {exc}") from None
         log.info("motioncapture: connected to %s in %.2f s", c.describe(), time.monotonic() - t0)
-        self._thread = threading.Thread(target=self._read_loop, name=f"motioncapture reader {c.system}",
-                                        daemon=True)
+        self._thread = threading.Thread(target=self._read_loop, name=f"motioncapture reader {c.system}", daemon=True)
         self._thread.start()
         _LIVE.add(self)
 
@@ -366,12 +271,16 @@ class LibMocapSource(QueuedSource):
                 if self._stopping.is_set():
                     break
                 frame = self._convert(mc.rigidBodies, t_rx)
-            except Exception as exc:  # noqa: BLE001 - a bad frame must not end the stream
+            except Exception as exc:
                 self.stats.errors += 1
                 self.last_error = exc
                 if self.stats.errors in (1, 10, 100) or self.stats.errors % 1000 == 0:
-                    log.warning("motioncapture %s: error #%d reading a frame: %s", self.config.describe(),
-                                self.stats.errors, exc)
+                    log.warning(
+                        "motioncapture %s: error #%d reading a frame: %s",
+                        self.config.describe(),
+                        self.stats.errors,
+                        exc,
+                    )
                 self._stopping.wait(0.1)
                 continue
             try:
@@ -390,8 +299,12 @@ class LibMocapSource(QueuedSource):
             pos = np.asarray(rb.position, dtype=float).reshape(-1)
             r = rb.rotation
             q = np.array([r.w, r.x, r.y, r.z], dtype=float)
-            if pos.shape != (3,) or not np.all(np.isfinite(pos)) or not np.all(np.isfinite(q)) \
-                    or np.linalg.norm(q) < 0.5:
+            if (
+                pos.shape != (3,)
+                or not np.all(np.isfinite(pos))
+                or not np.all(np.isfinite(q))
+                or np.linalg.norm(q) < 0.5
+            ):
                 untracked.append(cfg.name)
                 continue
             bodies[cfg.name] = self.transform.pose(pos, q, math.radians(cfg.yaw_offset_deg))
@@ -400,8 +313,12 @@ class LibMocapSource(QueuedSource):
             self._names_checked = True
             missing = sorted(set(self.bodies) - set(rigid_bodies))
             if missing:
-                log.warning("motioncapture %s: configured bodies %s not in the first frame (streamed: %s)",
-                            self.config.describe(), missing, sorted(rigid_bodies))
+                log.warning(
+                    "motioncapture %s: configured bodies %s not in the first frame (streamed: %s)",
+                    self.config.describe(),
+                    missing,
+                    sorted(rigid_bodies),
+                )
         return MocapFrame(t_s=t_rx, bodies=bodies, frame_number=self._frame_number, untracked=tuple(untracked))
 
     # -- stop --------------------------------------------------------------------------------------
@@ -418,8 +335,11 @@ class LibMocapSource(QueuedSource):
                 # Blocked in waitForNextFrame (the stream stopped). It cannot be interrupted; keep the
                 # SDK object alive under it (freeing it would pull the rug) and say so.
                 self.reader_left_running = True
-                log.warning("motioncapture %s: reader thread still waiting for a frame after %g s; left running",
-                            self.config.describe(), self.config.stop_timeout_s)
+                log.warning(
+                    "motioncapture %s: reader thread still waiting for a frame after %g s; left running",
+                    self.config.describe(),
+                    self.config.stop_timeout_s,
+                )
                 return
             th.join()
         _LIVE.discard(self)
@@ -437,3 +357,15 @@ def _join_readers_at_exit() -> None:
         th = source._thread
         if th is not None:
             th.join(source.config.stop_timeout_s)
+
+
+__all__ = [
+    "DEFAULT_PORTS",
+    "SYSTEMS",
+    "LibMocapConfig",
+    "LibMocapSource",
+    "LibMocapStats",
+    "MocapConnectError",
+    "mock_rigid_bodies",
+    "probe",
+]

@@ -16,12 +16,17 @@ Timestamps (:class:`MocapTimestamps`): ``RECEIVE`` (default) gives ``t_s`` = loc
 minus the server-reported latency (``stamp_transmit - stamp_camera_mid_exposure``, NatNet >= 3, in
 ticks of the server's high-resolution clock); ``SERVER`` gives the frame's own timestamp [s]
 (Motive's clock, or simulation time from ``sitl/natnet_server.py``).
+
+The ``natnet`` package is optional (``pip install "groundstation[mocap]"``): it is imported when
+a source connects (or a packet is parsed), never when this module is imported; without it
+``connect`` raises :class:`~groundstation.mocap.types.MocapPackageMissing` saying how to install it.
+:class:`NatNetConfig` and :class:`MocapTimestamps` live in :mod:`groundstation.mocap.config`.
 """
 
 from __future__ import annotations
 
 import asyncio
-from typing import Any
+import functools
 import logging
 import math
 import socket
@@ -29,14 +34,16 @@ import struct
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from enum import Enum
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from natnet import DataDescriptions, DataFrame, ServerInfo, Version
-from natnet.packet_buffer import PacketBuffer
 
+from .config import MocapTimestamps, NatNetConfig
 from .transform import MocapFrameConfig, MocapTransform, RigidBodyConfig
-from .types import BodyPose, MocapFrame, QueuedSource
+from .types import BodyPose, MocapConnectError, MocapFrame, QueuedSource, require_package
+
+if TYPE_CHECKING:
+    from natnet import DataDescriptions, DataFrame, Version
 
 log = logging.getLogger("groundstation.mocap")
 
@@ -50,48 +57,19 @@ NAT_FRAMEOFDATA = 7
 NAT_KEEPALIVE = 10
 
 
-class MocapConnectError(ConnectionError):
-    """The NatNet server did not answer the connect request."""
+@functools.cache
+def _natnet() -> Any:
+    """The ``natnet`` package (its packet parsers), imported on first use; raises
+    :class:`~groundstation.mocap.types.MocapPackageMissing` if it is not installed."""
+    natnet = require_package("natnet", "NatNet")
+    require_package("natnet.packet_buffer", "NatNet")
+    return natnet
 
 
-class MocapTimestamps(str, Enum):
-    RECEIVE = "receive"
-    SERVER = "server"
-
-
-@dataclass(frozen=True)
-class NatNetConfig:
-    """Where the NatNet server is and how to listen.
-
-    Attributes:
-        server_address: Motive's IP address.
-        command_port, data_port: Motive's ports (defaults 1510 / 1511).
-        local_address: our interface: bound for unicast, used to join the group for multicast.
-        multicast: Motive's transmission type (multicast is Motive's default).
-        multicast_address: Motive's multicast group.
-        connect_timeout_s: how long ``connect`` waits for the server info.
-        keepalive_s: unicast keep-alive period.
-        timestamps: see :class:`MocapTimestamps`.
-        request_model_definitions: ask for rigid-body names (logged and checked against config).
-    """
-
-    server_address: str = "127.0.0.1"
-    command_port: int = 1510
-    data_port: int = 1511
-    local_address: str = "0.0.0.0"
-    multicast: bool = False
-    multicast_address: str = "239.255.42.99"
-    connect_timeout_s: float = 3.0
-    keepalive_s: float = 1.0
-    timestamps: MocapTimestamps = MocapTimestamps.RECEIVE
-    request_model_definitions: bool = True
-
-    def __post_init__(self) -> None:
-        for name in ("command_port", "data_port"):
-            if not 0 < getattr(self, name) < 65536:
-                raise ValueError(f"{name}: must be 1..65535, got {getattr(self, name)}")
-        if not self.connect_timeout_s > 0 or not self.keepalive_s > 0:
-            raise ValueError("connect_timeout_s/keepalive_s: must be > 0")
+def _packet_buffer(data: bytes, pointer: int = 0) -> Any:
+    buf = _natnet().packet_buffer.PacketBuffer(data)
+    buf.pointer = pointer
+    return buf
 
 
 def request_packet(message_id: int, text: str = "") -> bytes:
@@ -115,20 +93,22 @@ class ServerDetails:
 
 
 def parse_server_info(payload: bytes) -> ServerDetails:
-    info = ServerInfo.read_from_buffer(PacketBuffer(payload), None)
+    """Parse a NAT_SERVERINFO payload (needs the ``natnet`` package)."""
+    info = _natnet().ServerInfo.read_from_buffer(_packet_buffer(payload), None)
     freq = port = mc = None
     if len(payload) >= 264 + 8 + 2 + 1:
         freq, port, mc_byte = struct.unpack_from("<QHB", payload, 264)
         mc = bool(mc_byte)
-    return ServerDetails(info.application_name, info.server_version, info.nat_net_protocol_version,
-                         freq or None, port, mc)
+    return ServerDetails(
+        info.application_name, info.server_version, info.nat_net_protocol_version, freq or None, port, mc
+    )
 
 
 class _Proto(asyncio.DatagramProtocol):
     def __init__(self, owner: NatNetSource) -> None:
         self.owner = owner
 
-    def datagram_received(self, data: bytes, addr) -> None:  # noqa: ANN001
+    def datagram_received(self, data: bytes, addr: tuple[Any, ...]) -> None:
         self.owner._on_packet(data)
 
     def error_received(self, exc: Exception) -> None:
@@ -148,9 +128,16 @@ class NatNetSource(QueuedSource):
         clock: monotonic clock for ``RECEIVE`` timestamps.
     """
 
-    def __init__(self, config: NatNetConfig, frame: MocapFrameConfig | MocapTransform,
-                 bodies: Sequence[RigidBodyConfig], *, clock: Callable[[], float] = time.monotonic,
-                 on_frame: Callable[[MocapFrame], None] | None = None, queue_size: int = 8) -> None:
+    def __init__(
+        self,
+        config: NatNetConfig,
+        frame: MocapFrameConfig | MocapTransform,
+        bodies: Sequence[RigidBodyConfig],
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        on_frame: Callable[[MocapFrame], None] | None = None,
+        queue_size: int = 8,
+    ) -> None:
         super().__init__(queue_size=queue_size, on_frame=on_frame)
         self.config = config
         self.transform = frame if isinstance(frame, MocapTransform) else MocapTransform.from_config(frame)
@@ -163,14 +150,21 @@ class NatNetSource(QueuedSource):
         self._server_event = asyncio.Event()
         self._cmd: asyncio.DatagramTransport | None = None
         self._data: asyncio.DatagramTransport | None = None
-        self._keepalive: asyncio.Task | None = None
+        self._keepalive: asyncio.Task[None] | None = None
 
     @classmethod
-    async def connect(cls, config: NatNetConfig, frame: MocapFrameConfig | MocapTransform,  # type: ignore[override]
-                      bodies: Sequence[RigidBodyConfig], **kw: Any) -> NatNetSource:
+    async def connect(
+        cls,
+        config: NatNetConfig,
+        frame: MocapFrameConfig | MocapTransform,
+        bodies: Sequence[RigidBodyConfig],
+        **kw: Any,
+    ) -> NatNetSource:
         """Open the sockets, ask the server for its info (retrying), start keep-alives.
 
-        Raises :class:`MocapConnectError` naming the server if it does not answer in time.
+        Raises :class:`MocapConnectError` naming the server if it does not answer in time, and
+        its subclass :class:`~groundstation.mocap.types.MocapPackageMissing` (saying
+        ``pip install "groundstation[mocap]"``) if the ``natnet`` package is not installed.
         """
         return await super().connect(config, frame, bodies, **kw)
 
@@ -179,6 +173,7 @@ class NatNetSource(QueuedSource):
         return None if self.server is None else self.server.nat_net_version
 
     async def _connect(self) -> None:
+        _natnet()  # MocapPackageMissing (pip install "groundstation[mocap]") before any socket is opened
         loop = asyncio.get_running_loop()
         c = self.config
         bind = c.local_address if not c.multicast else "0.0.0.0"
@@ -188,8 +183,11 @@ class NatNetSource(QueuedSource):
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             sock.bind(("", c.data_port))
             iface = "0.0.0.0" if c.local_address in ("", "0.0.0.0") else c.local_address
-            sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
-                            socket.inet_aton(c.multicast_address) + socket.inet_aton(iface))
+            sock.setsockopt(
+                socket.IPPROTO_IP,
+                socket.IP_ADD_MEMBERSHIP,
+                socket.inet_aton(c.multicast_address) + socket.inet_aton(iface),
+            )
             sock.setblocking(False)
             self._data, _ = await loop.create_datagram_endpoint(lambda: _Proto(self), sock=sock)
         deadline = loop.time() + c.connect_timeout_s
@@ -200,17 +198,27 @@ class NatNetSource(QueuedSource):
                 raise MocapConnectError(
                     f"NatNet server {c.server_address}:{c.command_port} did not answer NAT_CONNECT within "
                     f"{c.connect_timeout_s:g} s (is Motive streaming, on this address/port, "
-                    f"{'multicast' if c.multicast else 'unicast'} as configured?)")
+                    f"{'multicast' if c.multicast else 'unicast'} as configured?)"
+                )
             try:
                 await asyncio.wait_for(self._server_event.wait(), min(0.5, remaining))
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 pass
         s = self.server
-        log.info("NatNet: %s %s, NatNet %s at %s:%d", s.application_name, s.server_version,
-                 s.nat_net_version, c.server_address, c.command_port)
+        log.info(
+            "NatNet: %s %s, NatNet %s at %s:%d",
+            s.application_name,
+            s.server_version,
+            s.nat_net_version,
+            c.server_address,
+            c.command_port,
+        )
         if s.multicast is not None and s.multicast != c.multicast:
-            log.warning("NatNet: server streams %s but config says %s", "multicast" if s.multicast else "unicast",
-                        "multicast" if c.multicast else "unicast")
+            log.warning(
+                "NatNet: server streams %s but config says %s",
+                "multicast" if s.multicast else "unicast",
+                "multicast" if c.multicast else "unicast",
+            )
         if c.request_model_definitions:
             self._send(NAT_REQUEST_MODELDEF)
         self._keepalive = loop.create_task(self._keepalive_loop(), name="natnet keepalive")
@@ -244,7 +252,7 @@ class NatNetSource(QueuedSource):
         if len(data) < 4:
             self.stats.bad_packets += 1
             return
-        message_id, size = struct.unpack_from("<HH", data, 0)
+        message_id, _size = struct.unpack_from("<HH", data, 0)
         payload = data[4:]
         try:
             if message_id == NAT_SERVERINFO:
@@ -253,16 +261,12 @@ class NatNetSource(QueuedSource):
             elif message_id == NAT_FRAMEOFDATA:
                 if self.server is None:
                     return  # cannot parse without the protocol version
-                buf = PacketBuffer(data)
-                buf.pointer = 4
-                frame = DataFrame.read_from_buffer(buf, self.server.nat_net_version)
+                frame = _natnet().DataFrame.read_from_buffer(_packet_buffer(data, 4), self.server.nat_net_version)
                 self._publish(self._convert(frame, t_rx))
             elif message_id == NAT_MODELDEF and self.server is not None:
-                buf = PacketBuffer(data)
-                buf.pointer = 4
-                desc = DataDescriptions.read_from_buffer(buf, self.server.nat_net_version)
+                desc = _natnet().DataDescriptions.read_from_buffer(_packet_buffer(data, 4), self.server.nat_net_version)
                 self._on_model_definitions(desc)
-        except Exception as exc:  # noqa: BLE001 - a bad packet must not stop the stream
+        except Exception as exc:  # a bad packet must not stop the stream
             self.stats.bad_packets += 1
             log.debug("NatNet: skipped packet id %d (%d bytes): %s", message_id, len(data), exc)
 
@@ -270,8 +274,12 @@ class NatNetSource(QueuedSource):
         self.model_names = {rb.id_num: rb.name for rb in desc.rigid_bodies}
         for b in self.bodies.values():
             if b.id not in self.model_names:
-                log.warning("NatNet: configured rigid body id %d (%s) is not among the server's bodies %s",
-                            b.id, b.name, self.model_names)
+                log.warning(
+                    "NatNet: configured rigid body id %d (%s) is not among the server's bodies %s",
+                    b.id,
+                    b.name,
+                    self.model_names,
+                )
             else:
                 log.info("NatNet: rigid body id %d %r -> %s", b.id, self.model_names[b.id], b.name)
 
@@ -281,7 +289,7 @@ class NatNetSource(QueuedSource):
             return float(sfx.timestamp)
         freq = self.server.clock_frequency_hz if self.server is not None else None
         if freq and sfx.stamp_transmit is not None and sfx.stamp_camera_mid_exposure is not None:
-            latency = (sfx.stamp_transmit - sfx.stamp_camera_mid_exposure) / freq
+            latency: float = (sfx.stamp_transmit - sfx.stamp_camera_mid_exposure) / freq  # [s]
             if 0.0 <= latency < 1.0:
                 return t_rx - latency
         return t_rx
@@ -297,11 +305,38 @@ class NatNetSource(QueuedSource):
             pos = np.array(rb.pos, dtype=float)
             qx, qy, qz, qw = rb.rot  # NatNet order: x, y, z, w
             q = np.array([qw, qx, qy, qz], dtype=float)
-            ok = rb.tracking_valid is not False and np.all(np.isfinite(pos)) and np.all(np.isfinite(q)) \
+            ok = (
+                rb.tracking_valid is not False
+                and np.all(np.isfinite(pos))
+                and np.all(np.isfinite(q))
                 and np.linalg.norm(q) > 0.5
+            )
             if not ok:
                 untracked.append(cfg.name)
                 continue
             bodies[cfg.name] = self.transform.pose(pos, q, math.radians(cfg.yaw_offset_deg))
-        return MocapFrame(t_s=self._frame_time(frame, t_rx), bodies=bodies,
-                          frame_number=frame.prefix.frame_number, untracked=tuple(untracked))
+        return MocapFrame(
+            t_s=self._frame_time(frame, t_rx),
+            bodies=bodies,
+            frame_number=frame.prefix.frame_number,
+            untracked=tuple(untracked),
+        )
+
+
+__all__ = [
+    "NAT_CONNECT",
+    "NAT_FRAMEOFDATA",
+    "NAT_KEEPALIVE",
+    "NAT_MODELDEF",
+    "NAT_REQUEST",
+    "NAT_REQUEST_MODELDEF",
+    "NAT_RESPONSE",
+    "NAT_SERVERINFO",
+    "MocapConnectError",
+    "MocapTimestamps",
+    "NatNetConfig",
+    "NatNetSource",
+    "ServerDetails",
+    "parse_server_info",
+    "request_packet",
+]

@@ -21,9 +21,18 @@ class ReplaySource(QueuedSource):
         loop: start over at the end (restamping continues; recorded stamps repeat).
     """
 
-    def __init__(self, frames: Iterable[MocapFrame], *, realtime: bool = True, speed: float = 1.0,
-                 restamp: bool = True, loop: bool = False, clock: Callable[[], float] = time.monotonic,
-                 queue_size: int = 8, on_frame: Callable[[MocapFrame], None] | None = None) -> None:
+    def __init__(
+        self,
+        frames: Iterable[MocapFrame],
+        *,
+        realtime: bool = True,
+        speed: float = 1.0,
+        restamp: bool = True,
+        loop: bool = False,
+        clock: Callable[[], float] = time.monotonic,
+        queue_size: int = 8,
+        on_frame: Callable[[MocapFrame], None] | None = None,
+    ) -> None:
         super().__init__(queue_size=queue_size, on_frame=on_frame)
         self._frames = list(frames)
         if speed <= 0:
@@ -70,9 +79,15 @@ class ReplaySource(QueuedSource):
 class MockSource(QueuedSource):
     """Frames from ``poses(t_s) -> {name: BodyPose}`` at ``rate_hz``, stamped with ``clock``."""
 
-    def __init__(self, poses: Callable[[float], Mapping[str, BodyPose]], rate_hz: float = 120.0, *,
-                 clock: Callable[[], float] = time.monotonic, queue_size: int = 8,
-                 on_frame: Callable[[MocapFrame], None] | None = None) -> None:
+    def __init__(
+        self,
+        poses: Callable[[float], Mapping[str, BodyPose]],
+        rate_hz: float = 120.0,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        queue_size: int = 8,
+        on_frame: Callable[[MocapFrame], None] | None = None,
+    ) -> None:
         super().__init__(queue_size=queue_size, on_frame=on_frame)
         if not rate_hz > 0:
             raise ValueError(f"rate_hz: must be > 0, got {rate_hz}")

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from groundstation.link.quat import (
+from groundstation.core.quaternion import (
     is_rotation_matrix,
     quat_conjugate,
     quat_from_euler,
@@ -33,13 +34,17 @@ from groundstation.link.quat import (
     quat_normalize,
     quat_to_matrix,
 )
+from groundstation.core.validation import number, numbers, text, validate_fields
 
 from .types import BodyPose
 
 _AXES = {
-    "+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0),
-    "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
-    "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0),
+    "+x": (1.0, 0.0, 0.0),
+    "-x": (-1.0, 0.0, 0.0),
+    "+y": (0.0, 1.0, 0.0),
+    "-y": (0.0, -1.0, 0.0),
+    "+z": (0.0, 0.0, 1.0),
+    "-z": (0.0, 0.0, -1.0),
 }
 
 
@@ -66,17 +71,19 @@ class MocapFrameConfig:
     east_axis: str = ""
     matrix: tuple[float, ...] = ()
     quat_wxyz: tuple[float, ...] = ()
-    origin_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    origin_offset_m: tuple[float, float, float] = numbers((0.0, 0.0, 0.0), length=3)
 
     def __post_init__(self) -> None:
         preset = FramePreset(self.preset)
         object.__setattr__(self, "preset", preset)
+        validate_fields(self)
         if preset in (FramePreset.OPTITRACK_YUP, FramePreset.ZUP):
             allowed = ("+x", "-x", "+z", "-z") if preset == FramePreset.OPTITRACK_YUP else ("+x", "-x", "+y", "-y")
             if self.east_axis not in allowed:
                 raise ValueError(
                     f"east_axis: required for preset {preset.value}: which mocap axis points east "
-                    f"(world +x), one of {', '.join(allowed)}; got {self.east_axis!r}")
+                    f"(world +x), one of {', '.join(allowed)}; got {self.east_axis!r}"
+                )
         elif preset == FramePreset.MATRIX:
             if len(self.matrix) != 9 or not all(math.isfinite(float(v)) for v in self.matrix):
                 raise ValueError(f"matrix: need 9 finite numbers (row-major), got {len(self.matrix)}")
@@ -86,8 +93,6 @@ class MocapFrameConfig:
             q = np.array(self.quat_wxyz, dtype=float)
             if q.shape != (4,) or not np.all(np.isfinite(q)) or abs(np.linalg.norm(q) - 1.0) > 1e-3:
                 raise ValueError(f"quat_wxyz: need a unit quaternion (w, x, y, z), got {self.quat_wxyz}")
-        if len(self.origin_offset_m) != 3 or not all(math.isfinite(float(v)) for v in self.origin_offset_m):
-            raise ValueError(f"origin_offset_m: need 3 finite numbers, got {self.origin_offset_m}")
 
 
 @dataclass(frozen=True)
@@ -103,9 +108,9 @@ class RigidBodyConfig:
             empty: the streamed name is ``name``.
     """
 
-    id: int
-    name: str
-    yaw_offset_deg: float = 0.0
+    id: int = number(ge=0)
+    name: str = text()
+    yaw_offset_deg: float = number(0.0)
     mocap_name: str = ""
 
     @property
@@ -114,12 +119,7 @@ class RigidBodyConfig:
         return self.mocap_name or self.name
 
     def __post_init__(self) -> None:
-        if self.id < 0:
-            raise ValueError(f"id: must be >= 0, got {self.id}")
-        if not self.name:
-            raise ValueError("name: must not be empty")
-        if not math.isfinite(self.yaw_offset_deg):
-            raise ValueError(f"yaw_offset_deg: must be finite, got {self.yaw_offset_deg}")
+        validate_fields(self)
 
 
 def world_from_mocap_matrix(config: MocapFrameConfig) -> np.ndarray:
@@ -137,7 +137,7 @@ def world_from_mocap_matrix(config: MocapFrameConfig) -> np.ndarray:
 class MocapTransform:
     """Applies a :class:`MocapFrameConfig` to positions and orientations."""
 
-    def __init__(self, world_from_mocap: np.ndarray, origin_offset_m=(0.0, 0.0, 0.0)) -> None:  # noqa: ANN001
+    def __init__(self, world_from_mocap: ArrayLike, origin_offset_m: ArrayLike = (0.0, 0.0, 0.0)) -> None:
         m = np.asarray(world_from_mocap, dtype=float)
         if not is_rotation_matrix(m, tol=1e-4):
             raise ValueError("world_from_mocap: not a rotation matrix")
@@ -150,15 +150,17 @@ class MocapTransform:
     def from_config(cls, config: MocapFrameConfig) -> MocapTransform:
         return cls(world_from_mocap_matrix(config), config.origin_offset_m)
 
-    def position(self, pos_mocap) -> np.ndarray:  # noqa: ANN001
-        return self.matrix @ np.asarray(pos_mocap, dtype=float) + self.offset_m
+    def position(self, pos_mocap: ArrayLike) -> np.ndarray:
+        """``p_enu = M p_mocap + origin_offset_m`` [m]."""
+        p: np.ndarray = self.matrix @ np.asarray(pos_mocap, dtype=float) + self.offset_m
+        return p
 
-    def orientation(self, quat_mocap_wxyz, yaw_offset_rad: float = 0.0) -> np.ndarray:  # noqa: ANN001
+    def orientation(self, quat_mocap_wxyz: ArrayLike, yaw_offset_rad: float = 0.0) -> np.ndarray:
         """Body (as created in the mocap) -> mocap world quaternion -> body FLU -> ENU quaternion."""
-        q = quat_multiply(quat_multiply(self._q, quat_normalize(quat_mocap_wxyz)), self._q_inv)
+        q = quat_multiply(quat_multiply(self._q, quat_normalize(np.asarray(quat_mocap_wxyz, dtype=float))), self._q_inv)
         if yaw_offset_rad:
             q = quat_multiply(q, quat_from_euler(0.0, 0.0, yaw_offset_rad))
         return quat_normalize(q)
 
-    def pose(self, pos_mocap, quat_mocap_wxyz, yaw_offset_rad: float = 0.0) -> BodyPose:  # noqa: ANN001
+    def pose(self, pos_mocap: ArrayLike, quat_mocap_wxyz: ArrayLike, yaw_offset_rad: float = 0.0) -> BodyPose:
         return BodyPose(pos_m=self.position(pos_mocap), quat_wxyz=self.orientation(quat_mocap_wxyz, yaw_offset_rad))

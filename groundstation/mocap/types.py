@@ -1,16 +1,47 @@
-"""Motion-capture frames as the rest of the ground station sees them, and the source protocol."""
+"""Motion-capture frames as the rest of the ground station sees them, the source protocol, errors.
+
+No network client is imported here: ``natnet`` and ``motioncapture`` are the optional extra
+``groundstation[mocap]``, imported by a source when it connects (:func:`require_package`).
+"""
 
 from __future__ import annotations
 
 import asyncio
+import importlib
 import logging
 from collections.abc import AsyncIterator, Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from types import ModuleType, TracebackType
+from typing import Any, Protocol, Self, runtime_checkable
 
 import numpy as np
 
 log = logging.getLogger("groundstation.mocap")
+
+MOCAP_EXTRA = 'pip install "groundstation[mocap]"'
+"""How to install the optional motion-capture clients (``natnet``, ``motioncapture``)."""
+
+
+class MocapConnectError(ConnectionError):
+    """A motion-capture source could not connect (server silent, SDK failure, client not installed)."""
+
+
+class MocapPackageMissing(MocapConnectError):
+    """The client package a source needs (``natnet``, ``motioncapture``) is not installed."""
+
+
+def require_package(name: str, what: str) -> ModuleType:
+    """Import the optional client package ``name`` for the source ``what``.
+
+    Raises:
+        MocapPackageMissing: saying which package is missing and :data:`MOCAP_EXTRA`.
+    """
+    try:
+        return importlib.import_module(name)
+    except ImportError as exc:
+        raise MocapPackageMissing(
+            f"{what}: the {name.partition('.')[0]} package is not installed; {MOCAP_EXTRA} ({exc})"
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -64,8 +95,8 @@ class MocapSource(Protocol):
 @dataclass
 class SourceStats:
     frames: int = 0
-    dropped: int = 0         # frames the consumer did not take in time
-    bad_packets: int = 0     # undecodable packets (skipped)
+    dropped: int = 0  # frames the consumer did not take in time
+    bad_packets: int = 0  # undecodable packets (skipped)
     unknown_ids: set[int] = field(default_factory=set)  # streamed rigid-body ids not in the config
 
 
@@ -80,7 +111,7 @@ class QueuedSource:
         self._closed = False
 
     @classmethod
-    async def connect(cls, *args: Any, **kw: Any) -> Any:
+    async def connect(cls, *args: Any, **kw: Any) -> Self:
         """Build the source with ``args``/``kw`` and run its ``_connect()``; on any failure close
         it (sockets, threads) before re-raising, so a failed connect leaves nothing behind."""
         source = cls(*args, **kw)
@@ -109,7 +140,7 @@ class QueuedSource:
         if self.on_frame is not None:
             try:
                 self.on_frame(frame)
-            except Exception:  # noqa: BLE001 - a bad callback must not stop the source
+            except Exception:
                 log.exception("mocap on_frame callback failed")
 
     def __aiter__(self) -> AsyncIterator[MocapFrame]:
@@ -136,8 +167,10 @@ class QueuedSource:
     async def _stop(self) -> None:
         """Subclasses release their sockets/tasks here."""
 
-    async def __aenter__(self):  # noqa: ANN204
+    async def __aenter__(self) -> Self:
         return self
 
-    async def __aexit__(self, *exc) -> None:
+    async def __aexit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         await self.close()

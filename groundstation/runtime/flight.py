@@ -24,27 +24,30 @@ import contextlib
 import math
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import yaml
 
 from groundstation.config import PairConfig, plain_data
-from groundstation.core.controller import ControlOutput, FormationController
-from groundstation.core.geometry import euler_from_quat
-from groundstation.core.params import ControllerParams
+from groundstation.core.controller import FormationController
+from groundstation.core.quaternion import euler_from_quat
 from groundstation.core.types import NonFiniteInputError, VehicleCommand, VehicleState
-from groundstation.log.flightlog import FlightLog
-from groundstation.mission.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
+from groundstation.cycle import ControlCycle, CycleResult, CycleSchedule
 from groundstation.link.connection import MavConnection
 from groundstation.link.errors import CommandError, LinkError, SetpointError, VehicleTimeout
 from groundstation.link.px4 import LandedState
 from groundstation.link.vehicle import VehicleLink, VehicleLinkConfig, VehicleTimeBase
-from groundstation.mission import Mission, MissionLimits, Pose, check_mission
+from groundstation.log.flightlog import FlightLog
 from groundstation.log.records import BodyRecord, control_columns, control_row
+from groundstation.mission import Pose, check_mission
+from groundstation.mission.flightplan import FlightPlan, Phase
+from groundstation.mocap.types import MocapSource
 from groundstation.runtime.sources import MocapStateSource, OdometrySource, StateSource
+from groundstation.setup import FlightSetup
 
 MAV_AUTOPILOT_PX4 = 12
 BAR_LENGTH_TOLERANCE_M = 0.35
@@ -62,7 +65,8 @@ class FlyOptions:
     """Everything a live flight depends on.
 
     Attributes:
-        mission, config, controller: what to fly, with which vehicles and gains.
+        setup: what to fly, with which vehicles, geometry and gains (resolved once,
+            :func:`groundstation.setup.resolve_setup`).
         vehicle_urls: MAVLink connection string of each vehicle (may be the same for both).
         mocap: motion-capture input (None: the vehicles' own odometry).
         log_dir: flight log directory (None: no log).
@@ -78,9 +82,7 @@ class FlyOptions:
             (``groundstation sitl --mission``): accept them; never for real vehicles.
     """
 
-    mission: Mission
-    config: PairConfig
-    controller: ControllerParams
+    setup: FlightSetup
     vehicle_urls: tuple[str, str] = ("udpin:0.0.0.0:14540", "udpin:0.0.0.0:14541")
     mocap: Any = None
     log_dir: Path | None = None
@@ -93,20 +95,63 @@ class FlyOptions:
     simulator_events: bool = False
 
 
-@dataclass
+@dataclass(frozen=True)
+class VehicleSnapshot:
+    """One vehicle as the dashboard shows it after a control cycle.
+
+    Attributes:
+        name: the config's name of the vehicle.
+        mode: the PX4 mode it reports (None before its first heartbeat).
+        armed: whether it reports armed (None: unknown).
+        link_age_s: time since its last heartbeat [s].
+        pos_m: measured position [m; world ENU].
+        command: the setpoint just sent.
+    """
+
+    name: str
+    mode: str | None
+    armed: bool | None
+    link_age_s: float
+    pos_m: np.ndarray
+    command: VehicleCommand
+
+
+@dataclass(frozen=True)
 class CycleSnapshot:
-    """What the dashboard shows after a control cycle (plain values, copied)."""
+    """What the dashboard shows after a control cycle (plain values, copied).
+
+    Attributes:
+        t_s, mission_t_s: plan and mission clocks [s].
+        phase: flight phase name.
+        q_tilde: formation error (eq. (3)'s ``q_des - q``) [m, rad].
+        payload_error_m: |desired - measured payload position| [m] (NaN when not measured).
+        vehicles: both vehicles.
+        theta_names, theta: the adapted parameters of each vehicle.
+        cycles: control cycles run so far.
+        loop_rate_hz: recent rate of the control loop [Hz].
+    """
 
     t_s: float
     mission_t_s: float
     phase: str
     q_tilde: np.ndarray
     payload_error_m: float
-    vehicles: list[dict[str, Any]]
+    vehicles: tuple[VehicleSnapshot, VehicleSnapshot]
     theta_names: tuple[str, ...]
     theta: tuple[np.ndarray, np.ndarray]
     cycles: int
     loop_rate_hz: float
+
+
+@dataclass(frozen=True)
+class PreflightCheck:
+    """One pre-flight check: whether it passed and what it looked at, for the operator."""
+
+    ok: bool
+    text: str
+
+    def __str__(self) -> str:
+        return ("ok: " if self.ok else "FAIL: ") + self.text
 
 
 @dataclass
@@ -117,14 +162,14 @@ class FlightReport:
         outcome: ``checked`` (dry run passed), ``landed``, ``failsafe`` (landed by AUTO.LAND after a
             problem) or ``aborted`` (never took off).
         reason: why it was not a plain landing.
-        checks: pre-flight check lines (``ok: ...`` / ``FAIL: ...``).
+        checks: the pre-flight checks, passed or not.
         cycles: control cycles run.
         log_dir: the flight log, if any.
     """
 
     outcome: str
     reason: str | None = None
-    checks: list[str] = field(default_factory=list)
+    checks: list[PreflightCheck] = field(default_factory=list)
     cycles: int = 0
     log_dir: Path | None = None
 
@@ -135,23 +180,21 @@ class LiveFlight:
     def __init__(self, options: FlyOptions, *, on_message: Callable[[str], None] | None = None,
                  on_cycle: Callable[[CycleSnapshot], None] | None = None) -> None:
         self.options = options
-        cfg = options.config
-        if options.mission.payload is not None:  # e.g. task 5 flies 1.15 m cables
-            cfg = replace(cfg, payload=options.mission.payload.apply(cfg.payload))  # type: ignore[arg-type]
-        self.cfg = cfg
+        self.setup = options.setup
+        self.mission = options.setup.require_mission()
+        self.cfg: PairConfig = options.setup.pair  # resolved: the mission's geometry, the flight's models
         self.on_message = on_message or (lambda text: None)
         self.on_cycle = on_cycle
         self.rate_hz = self.cfg.control_rate_hz
-        self.controller = FormationController(options.controller, self.cfg.vehicle_models, self.cfg.payload)
+        self.controller = FormationController(self.setup.controller, self.setup.vehicle_models, self.setup.geometry)
         self.links: tuple[VehicleLink, VehicleLink] | None = None
         self.connections: list[MavConnection] = []
         self.source: StateSource | None = None
         self.log: FlightLog | None = None
         self.plan: FlightPlan | None = None
+        self.cycle: ControlCycle | None = None
         self.cycles = 0
-        self._t0: float | None = None
-        self._last_t: float = -math.inf
-        self._next_due: float = -math.inf
+        self._schedule = CycleSchedule(1.0 / self.rate_hz, every_measurement=options.vehicle_clock)
         self._last_commands: tuple[VehicleCommand, VehicleCommand] | None = None
         self._loop_times: deque[float] = deque(maxlen=50)  # wall times of the last sends (rate, keep-alive)
         self._log_opened = time.monotonic()
@@ -162,10 +205,19 @@ class LiveFlight:
         """Tell the operator, and log it at the plan time (negative before take-off: wall seconds)."""
         self.on_message(text)
         if self.log is not None:
-            t = self._last_t - self._t0 if self._t0 is not None else time.monotonic() - self._log_opened
+            if self.cycle is not None and self.cycle.clock_origin_s is not None and math.isfinite(self._schedule.last_t_s):
+                t = self.cycle.plan_time_s(self._schedule.last_t_s)
+            else:
+                t = time.monotonic() - self._log_opened
             self.log.event(t, text)
 
     # -- connection and checks ---------------------------------------------------------------
+
+    def _statustext_handler(self, name: str) -> Callable[[Any], None]:
+        return lambda status: self.say(f"{name}: {status}")
+
+    def _link_change_handler(self, name: str) -> Callable[[bool], None]:
+        return lambda up: self.say(f"{name}: link {'up' if up else 'LOST'}")
 
     async def connect(self) -> None:
         opts = self.options
@@ -184,10 +236,8 @@ class LiveFlight:
         links = []
         for i, vc in enumerate(self.cfg.vehicles):
             lc = VehicleLinkConfig(system_id=vc.sysid, name=vc.name, time_base=time_base)
-            links.append(VehicleLink(by_url[opts.vehicle_urls[i]], lc,
-                                     on_statustext=lambda st, name=vc.name: self.say(f"{name}: {st}"),
-                                     on_connection_change=lambda up, name=vc.name: self.say(
-                                         f"{name}: link {'up' if up else 'LOST'}")))
+            links.append(VehicleLink(by_url[opts.vehicle_urls[i]], lc, on_statustext=self._statustext_handler(vc.name),
+                                     on_connection_change=self._link_change_handler(vc.name)))
         self.links = (links[0], links[1])
         results = await asyncio.gather(*(link.wait_connected(opts.connect_timeout_s) for link in self.links),
                                        return_exceptions=True)
@@ -214,19 +264,17 @@ class LiveFlight:
                                     f"within {opts.connect_timeout_s:g} s")
             await asyncio.sleep(0.05)
 
-    def preflight(self) -> list[str]:
-        """Run the pre-flight checks; lines start with ``ok:`` or ``FAIL:``."""
+    def preflight(self) -> list[PreflightCheck]:
+        """Run the pre-flight checks."""
         assert self.links is not None and self.source is not None
-        lines: list[str] = []
+        lines: list[PreflightCheck] = []
 
         def check(ok: bool, text: str) -> None:
-            lines.append(("ok: " if ok else "FAIL: ") + text)
+            lines.append(PreflightCheck(bool(ok), text))
 
-        mission, cfg = self.options.mission, self.cfg
-        limits = MissionLimits(max_tilt_deg=min(v.model.max_tilt_deg for v in cfg.vehicles),
-                               bar_length_m=cfg.payload.bar_length_m, cable_length_m=cfg.payload.cable_length_m)
+        mission, cfg = self.mission, self.cfg
         real = not self.options.simulator_events
-        errors = [f for f in check_mission(mission, limits, real_flight=real) if f.severity == "error"]
+        errors = [f for f in check_mission(mission, self.setup.limits, real_flight=real) if f.severity == "error"]
         check(not errors, "mission " + (f"{mission.name} passes its checks" if not errors
                                         else "; ".join(f.message for f in errors)))
         ids = [v.sysid for v in cfg.vehicles]
@@ -241,7 +289,7 @@ class LiveFlight:
         check(age < 0.5, f"{self.source.description} fresh ({age * 1000:.0f} ms old)")
         states = self.source.states()
         if all(s is not None for s in states):
-            p0, p1 = (np.asarray(s.pos_m) for s in states)  # type: ignore[union-attr]
+            p0, p1 = (np.asarray(s.pos_m) for s in states if s is not None)
             finite = bool(np.all(np.isfinite(p0)) and np.all(np.isfinite(p1)))
             check(finite, "states finite")
             if finite:
@@ -253,8 +301,8 @@ class LiveFlight:
         return lines
 
     def _bar_start(self) -> Pose:
-        states = self.source.states()  # type: ignore[union-attr]
-        p0, p1 = (np.asarray(s.pos_m, dtype=float) for s in states)  # type: ignore[union-attr]
+        assert self.source is not None
+        p0, p1 = (np.asarray(s.pos_m, dtype=float) for s in self.source.states() if s is not None)
         mid = 0.5 * (p0 + p1)
         yaw = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
         return Pose((float(mid[0]), float(mid[1]), 0.0), yaw, 0.0)
@@ -319,13 +367,11 @@ class LiveFlight:
     async def run(self) -> str | None:
         """The control loop; returns None after a touchdown, or the reason for a failsafe landing."""
         assert self.links is not None and self.source is not None
-        cfg, opts = self.cfg, self.options
-        self.plan = FlightPlan(opts.mission.trajectory, cfg.payload.cable_length_m, cfg.flight_plan,
-                               bar_start=self._bar_start())
-        plan = self.plan
-        state = self.controller.initial_state()
-        touchdown = TouchdownDetector()
-        period = 1.0 / self.rate_hz
+        opts = self.options
+        self.plan = self.setup.flight_plan(bar_start=self._bar_start())
+        self.cycle = cycle = ControlCycle(self.controller, self.plan)  # the plan clock starts at the first measurement
+        schedule = self._schedule
+        period = schedule.period_s
         keep_alive_s = max(2.0 * period, 0.05)
         source = self.source
         landed_since: float | None = None
@@ -340,30 +386,24 @@ class LiveFlight:
             if s0 is None or s1 is None:
                 continue
             t_meas = min(s0.t_s, s1.t_s)
-            if not self._cycle_due(t_meas, period):
+            if not schedule.due(t_meas):
                 if self._last_commands is not None and time.monotonic() - self._loop_times[-1] > keep_alive_s:
                     self._send(self._last_commands)  # proof of life while measurements are late
                     self._loop_times.append(time.monotonic())
                 continue
-            if self._t0 is None:
-                self._t0 = t_meas
-            ps = plan.sample(t_meas - self._t0)
             states = (s0, s1)
             try:
-                out = self.controller.step(states, ps.reference, state, lift_offset_m=ps.lift_offset_m,
-                                           lift_offset_rate_m_s=ps.lift_offset_rate_m_s,
-                                           hold_adaptation=ps.near_ground)
-                self._send(out.commands)
+                result = cycle.step(states)
+                self._send(result.output.commands)
             except (NonFiniteInputError, SetpointError) as exc:
                 return f"control: {exc}"
-            state = out.state
-            self._cycle_done(t_meas, period)
-            self._last_commands = out.commands
+            schedule.done(t_meas)
+            self._last_commands = result.output.commands
             self._loop_times.append(time.monotonic())
-            self.cycles += 1
-            self._record(ps, out, states)
-            if ps.phase is Phase.LANDED:
-                if touchdown.update(t_meas, (float(s0.pos_m[2]), float(s1.pos_m[2])), (_vz(s0), _vz(s1))):
+            self.cycles = cycle.cycles
+            self._record(result, states)
+            if result.plan.phase is Phase.LANDED:
+                if result.touched_down:
                     return await self._settle()
                 if landed_since is None:
                     landed_since = time.monotonic()
@@ -376,7 +416,7 @@ class LiveFlight:
         self.say("touchdown: motors to idle")
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            self._send(self._idle_commands(self._last_t))
+            self._send(self._idle_commands(self._schedule.last_t_s))
             if all(link.landed_state == LandedState.ON_GROUND for link in self.links):
                 return None
             await asyncio.sleep(1.0 / self.rate_hz)
@@ -384,46 +424,27 @@ class LiveFlight:
         self.say(f"{', '.join(not_landed)}: autopilot does not report landed after touchdown; disarming anyway")
         return None
 
-    def _cycle_due(self, t_meas: float, period: float) -> bool:
-        """Whether a measurement at ``t_meas`` starts a control cycle.
-
-        Live: a cycle per ``period`` of measurement time, on a schedule (a frame within a quarter
-        period of the due time counts). On the vehicles' clock (lockstep simulation, which advances
-        only when we send): every new measurement at least half a period on, since the simulator's
-        step is the period rounded to its own ticks.
-        """
-        if t_meas <= self._last_t:
-            return False
-        if self.options.vehicle_clock:
-            return t_meas - self._last_t >= 0.5 * period
-        return t_meas >= self._next_due - 0.25 * period
-
-    def _cycle_done(self, t_meas: float, period: float) -> None:
-        """Book a cycle run on the measurement at ``t_meas``: the next is one period later on the
-        measurement clock (re-anchored after a gap), so that a 120 Hz mocap stream gives 100
-        cycles/s at 100 Hz, not every other frame."""
-        self._last_t = t_meas
-        self._next_due = self._next_due + period if t_meas - self._next_due < period else t_meas + period
-
-    def _record(self, ps: PlanSample, out: ControlOutput, states: tuple[VehicleState, VehicleState]) -> None:
+    def _record(self, result: CycleResult, states: tuple[VehicleState, VehicleState]) -> None:
+        ps, out = result.plan, result.output
         payload = self.source.payload() if self.source is not None else None
         if self.log is not None:
-            vehicles = tuple(BodyRecord(s.pos_m, s.vel_m_s, euler_from_quat(s.quat_wxyz) if s.quat_wxyz is not None
-                                        else (math.nan, math.nan, s.yaw_rad)) for s in states)
-            self.log.append(control_row(ps, out.telemetry, out.commands, vehicles, payload))  # type: ignore[arg-type]
+            vehicles = (_body_record(states[0]), _body_record(states[1]))
+            self.log.append(control_row(ps, out.telemetry, out.commands, vehicles, payload))
         if self.on_cycle is not None and self.links is not None:
             times = list(self._loop_times)
             rate = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
             err = (float(np.linalg.norm(np.asarray(ps.reference.pos_m) - np.asarray(payload.pos_m)))
                    if payload is not None else math.nan)
+            links = self.links
+            snapshots = tuple(
+                VehicleSnapshot(self.cfg.vehicles[i].name, links[i].mode, links[i].armed, links[i].heartbeat_age_s,
+                                np.array(states[i].pos_m), out.commands[i]) for i in range(2))
             self.on_cycle(CycleSnapshot(
                 t_s=ps.t_s, mission_t_s=ps.mission_t_s, phase=ps.phase.value,
                 q_tilde=np.array(out.telemetry.q_tilde if out.telemetry.q_tilde is not None else np.full(6, np.nan)),
-                payload_error_m=err,
-                vehicles=[{"name": self.cfg.vehicles[i].name, "mode": link.mode, "armed": link.armed,
-                           "link_age_s": link.heartbeat_age_s, "pos_m": np.array(states[i].pos_m),
-                           "command": out.commands[i]} for i, link in enumerate(self.links)],
-                theta_names=self.controller.theta_names, theta=(np.array(out.telemetry.theta[0]), np.array(out.telemetry.theta[1])),
+                payload_error_m=err, vehicles=(snapshots[0], snapshots[1]),
+                theta_names=self.controller.theta_names,
+                theta=(np.array(out.telemetry.theta[0]), np.array(out.telemetry.theta[1])),
                 cycles=self.cycles, loop_rate_hz=rate))
 
     async def failsafe(self, reason: str) -> None:
@@ -446,7 +467,7 @@ class LiveFlight:
         refuses, hand it to AUTO.LAND, which disarms after landing. True if both are disarmed."""
         assert self.links is not None
         pending = list(self.links)
-        for attempt in range(attempts):
+        for _ in range(attempts):
             results = await asyncio.gather(*(link.disarm() for link in pending), return_exceptions=True)
             pending = [link for link, r in zip(pending, results) if isinstance(r, BaseException)]
             if not pending:
@@ -464,7 +485,7 @@ class LiveFlight:
     def _send_idle_to(self, link: VehicleLink) -> None:
         assert self.links is not None
         i = self.links.index(link)
-        link.send_attitude_setpoint(self._idle_commands(self._last_t)[i], self.cfg.vehicles[i].model.autopilot)
+        link.send_attitude_setpoint(self._idle_commands(self._schedule.last_t_s)[i], self.cfg.vehicles[i].model.autopilot)
 
     async def close(self) -> None:
         if self.source is not None:
@@ -483,9 +504,9 @@ class LiveFlight:
         self.log = FlightLog(self.options.log_dir, control_columns(self.controller.theta_names, truth=False))
         self._log_opened = time.monotonic() + self.options.idle_stream_s
         with contextlib.suppress(OSError):
-            self.log.write_file("mission.yaml", Path(self.options.mission.source).read_text(encoding="utf-8"))
+            self.log.write_file("mission.yaml", Path(self.mission.source).read_text(encoding="utf-8"))
         self.log.write_file("config.yaml", yaml.safe_dump(plain_data(self.cfg), sort_keys=False))
-        self.log.write_file("controller.yaml", yaml.safe_dump(plain_data(self.options.controller), sort_keys=False))
+        self.log.write_file("controller.yaml", yaml.safe_dump(plain_data(self.setup.controller), sort_keys=False))
 
 
 def _heard_hint(link: VehicleLink) -> str:
@@ -495,9 +516,9 @@ def _heard_hint(link: VehicleLink) -> str:
     return f" (this link hears sysid(s) {others})" if others else " (nothing heard on this link)"
 
 
-def _vz(s: VehicleState) -> float:
-    v = float(s.vel_m_s[2])
-    return v if math.isfinite(v) else 0.0
+def _body_record(s: VehicleState) -> BodyRecord:
+    euler = euler_from_quat(s.quat_wxyz) if s.quat_wxyz is not None else (math.nan, math.nan, s.yaw_rad)
+    return BodyRecord(s.pos_m, s.vel_m_s, euler)
 
 
 async def _open_mocap(mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: PairConfig, *,
@@ -505,6 +526,7 @@ async def _open_mocap(mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: P
     from groundstation.mocap import LibMocapSource, MocapConnectError, MocapTimestamps, NatNetSource
 
     system = getattr(mocap, "system", "natnet")
+    source: MocapSource
     try:
         if system == "natnet":
             natnet = replace(mocap.natnet, timestamps=MocapTimestamps.SERVER) if server_clock else mocap.natnet
@@ -529,9 +551,9 @@ async def fly(options: FlyOptions, *, on_message: Callable[[str], None] | None =
     try:
         await flight.connect()
         report.checks = flight.preflight()
-        failed = [c for c in report.checks if c.startswith("FAIL")]
+        failed = [c for c in report.checks if not c.ok]
         if failed:
-            report.reason = "pre-flight checks failed: " + "; ".join(c[6:] for c in failed)
+            report.reason = "pre-flight checks failed: " + "; ".join(c.text for c in failed)
             return report
         if options.dry_run:
             report.outcome = "checked"

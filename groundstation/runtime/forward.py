@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 
 from groundstation.link.errors import SetpointError
 from groundstation.link.vehicle import VehicleLink
-
 from groundstation.mocap.types import MocapFrame, MocapSource
 
 log = logging.getLogger("groundstation.mocap")

@@ -12,20 +12,18 @@ import asyncio
 import contextlib
 import math
 import time
-from typing import Protocol
+from collections.abc import Callable
+from typing import Any, Protocol
 
-import numpy as np
-
-from groundstation.core.estimator import VelocityEstimator, VelocityEstimatorParams
-from groundstation.core.geometry import euler_from_quat, yaw_from_quat
+from groundstation.core.estimator import VelocityEstimatorParams
+from groundstation.core.quaternion import euler_from_quat
 from groundstation.core.types import VehicleState
+from groundstation.cycle import PAYLOAD_BODY, VEHICLE_BODIES, MocapStateTracker
 from groundstation.link.vehicle import VehicleLink
-from groundstation.runtime.forward import MocapForwarder
-from groundstation.mocap.types import MocapFrame, MocapSource
 from groundstation.log.records import BodyRecord
+from groundstation.mocap.types import MocapFrame, MocapSource
+from groundstation.runtime.forward import MocapForwarder
 
-VEHICLE_BODIES = ("vehicle0", "vehicle1")
-PAYLOAD_BODY = "payload"
 _STATE_MESSAGES = ("ODOMETRY", "LOCAL_POSITION_NED")
 
 
@@ -57,7 +55,7 @@ class OdometrySource:
             link.connection.subscribe(link.config.system_id, self._on_message) for link in links
         ]
 
-    def _on_message(self, msg, t_rx_s: float) -> None:  # noqa: ANN001 - pymavlink message
+    def _on_message(self, msg: Any, t_rx_s: float) -> None:  # msg: a pymavlink message
         if msg.get_type() in _STATE_MESSAGES:
             self.updated.set()
 
@@ -81,13 +79,12 @@ class MocapStateSource:
 
     def __init__(self, source: MocapSource, links: tuple[VehicleLink, VehicleLink], *,
                  estimator: VelocityEstimatorParams, forward_rate_hz: float | None = 30.0,
-                 clock=time.monotonic) -> None:  # noqa: ANN001
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.source = source
         self.description = "motion capture"
         self.updated = asyncio.Event()
         self._clock = clock
-        self._estimators = [VelocityEstimator(estimator) for _ in VEHICLE_BODIES]
-        self._states: list[VehicleState | None] = [None, None]
+        self._tracker = MocapStateTracker(estimator)
         self._payload: BodyRecord | None = None
         self._rx = [-math.inf, -math.inf]
         self.bad_frames = 0
@@ -106,14 +103,9 @@ class MocapStateSource:
     def on_frame(self, frame: MocapFrame) -> None:
         """Use one frame (also callable directly, e.g. from a replay)."""
         now = self._clock()
-        for i, name in enumerate(VEHICLE_BODIES):
-            pose = frame.bodies.get(name)
-            if pose is None:
-                continue
-            vel = self._estimators[i].update(frame.t_s, pose.pos_m)
-            if self._estimators[i].valid:
-                self._states[i] = VehicleState(frame.t_s, np.asarray(pose.pos_m, dtype=float), vel,
-                                               yaw_from_quat(pose.quat_wxyz), np.asarray(pose.quat_wxyz, dtype=float))
+        changed = self._tracker.update([(frame.t_s, frame.bodies)])
+        for i in range(2):
+            if changed[i]:
                 self._rx[i] = now
         pose = frame.bodies.get(PAYLOAD_BODY)
         if pose is not None:
@@ -124,7 +116,7 @@ class MocapStateSource:
         self.updated.set()
 
     def states(self) -> tuple[VehicleState | None, VehicleState | None]:
-        return (self._states[0], self._states[1])
+        return self._tracker.states()
 
     def payload(self) -> BodyRecord | None:
         return self._payload

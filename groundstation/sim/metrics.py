@@ -46,7 +46,7 @@ def error_stats(errors: np.ndarray) -> ErrorStats:
 def wrapped_difference(a_rad: np.ndarray, b_rad: np.ndarray) -> np.ndarray:
     """``a - b`` on the circle, in [-pi, pi)."""
     d = np.asarray(a_rad, dtype=float) - np.asarray(b_rad, dtype=float)
-    return (d + np.pi) % (2.0 * np.pi) - np.pi
+    return np.asarray((d + np.pi) % (2.0 * np.pi) - np.pi, dtype=float)
 
 
 def recovery_time_s(

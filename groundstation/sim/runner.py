@@ -20,27 +20,26 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import yaml
 
-from groundstation.sim import metrics as M
-from groundstation.config import PairConfig, plain_data
+from groundstation.config import plain_data
 from groundstation.core.controller import ControlOutput, FormationController
-from groundstation.core.estimator import VelocityEstimator
-from groundstation.core.geometry import yaw_from_quat
-from groundstation.core.params import ControllerParams
-from groundstation.core.types import VehicleCommand, VehicleState
+from groundstation.core.types import VehicleCommand
+from groundstation.cycle import ControlCycle, MocapStateTracker
 from groundstation.log.flightlog import Column, FlightLog
-from groundstation.mission.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
 from groundstation.log.records import BodyRecord, control_columns, control_row
-from groundstation.mission import AddMass, Mission, max_acceleration
+from groundstation.mission import AddMass, max_acceleration
+from groundstation.mission.flightplan import PlanSample
+from groundstation.setup import FlightSetup
+from groundstation.sim import metrics as M
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 
-VEHICLE_BODIES = ("vehicle0", "vehicle1")
 LANDED_EXTRA_S = 1.0
 """Simulated time after the motors stop before the run ends [s]."""
 RECOVERY_FLOOR_M = 0.02
@@ -48,16 +47,6 @@ RECOVERY_FLOOR_M = 0.02
 if that is smaller (so an accurate controller is not failed for a sub-2-cm residual)."""
 TOUCHDOWN_TIMEOUT_S = 15.0
 """How long after the plan ends the vehicles may take to touch down before the run gives up [s]."""
-
-
-@dataclass(frozen=True)
-class SimulationSetup:
-    """Everything one simulated flight depends on (after mission overrides are applied)."""
-
-    mission: Mission
-    config: PairConfig
-    controller: ControllerParams
-    seed: int = 0
 
 
 @dataclass
@@ -79,29 +68,6 @@ class SimulationResult:
         return bool(self.metrics["crashed"])
 
 
-def effective_setup(mission: Mission, config: PairConfig, controller: ControllerParams, seed: int = 0) -> SimulationSetup:
-    """Apply the mission's payload overrides and the scenario's model error to the config."""
-    payload = config.payload
-    if mission.payload is not None:
-        payload = mission.payload.apply(payload)  # type: ignore[assignment]
-    physics = config.simulation.physics
-    physics = replace(
-        physics,
-        bar=replace(physics.bar, length_m=payload.bar_length_m, mass_kg=payload.bar_mass_kg),
-        cables=replace(physics.cables, length_m=payload.cable_length_m),
-    )
-    vehicles = config.vehicles
-    scenario = mission.scenario
-    if scenario is not None and scenario.model_error is not None:
-        vehicles = tuple(  # type: ignore[assignment]
-            replace(v, model=replace(v.model, **dict(zip(("identified_a", "identified_b"),
-                                                        scenario.model_error.apply(v.model.identified_a, v.model.identified_b)))))
-            for v in vehicles
-        )
-    cfg = replace(config, payload=payload, vehicles=vehicles, simulation=replace(config.simulation, physics=physics))
-    return SimulationSetup(mission, cfg, controller, seed)
-
-
 class _Recorder:
     """Rows in memory (for metrics) and, if asked, in a flight log on disk as the flight goes."""
 
@@ -121,35 +87,38 @@ class _Recorder:
 
 
 def run_simulation(
-    setup: SimulationSetup,
+    setup: FlightSetup,
     *,
+    seed: int = 0,
     log_dir: str | Path | None = None,
     progress: Callable[[float, float], None] | None = None,
 ) -> SimulationResult:
-    """Fly ``setup.mission`` in simulation and return its metrics (and write a log if asked)."""
+    """Fly ``setup``'s mission in simulation and return its metrics (and write a log if asked).
+
+    ``seed`` seeds every random source (noise, gusts, jitter): the same setup and seed give the
+    same flight, bit for bit.
+    """
     wall_start = time.perf_counter()
-    mission, cfg, ctrl_params, seed = setup.mission, setup.config, setup.controller, setup.seed
-    sim = cfg.simulation
-    physics = sim.physics
-    plan = FlightPlan(mission.trajectory, cfg.payload.cable_length_m, cfg.flight_plan)
+    mission = setup.require_mission()
+    truth = setup.truth
+    plan = setup.flight_plan()
     start = plan.start_pose
-    world = World(physics, seed=seed, bar_centre_m=(start.position_m[0], start.position_m[1], 0.0), bar_yaw_rad=start.yaw_rad)
-    scenario = mission.scenario
-    if scenario is not None:
-        scenario.apply_start(world)
-    rate = physics.physics_rate_hz
-    mocap = MocapModel(sim.mocap.rate_hz, sim.mocap.latency_s, sim.mocap.pos_noise_m, sim.mocap.att_noise_rad,
+    world = World(truth.world, seed=seed, bar_centre_m=(start.position_m[0], start.position_m[1], 0.0),
+                  bar_yaw_rad=start.yaw_rad)
+    if mission.scenario is not None:
+        mission.scenario.apply_start(world)
+    rate = truth.world.physics_rate_hz
+    mocap = MocapModel(truth.mocap.rate_hz, truth.mocap.latency_s, truth.mocap.pos_noise_m, truth.mocap.att_noise_rad,
                        seed=seed + 1, physics_rate_hz=rate)
     delay: DelayLine[tuple[VehicleCommand, VehicleCommand] | None] = DelayLine(
-        sim.command_latency_s, sim.command_jitter_s, seed=seed + 2)
-    controller = FormationController(ctrl_params, cfg.vehicle_models, cfg.payload)
-    cstate = controller.initial_state()
-    estimators = [VelocityEstimator(cfg.estimator) for _ in range(2)]
+        truth.command_latency_s, truth.command_jitter_s, seed=seed + 2)
+    controller = FormationController(setup.controller, setup.vehicle_models, setup.geometry)
+    cycle = ControlCycle(controller, plan, clock_origin_s=0.0)  # simulated time starts with the plan
+    tracker = MocapStateTracker(setup.pair.estimator)
     theta_initial: list[np.ndarray] = []
 
-    control_ticks = max(1, int(round(rate / cfg.control_rate_hz)))
+    control_ticks = max(1, int(round(rate / setup.control_rate_hz)))
     end_tick = int(math.ceil((plan.duration_s + TOUCHDOWN_TIMEOUT_S) * rate))
-    touchdown = TouchdownDetector()
     motors_off_tick: int | None = None
     event_ticks = [(int(round((plan.mission_start_s + ev.t_s) * rate)), ev) for ev in mission.events]
     event_ticks.sort(key=lambda e: e[0])
@@ -164,10 +133,8 @@ def run_simulation(
     recorder = _Recorder(columns, log)
     if log is not None:
         _write_inputs(log, setup)
-    latest: dict[str, Any] = {}
     last_telemetry = None
     last_commands: tuple[VehicleCommand, VehicleCommand] | None = None
-    phase = Phase.TAKEOFF
     crash_logged = False
 
     def apply_due(t_s: float) -> None:
@@ -194,14 +161,7 @@ def run_simulation(
             # --- control cycle at this tick --------------------------------------------------
             t = tick / rate
             apply_due(t)
-            frames = mocap.pop_available(t)
-            for i, body in enumerate(VEHICLE_BODIES):
-                seen = [(f.t_capture_s, f.bodies[body]) for f in frames if body in f.bodies]
-                for k, (t_capture, pose) in enumerate(seen):  # the fit only once, on the newest frame
-                    vel = estimators[i].update(t_capture, pose.pos_m, fit=k == len(seen) - 1)
-                if seen:
-                    t_capture, pose = seen[-1]
-                    latest[body] = VehicleState(t_capture, pose.pos_m, vel, yaw_from_quat(pose.quat_wxyz), pose.quat_wxyz)
+            tracker.update((f.t_capture_s, f.bodies) for f in mocap.pop_available(t))
             if motors_off_tick is not None:
                 if last_commands is not None:
                     delay.push(t, None)  # stop the motors (disarm)
@@ -210,24 +170,20 @@ def run_simulation(
                         log.event(t, "touchdown: motors stopped")
                 if tick >= motors_off_tick + int(LANDED_EXTRA_S * rate):
                     break
-            elif all(b in latest for b in VEHICLE_BODIES) and all(e.valid for e in estimators):
-                states = (latest[VEHICLE_BODIES[0]], latest[VEHICLE_BODIES[1]])
-                ps = plan.sample(states[0].t_s)
-                if ps.phase is not phase and log is not None:
-                    log.event(t, f"phase: {ps.phase.value}")
-                phase = ps.phase
-                out = controller.step(states, ps.reference, cstate, lift_offset_m=ps.lift_offset_m,
-                                      lift_offset_rate_m_s=ps.lift_offset_rate_m_s,
-                                      hold_adaptation=ps.near_ground)
-                cstate = out.state
+            elif tracker.ready:
+                s0, s1 = tracker.states()
+                assert s0 is not None and s1 is not None  # ready
+                result = cycle.step((s0, s1))
+                out = result.output
+                if result.phase_changed and log is not None:
+                    log.event(t, f"phase: {result.plan.phase.value}")
                 if last_telemetry is None:
                     theta_initial = [np.asarray(th, dtype=float) for th in out.telemetry.theta]
                 last_telemetry = out.telemetry
                 last_commands = out.commands
                 delay.push(t, out.commands)
-                recorder.append(_truth_row(snapshot, ps, out))
-                if ps.phase is Phase.LANDED and touchdown.update(
-                        states[0].t_s, tuple(float(s.pos_m[2]) for s in states), tuple(float(s.vel_m_s[2]) for s in states)):
+                recorder.append(_truth_row(snapshot, result.plan, out))
+                if result.touched_down:
                     motors_off_tick = tick
             if progress is not None and tick % (control_ticks * 30) == 0:
                 progress(min(t, plan.duration_s), plan.duration_s)
@@ -253,7 +209,7 @@ def run_simulation(
             crash_logged = True
         series = recorder.arrays()
         theta_final = [np.asarray(th, dtype=float) for th in last_telemetry.theta] if last_telemetry else theta_initial
-        result_metrics = _metrics(setup, series, crash, theta_initial or [np.zeros(0), np.zeros(0)], theta_final,
+        result_metrics = _metrics(setup, seed, series, crash, theta_initial or [np.zeros(0), np.zeros(0)], theta_final,
                                   controller, world, time.perf_counter() - wall_start)
         result_metrics["landed"] = crash is None and motors_off_tick is not None
         if crash is None and motors_off_tick is None and log is not None:
@@ -270,38 +226,40 @@ def run_simulation(
 
 def _truth_row(snapshot: WorldSnapshot, ps: PlanSample, out: ControlOutput) -> list[float]:
     bar = snapshot.bar
-    vehicles = tuple(BodyRecord(v.pos_m, v.vel_m_s, v.euler_rad) for v in snapshot.vehicles)
+    v0, v1 = (BodyRecord(v.pos_m, v.vel_m_s, v.euler_rad) for v in snapshot.vehicles)
+    vehicles = (v0, v1)
     payload = BodyRecord(bar.centre_m, bar.vel_m_s, (0.0, bar.pitch_rad, bar.yaw_rad))
-    row = control_row(ps, out.telemetry, out.commands, vehicles, payload)  # type: ignore[arg-type]
+    row = control_row(ps, out.telemetry, out.commands, vehicles, payload)
     return row + [*snapshot.cable_tension_n, snapshot.payload_mass_kg]
 
 
-def _write_inputs(log: FlightLog, setup: SimulationSetup) -> None:
+def _write_inputs(log: FlightLog, setup: FlightSetup) -> None:
     try:
-        log.write_file("mission.yaml", Path(setup.mission.source).read_text(encoding="utf-8"))
+        log.write_file("mission.yaml", Path(setup.require_mission().source).read_text(encoding="utf-8"))
     except OSError:
         pass
-    log.write_file("config.yaml", yaml.safe_dump(plain_data(setup.config), sort_keys=False))
+    log.write_file("config.yaml", yaml.safe_dump(plain_data(setup.pair), sort_keys=False))
     log.write_file("controller.yaml", yaml.safe_dump(plain_data(setup.controller), sort_keys=False))
 
 
-def _metrics(setup: SimulationSetup, series: dict[str, np.ndarray], crash: Any, theta_initial: list[np.ndarray],
+def _metrics(setup: FlightSetup, seed: int, series: dict[str, np.ndarray], crash: Any, theta_initial: list[np.ndarray],
              theta_final: list[np.ndarray], controller: FormationController, world: World, wall_s: float) -> dict[str, Any]:
-    mission = setup.mission
+    mission = setup.require_mission()
     mt = series.get("mission_t_s", np.zeros(0))
     window = (mt >= mission.evaluation_start_s) & (mt <= mission.evaluation_end_s)
     err = series["payload_error_norm_m"][window] if mt.size else np.zeros(0)
     yaw_err = np.degrees(M.wrapped_difference(series["payload_yaw_rad"], series["payload_des_yaw_rad"]))[window] if mt.size else np.zeros(0)
     pitch_err = np.degrees(series["payload_pitch_rad"] - series["payload_des_pitch_rad"])[window] if mt.size else np.zeros(0)
     names = controller.theta_names
-    vehicles_mass = sum(v.mass_kg for v in setup.config.simulation.physics.vehicles)
+    vehicles_mass = sum(v.mass_kg for v in setup.truth.world.vehicles)
+    physics_hz = setup.truth.world.physics_rate_hz
     eval_duration = mission.evaluation_end_s - mission.evaluation_start_s
     flown_eval_s = float(mt[window][-1] - mt[window][0]) if np.any(window) else 0.0
     result: dict[str, Any] = {
         "mission": mission.name,
         "mission_file": mission.source,
         "controller": setup.controller.name,
-        "seed": setup.seed,
+        "seed": seed,
         "sim_time_s": round(world.t_s, 3),
         "wall_time_s": round(wall_s, 3),
         "real_time_factor": round(world.t_s / wall_s, 1) if wall_s > 0 else None,
@@ -314,8 +272,7 @@ def _metrics(setup: SimulationSetup, series: dict[str, np.ndarray], crash: Any, 
         "payload_pitch_error_deg": M.error_stats(pitch_err).as_dict(),
         "max_payload_accel_des_mps2": round(float(max_acceleration(mission.trajectory)), 3),
         "weight_ratio": round(world.payload_mass_kg / vehicles_mass, 3),
-        "control_rate_hz": round(setup.config.simulation.physics.physics_rate_hz
-                                 / max(1, int(round(setup.config.simulation.physics.physics_rate_hz / setup.config.control_rate_hz))), 3),
+        "control_rate_hz": round(physics_hz / max(1, int(round(physics_hz / setup.control_rate_hz))), 3),
         "params_initial": [_named(names, th) for th in theta_initial],
         "params_final": [_named(names, th) for th in theta_final],
     }

@@ -1,0 +1,180 @@
+"""The control cycle shared by the simulation runner and the live ground station.
+
+Three pieces, each used by both ``groundstation sim`` (:mod:`groundstation.sim.runner`) and
+``groundstation fly`` (:mod:`groundstation.runtime.flight`), so that a simulated flight exercises
+the very code a live one runs:
+
+* :class:`MocapStateTracker` - measurement to state: timestamped motion-capture poses of both
+  vehicles become :class:`VehicleState` s, with the velocity estimated from the positions.
+* :class:`ControlCycle` - one cycle: the flight plan sampled at the measurement time, the pure
+  control core stepped, phase changes and touchdown detected.
+* :class:`CycleSchedule` - when a measurement starts a cycle, on the measurement clock.
+
+The simulator decides when to run a cycle from its integer physics ticks (it knows the exact
+time; a cycle every ``physics_rate / control_rate`` ticks), the live ground station from the
+measurement clock with :class:`CycleSchedule`; both then run the same :class:`ControlCycle`.
+Nothing here reads a clock or touches a socket.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from groundstation.core.controller import ControllerState, ControlOutput, FormationController
+from groundstation.core.estimator import VelocityEstimator, VelocityEstimatorParams
+from groundstation.core.quaternion import yaw_from_quat
+from groundstation.core.types import VehicleState
+from groundstation.mission.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
+
+VEHICLE_BODIES = ("vehicle0", "vehicle1")
+"""Rigid-body names of the two vehicles, index 0 the paper's vehicle 1 (every source uses these)."""
+PAYLOAD_BODY = "payload"
+"""Rigid-body name of the bar, when the motion capture tracks it."""
+
+
+class MocapStateTracker:
+    """Motion-capture poses of both vehicles -> the latest :class:`VehicleState` of each.
+
+    Velocities come from the positions (:class:`VelocityEstimator`); a vehicle has a state once its
+    estimate rests on two samples. A batch of frames that arrived together is fitted once per
+    vehicle, on its newest frame (the older ones are stored: the same estimate, less work).
+    """
+
+    def __init__(self, params: VelocityEstimatorParams) -> None:
+        self._estimators = [VelocityEstimator(params) for _ in VEHICLE_BODIES]
+        self._states: list[VehicleState | None] = [None, None]
+
+    def update(self, frames: Iterable[tuple[float, Mapping[str, Any]]]) -> tuple[bool, bool]:
+        """Add frames ``(capture time [s], {body name: pose with pos_m and quat_wxyz})``, oldest
+        first. Returns, per vehicle, whether its state changed."""
+        batch = list(frames)
+        changed = [False, False]
+        for i, body in enumerate(VEHICLE_BODIES):
+            seen = [(t, bodies[body]) for t, bodies in batch if body in bodies]
+            if not seen:
+                continue
+            estimator = self._estimators[i]
+            vel = np.zeros(3)
+            for k, (t_capture, pose) in enumerate(seen):
+                vel = estimator.update(t_capture, pose.pos_m, fit=k == len(seen) - 1)
+            if estimator.valid:
+                t_capture, pose = seen[-1]
+                self._states[i] = VehicleState(t_capture, pose.pos_m, vel, yaw_from_quat(pose.quat_wxyz),
+                                               pose.quat_wxyz)
+                changed[i] = True
+        return (changed[0], changed[1])
+
+    def states(self) -> tuple[VehicleState | None, VehicleState | None]:
+        """The latest state of each vehicle (None until it has one)."""
+        return (self._states[0], self._states[1])
+
+    @property
+    def ready(self) -> bool:
+        """Both vehicles have a state."""
+        return self._states[0] is not None and self._states[1] is not None
+
+
+@dataclass(frozen=True)
+class CycleResult:
+    """What one control cycle produced.
+
+    Attributes:
+        plan: the flight plan sampled at the measurement time.
+        output: the control core's commands, new state and telemetry.
+        phase_changed: the flight phase differs from the previous cycle's.
+        touched_down: in the landed phase, both vehicles have been down long enough.
+    """
+
+    plan: PlanSample
+    output: ControlOutput
+    phase_changed: bool
+    touched_down: bool
+
+
+class ControlCycle:
+    """The flight plan and the pure control core, stepped once per measurement cycle.
+
+    Args:
+        controller: the control core.
+        plan: the flight plan (take-off ... landing around the mission).
+        clock_origin_s: measurement time of the plan's t = 0 [s]; None: the first cycle's
+            measurement time (a live flight, whose clock starts anywhere).
+    """
+
+    def __init__(self, controller: FormationController, plan: FlightPlan, *, clock_origin_s: float | None = None) -> None:
+        self.controller = controller
+        self.plan = plan
+        self.state: ControllerState = controller.initial_state()
+        self.clock_origin_s = clock_origin_s
+        self.phase: Phase = Phase.TAKEOFF
+        self.cycles = 0
+        self._touchdown = TouchdownDetector()
+
+    def plan_time_s(self, t_meas_s: float) -> float:
+        """The plan clock at measurement time ``t_meas_s`` [s]."""
+        origin = self.clock_origin_s if self.clock_origin_s is not None else t_meas_s
+        return t_meas_s - origin
+
+    def step(self, states: tuple[VehicleState, VehicleState]) -> CycleResult:
+        """One cycle on the vehicles' latest states (the older one's time is the cycle's time).
+
+        Raises:
+            NonFiniteInputError: a measurement is not finite (the caller's failsafe decides).
+        """
+        t_meas = min(states[0].t_s, states[1].t_s)
+        if self.clock_origin_s is None:
+            self.clock_origin_s = t_meas
+        ps = self.plan.sample(t_meas - self.clock_origin_s)
+        out = self.controller.step(states, ps.reference, self.state, lift_offset_m=ps.lift_offset_m,
+                                   lift_offset_rate_m_s=ps.lift_offset_rate_m_s, hold_adaptation=ps.near_ground)
+        self.state = out.state
+        self.cycles += 1
+        changed = ps.phase is not self.phase
+        self.phase = ps.phase
+        touched = ps.phase is Phase.LANDED and self._touchdown.update(
+            t_meas, (float(states[0].pos_m[2]), float(states[1].pos_m[2])), (_vz(states[0]), _vz(states[1])))
+        return CycleResult(ps, out, changed, touched)
+
+
+def _vz(state: VehicleState) -> float:
+    v = float(state.vel_m_s[2])
+    return v if math.isfinite(v) else 0.0
+
+
+class CycleSchedule:
+    """When a new measurement starts a control cycle, on the measurement clock.
+
+    ``period_s`` apart on a schedule: a measurement within a quarter period of the due time
+    counts, and the next cycle is due one period later (re-anchored after a gap), so that a 120 Hz
+    motion-capture stream gives 100 cycles/s at 100 Hz, not every other frame. With
+    ``every_measurement`` (a lockstep simulator, whose step is the period rounded to its ticks and
+    which only advances when it receives a setpoint) every new measurement at least half a period
+    on starts a cycle.
+    """
+
+    def __init__(self, period_s: float, *, every_measurement: bool = False) -> None:
+        if not period_s > 0.0:
+            raise ValueError(f"period_s: must be > 0, got {period_s!r}")
+        self.period_s = period_s
+        self.every_measurement = every_measurement
+        self.last_t_s = -math.inf
+        self._next_due_s = -math.inf
+
+    def due(self, t_meas_s: float) -> bool:
+        """Whether a measurement at ``t_meas_s`` starts a cycle."""
+        if t_meas_s <= self.last_t_s:
+            return False
+        if self.every_measurement:
+            return t_meas_s - self.last_t_s >= 0.5 * self.period_s
+        return t_meas_s >= self._next_due_s - 0.25 * self.period_s
+
+    def done(self, t_meas_s: float) -> None:
+        """Book a cycle run on the measurement at ``t_meas_s``."""
+        self.last_t_s = t_meas_s
+        p = self.period_s
+        self._next_due_s = self._next_due_s + p if t_meas_s - self._next_due_s < p else t_meas_s + p

@@ -15,10 +15,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sitl import AttitudeSetpoint, MocapModel, World, WorldParams  # noqa: E402
-from sitl.identification import identify_vehicle  # noqa: E402
-from sitl.params import BEBOP_VEHICLE_0, BEBOP_VEHICLE_1  # noqa: E402
-from sitl.rigs import hover_with_payload  # noqa: E402
+from sitl import AttitudeSetpoint, MocapModel, World, WorldParams
+from sitl.identification import identify_vehicle
+from sitl.params import BEBOP_VEHICLE_0, BEBOP_VEHICLE_1
+from sitl.rigs import hover_with_payload
 
 
 def _hovering_world(gusts: bool) -> World:
@@ -72,7 +72,7 @@ def main() -> None:
     snap_cost = (time.perf_counter() - t0) / n
     mocap = MocapModel(seed=0)
     t0 = time.perf_counter()
-    for k in range(n):
+    for _ in range(n):
         world.step(1)
         if mocap.is_capture_tick(world.tick):
             mocap.feed(world.snapshot())
@@ -84,7 +84,9 @@ def main() -> None:
     )
 
     if args.identify:
-        print("identification (u = A x_dd + B x_d, one vehicle, no payload; paper A = (0.39, 0.40, 0.25), B = (0.21, 0.20, 1.01))")
+        print(
+            "identification (u = A x_dd + B x_d, one vehicle, no payload; paper A = (0.39, 0.40, 0.25), B = (0.21, 0.20, 1.01))"
+        )
         for name, vehicle in (("vehicle 0", BEBOP_VEHICLE_0), ("vehicle 1", BEBOP_VEHICLE_1)):
             r = identify_vehicle(vehicle)
             a = ", ".join(f"{x:.3f}" for x in r.a)

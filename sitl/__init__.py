@@ -2,8 +2,9 @@
 
 Two quadrotors with their autopilots' inner loops, two tension-only cables, one rigid bar with
 point masses, the floor, wind and gusts (:mod:`sitl.world`, parameters in :mod:`sitl.params`),
-and the measurement/link models (:mod:`sitl.sensors`). Never imports ``groundstation.core``:
-the model is independent of the controller it tests.
+and the measurement/link models (:mod:`sitl.sensors`); the PX4-compatible MAVLink endpoint
+around it is :mod:`sitl.px4`. Never imports anything of ``groundstation``: the model is
+independent of the ground station and the controller it tests (tests/test_sitl_imports.py).
 """
 
 from .params import (
@@ -28,21 +29,22 @@ from .sensors import (
     OdometryFrame,
     OdometryModel,
 )
-from .world import (
+from .state import (
     AttitudeSetpoint,
     BarSnapshot,
     CrashInfo,
     Energy,
     VehicleSnapshot,
-    World,
     WorldSnapshot,
 )
+from .world import World
 
 __all__ = [
-    "AttitudeSetpoint",
-    "AutopilotKind",
     "BEBOP_VEHICLE_0",
     "BEBOP_VEHICLE_1",
+    "GRAVITY_M_S2",
+    "AttitudeSetpoint",
+    "AutopilotKind",
     "BarParams",
     "BarSnapshot",
     "BodyOdometry",
@@ -53,7 +55,6 @@ __all__ = [
     "DragPlateParams",
     "Energy",
     "EnvironmentParams",
-    "GRAVITY_M_S2",
     "MocapFrame",
     "MocapModel",
     "OdometryFrame",

@@ -32,7 +32,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .params import AutopilotKind, QuadrotorParams, WorldParams
-from .world import AttitudeSetpoint, World
+from .state import AttitudeSetpoint
+from .world import World
 
 
 @dataclass(frozen=True)

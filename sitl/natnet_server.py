@@ -36,8 +36,11 @@ import struct
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+from .validation import number_arg
 
 log = logging.getLogger("sitl.natnet")
 
@@ -75,11 +78,13 @@ def enu_to_mocap_matrix(up_axis: str, east_axis: str) -> np.ndarray:
 
 def _matrix_from_quat(q: np.ndarray) -> np.ndarray:
     w, x, y, z = q / np.linalg.norm(q)
-    return np.array([
-        [w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z],
-    ])
+    return np.array(
+        [
+            [w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z],
+        ]
+    )
 
 
 def _quat_xyzw_from_matrix(m: np.ndarray) -> tuple[float, float, float, float]:
@@ -108,7 +113,8 @@ def _small_rotation(rotvec: np.ndarray) -> np.ndarray:
         return np.eye(3)
     k = rotvec / angle
     kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
+    r: np.ndarray = np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
+    return r
 
 
 @dataclass(frozen=True)
@@ -124,9 +130,13 @@ def _section(version: tuple[int, int], count: int, body: bytes) -> bytes:
     return struct.pack("<I", count) + body
 
 
-def encode_frame(version: tuple[int, int], frame_number: int,
-                 rigid_bodies: list[tuple[int, tuple[float, float, float], tuple[float, float, float, float], bool]],
-                 timestamp_s: float, stamps: tuple[int, int, int]) -> bytes:
+def encode_frame(
+    version: tuple[int, int],
+    frame_number: int,
+    rigid_bodies: list[tuple[int, tuple[float, float, float], tuple[float, float, float, float], bool]],
+    timestamp_s: float,
+    stamps: tuple[int, int, int],
+) -> bytes:
     """A complete NAT_FRAMEOFDATA packet (header included) for protocol ``version`` (major, minor)."""
     v = version
     out = struct.pack("<I", frame_number)
@@ -168,7 +178,7 @@ class _CommandProtocol(asyncio.DatagramProtocol):
     def __init__(self, server: NatNetServer) -> None:
         self.server = server
 
-    def datagram_received(self, data: bytes, addr) -> None:  # noqa: ANN001
+    def datagram_received(self, data: bytes, addr: tuple[str | Any, int]) -> None:
         self.server._on_command(data, (addr[0], addr[1]))
 
     def error_received(self, exc: Exception) -> None:
@@ -198,17 +208,31 @@ class NatNetServer:
         clock: the server's clock (monotonic), used for latency and rate.
     """
 
-    def __init__(self, host: str = "127.0.0.1", command_port: int = 1510, data_port: int = 1511, *,
-                 rate_hz: float | None = None, latency_s: float = 0.0, pos_noise_m: float = 0.0,
-                 att_noise_rad: float = 0.0, seed: int = 0, up_axis: str = "y", east_axis: str = "+x",
-                 protocol_version: tuple[int, int] = (4, 1), multicast_address: str | None = None,
-                 body_names: Mapping[int, str] | None = None, app_name: str = "Motive",
-                 server_version: tuple[int, int, int, int] = (3, 1, 0, 0), client_timeout_s: float = 30.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        if rate_hz is not None and not rate_hz > 0:
-            raise ValueError(f"rate_hz: must be > 0 or None, got {rate_hz}")
-        if latency_s < 0 or pos_noise_m < 0 or att_noise_rad < 0:
-            raise ValueError("latency_s, pos_noise_m, att_noise_rad: must be >= 0")
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        command_port: int = 1510,
+        data_port: int = 1511,
+        *,
+        rate_hz: float | None = None,
+        latency_s: float = 0.0,
+        pos_noise_m: float = 0.0,
+        att_noise_rad: float = 0.0,
+        seed: int = 0,
+        up_axis: str = "y",
+        east_axis: str = "+x",
+        protocol_version: tuple[int, int] = (4, 1),
+        multicast_address: str | None = None,
+        body_names: Mapping[int, str] | None = None,
+        app_name: str = "Motive",
+        server_version: tuple[int, int, int, int] = (3, 1, 0, 0),
+        client_timeout_s: float = 30.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if rate_hz is not None:
+            number_arg("rate_hz", rate_hz, gt=0.0)
+        for name, value in (("latency_s", latency_s), ("pos_noise_m", pos_noise_m), ("att_noise_rad", att_noise_rad)):
+            number_arg(name, value, ge=0.0)
         if not (3, 0) <= tuple(protocol_version) <= (4, 1):
             raise ValueError(f"protocol_version: supported 3.0 .. 4.1, got {protocol_version}")
         self.host = host
@@ -231,7 +255,7 @@ class NatNetServer:
         self._frame_number = 0
         self._cmd: asyncio.DatagramTransport | None = None
         self._data: asyncio.DatagramTransport | None = None
-        self._tasks: list[asyncio.Task] = []
+        self._tasks: list[asyncio.Task[None]] = []
         self._timers: set[asyncio.TimerHandle] = set()
         self.frames_sent = 0
         self.requests = 0
@@ -240,8 +264,9 @@ class NatNetServer:
 
     async def start(self) -> None:
         loop = asyncio.get_running_loop()
-        self._cmd, _ = await loop.create_datagram_endpoint(lambda: _CommandProtocol(self),
-                                                           local_addr=(self.host, self._ports[0]))
+        self._cmd, _ = await loop.create_datagram_endpoint(
+            lambda: _CommandProtocol(self), local_addr=(self.host, self._ports[0])
+        )
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         if self.multicast_address is not None:
@@ -252,9 +277,14 @@ class NatNetServer:
         sock.setblocking(False)
         self._data, _ = await loop.create_datagram_endpoint(_DataProtocol, sock=sock)
         if self.rate_hz is not None:
-            self._tasks.append(loop.create_task(self._stream(), name="natnet server stream"))
-        log.info("NatNet server on %s: command %d, data %d, NatNet %d.%d", self.host, self.command_port,
-                 self.data_port, *self.version)
+            self._tasks.append(loop.create_task(self._stream(self.rate_hz), name="natnet server stream"))
+        log.info(
+            "NatNet server on %s: command %d, data %d, NatNet %d.%d",
+            self.host,
+            self.command_port,
+            self.data_port,
+            *self.version,
+        )
 
     def close(self) -> None:
         """Stop streaming and close the sockets (safe to call more than once)."""
@@ -282,7 +312,7 @@ class NatNetServer:
         await self.start()
         return self
 
-    async def __aexit__(self, *exc) -> None:
+    async def __aexit__(self, *exc: object) -> None:
         await self.stop()
 
     @property
@@ -323,12 +353,12 @@ class NatNetServer:
         handle = loop.call_later(delay, fire)
         self._timers.add(handle)
 
-    async def _stream(self) -> None:
+    async def _stream(self, rate_hz: float) -> None:
         t0 = self.clock()
         n = 0
         while True:
             n += 1
-            delay = t0 + n / self.rate_hz - self.clock()
+            delay = t0 + n / rate_hz - self.clock()
             if delay > 0:
                 await asyncio.sleep(delay)
             latest = self._latest
@@ -338,13 +368,19 @@ class NatNetServer:
                 now = self.clock()
                 self._schedule(_Sample(latest.t_s + (now - latest.published_at), latest.bodies, now))
 
-    def _to_mocap(self, pose: Pose | None) -> tuple[tuple[float, float, float], tuple[float, float, float, float], bool]:
+    def _to_mocap(
+        self, pose: Pose | None
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float, float], bool]:
         if pose is None:
             return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), False
         pos = np.asarray(pose[0], dtype=float)
         q = np.asarray(pose[1], dtype=float)
-        if pos.shape != (3,) or q.shape != (4,) or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(q))) \
-                or np.linalg.norm(q) < 0.5:
+        if (
+            pos.shape != (3,)
+            or q.shape != (4,)
+            or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(q)))
+            or np.linalg.norm(q) < 0.5
+        ):
             return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), False
         r_enu = _matrix_from_quat(q)
         if self.pos_noise_m > 0:

@@ -4,7 +4,8 @@ Every class is a frozen dataclass whose fields use only the types a generic YAML
 dataclass builder understands (``float``, ``int``, ``bool``, ``str``, ``tuple[float, ...]``,
 ``tuple[float, float, float]``, str-Enums, nested frozen dataclasses, ``X | None``). Units are
 in the field names; degrees appear only in ``*_deg`` fields (files meant for people), the
-physics converts them once. ``__post_init__`` raises ``ValueError("field: reason")``.
+physics converts them once. Each field declares what it accepts (:mod:`sitl.validation`);
+``__post_init__`` checks them, then the cross-field rules, raising ``ValueError("field: reason")``.
 
 The defaults represent the paper's setup (Section VI): two Parrot Bebop 2 (0.5 kg each),
 an aluminium bar of 1.45 m and 0.155 kg, cables of 0.8 m. The two default vehicles differ a
@@ -26,8 +27,10 @@ the attitude lag (about 0.15 s) biases the identified ``a1``, ``a2`` upward by a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from enum import Enum
+
+from .validation import choice, flag, instance, nested, non_negative, number, positive, validate_fields, vector
 
 GRAVITY_M_S2 = 9.81
 """Gravity [m/s^2]; same value as the control core (``groundstation.core.types``)."""
@@ -40,30 +43,6 @@ class AutopilotKind(str, Enum):
     """Bebop-like: attitude + climb rate [m/s]; an internal PI loop holds the rate against load."""
     THRUST = "thrust"
     """PX4-like OFFBOARD attitude setpoint: attitude + normalized collective thrust [0, 1]."""
-
-
-def _finite(name: str, value: float) -> None:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-        raise ValueError(f"{name}: must be a finite number, got {value!r}")
-
-
-def _positive(name: str, value: float) -> None:
-    _finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"{name}: must be > 0, got {value!r}")
-
-
-def _non_negative(name: str, value: float) -> None:
-    _finite(name, value)
-    if value < 0.0:
-        raise ValueError(f"{name}: must be >= 0, got {value!r}")
-
-
-def _vector3(name: str, value: tuple[float, ...]) -> None:
-    if not isinstance(value, tuple) or len(value) != 3:
-        raise ValueError(f"{name}: must be a tuple of 3 numbers, got {value!r}")
-    for k, x in enumerate(value):
-        _finite(f"{name}[{k}]", x)
 
 
 @dataclass(frozen=True)
@@ -99,24 +78,18 @@ class DragPlateParams:
         thrust_loss: fraction of rotor thrust lost to inflow blockage, in [0, 0.5].
     """
 
-    area_m2: float = 0.0625
-    drag_coefficient: float = 1.2
-    mass_kg: float = 0.06
-    normal_body: tuple[float, float, float] | None = None
-    thrust_loss: float = 0.0
+    area_m2: float = non_negative(0.0625)
+    drag_coefficient: float = non_negative(1.2)
+    mass_kg: float = non_negative(0.06)
+    normal_body: tuple[float, float, float] | None = vector(None, optional=True)
+    thrust_loss: float = number(0.0, ge=0.0, le=0.5)
 
     def __post_init__(self) -> None:
-        _non_negative("area_m2", self.area_m2)
-        _non_negative("drag_coefficient", self.drag_coefficient)
-        _non_negative("mass_kg", self.mass_kg)
+        validate_fields(self)
         if self.normal_body is not None:
-            _vector3("normal_body", self.normal_body)
             n = math.sqrt(sum(x * x for x in self.normal_body))
             if abs(n - 1.0) > 1e-6:
                 raise ValueError(f"normal_body: must be a unit vector, |n| = {n:.6f}")
-        _finite("thrust_loss", self.thrust_loss)
-        if not 0.0 <= self.thrust_loss <= 0.5:
-            raise ValueError(f"thrust_loss: must be in [0, 0.5], got {self.thrust_loss!r}")
 
 
 @dataclass(frozen=True)
@@ -169,60 +142,30 @@ class QuadrotorParams:
         drag_plate: a plate mounted at start (None: none); see also ``World.set_drag_plates``.
     """
 
-    mass_kg: float = 0.5
-    autopilot: AutopilotKind = AutopilotKind.CLIMB_RATE
-    max_tilt_deg: float = 15.0
-    attitude_natural_frequency_rad_s: float = 9.5
-    attitude_damping_ratio: float = 0.7
-    yaw_time_constant_s: float = 0.25
-    max_thrust_n: float = 11.0
-    thrust_time_constant_s: float = 0.03
-    thrust_scale: float = 1.0
-    drag_coefficients_n_s_m: tuple[float, float, float] = (0.27, 0.255, 0.10)
-    max_climb_rate_m_s: float = 1.0
-    climb_rate_time_constant_s: float = 0.25
-    climb_rate_kp_1_s: float = 8.0
-    climb_rate_ki_1_s2: float = 16.0
-    climb_rate_integral_limit_m_s2: float = 10.0
-    collision_radius_m: float = 0.2
-    crash_impact_speed_m_s: float = 1.5
-    crash_tilt_deg: float = 60.0
-    drag_plate: DragPlateParams | None = None
+    mass_kg: float = positive(0.5)
+    autopilot: AutopilotKind = choice(AutopilotKind, AutopilotKind.CLIMB_RATE)
+    max_tilt_deg: float = number(15.0, ge=1.0, le=45.0)
+    attitude_natural_frequency_rad_s: float = positive(9.5)
+    attitude_damping_ratio: float = positive(0.7)
+    yaw_time_constant_s: float = positive(0.25)
+    max_thrust_n: float = positive(11.0)
+    thrust_time_constant_s: float = positive(0.03)
+    thrust_scale: float = positive(1.0)
+    drag_coefficients_n_s_m: tuple[float, float, float] = vector((0.27, 0.255, 0.10), ge=0.0)
+    max_climb_rate_m_s: float = positive(1.0)
+    climb_rate_time_constant_s: float = positive(0.25)
+    climb_rate_kp_1_s: float = non_negative(8.0)
+    climb_rate_ki_1_s2: float = non_negative(16.0)
+    climb_rate_integral_limit_m_s2: float = non_negative(10.0)
+    collision_radius_m: float = positive(0.2)
+    crash_impact_speed_m_s: float = positive(1.5)
+    crash_tilt_deg: float = number(60.0)
+    drag_plate: DragPlateParams | None = instance(DragPlateParams, None, optional=True)
 
     def __post_init__(self) -> None:
-        _positive("mass_kg", self.mass_kg)
-        try:
-            object.__setattr__(self, "autopilot", AutopilotKind(self.autopilot))
-        except ValueError:
-            raise ValueError(
-                f"autopilot: must be one of {[k.value for k in AutopilotKind]}, got {self.autopilot!r}"
-            ) from None
-        _finite("max_tilt_deg", self.max_tilt_deg)
-        if not 1.0 <= self.max_tilt_deg <= 45.0:
-            raise ValueError(f"max_tilt_deg: must be in [1, 45], got {self.max_tilt_deg!r}")
-        _positive("attitude_natural_frequency_rad_s", self.attitude_natural_frequency_rad_s)
-        _positive("attitude_damping_ratio", self.attitude_damping_ratio)
-        _positive("yaw_time_constant_s", self.yaw_time_constant_s)
-        _positive("max_thrust_n", self.max_thrust_n)
-        _positive("thrust_time_constant_s", self.thrust_time_constant_s)
-        _positive("thrust_scale", self.thrust_scale)
-        _vector3("drag_coefficients_n_s_m", self.drag_coefficients_n_s_m)
-        for k, d in enumerate(self.drag_coefficients_n_s_m):
-            _non_negative(f"drag_coefficients_n_s_m[{k}]", d)
-        _positive("max_climb_rate_m_s", self.max_climb_rate_m_s)
-        _positive("climb_rate_time_constant_s", self.climb_rate_time_constant_s)
-        _non_negative("climb_rate_kp_1_s", self.climb_rate_kp_1_s)
-        _non_negative("climb_rate_ki_1_s2", self.climb_rate_ki_1_s2)
-        _non_negative("climb_rate_integral_limit_m_s2", self.climb_rate_integral_limit_m_s2)
-        _positive("collision_radius_m", self.collision_radius_m)
-        _positive("crash_impact_speed_m_s", self.crash_impact_speed_m_s)
-        _finite("crash_tilt_deg", self.crash_tilt_deg)
+        validate_fields(self)
         if not self.max_tilt_deg < self.crash_tilt_deg <= 180.0:
-            raise ValueError(
-                f"crash_tilt_deg: must be in (max_tilt_deg, 180], got {self.crash_tilt_deg!r}"
-            )
-        if self.drag_plate is not None and not isinstance(self.drag_plate, DragPlateParams):
-            raise ValueError(f"drag_plate: must be DragPlateParams or None, got {self.drag_plate!r}")
+            raise ValueError(f"crash_tilt_deg: must be in (max_tilt_deg, 180], got {self.crash_tilt_deg!r}")
         if self.max_thrust_n * self.thrust_scale <= self.mass_kg * GRAVITY_M_S2:
             raise ValueError(
                 "max_thrust_n: thrust_scale * max_thrust_n must exceed the vehicle's weight "
@@ -247,18 +190,15 @@ class BarParams:
             component normal to the bar, on the frontal area 2 r L, at the centre of mass).
     """
 
-    length_m: float = 1.45
-    mass_kg: float = 0.155
-    radius_m: float = 0.006
-    drag_coefficient: float = 1.2
+    length_m: float = positive(1.45)
+    mass_kg: float = positive(0.155)
+    radius_m: float = positive(0.006)
+    drag_coefficient: float = non_negative(1.2)
 
     def __post_init__(self) -> None:
-        _positive("length_m", self.length_m)
-        _positive("mass_kg", self.mass_kg)
-        _positive("radius_m", self.radius_m)
+        validate_fields(self)
         if self.radius_m > 0.1 * self.length_m:
             raise ValueError(f"radius_m: a slender bar needs radius <= length / 10, got {self.radius_m!r}")
-        _non_negative("drag_coefficient", self.drag_coefficient)
 
 
 @dataclass(frozen=True)
@@ -279,16 +219,13 @@ class CableParams:
         max_tension_n: tension at which the cable or its attachment fails (a crash).
     """
 
-    length_m: float = 0.8
-    stiffness_n_m: float = 2000.0
-    damping_n_s_m: float = 1.0
-    max_tension_n: float = 60.0
+    length_m: float = positive(0.8)
+    stiffness_n_m: float = positive(2000.0)
+    damping_n_s_m: float = non_negative(1.0)
+    max_tension_n: float = positive(60.0)
 
     def __post_init__(self) -> None:
-        _positive("length_m", self.length_m)
-        _positive("stiffness_n_m", self.stiffness_n_m)
-        _non_negative("damping_n_s_m", self.damping_n_s_m)
-        _positive("max_tension_n", self.max_tension_n)
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -317,29 +254,19 @@ class EnvironmentParams:
             [N s/m]; friction = -min(this * |v|, mu N) along the sliding direction.
     """
 
-    gravity_m_s2: float = GRAVITY_M_S2
-    air_density_kg_m3: float = 1.2
-    wind_velocity_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gust_std_m_s: float = 0.0
-    gust_correlation_time_s: float = 2.0
-    ground_enabled: bool = True
-    ground_stiffness_n_m: float = 5000.0
-    ground_damping_n_s_m: float = 20.0
-    ground_friction_coefficient: float = 0.5
-    ground_friction_damping_n_s_m: float = 20.0
+    gravity_m_s2: float = positive(GRAVITY_M_S2)
+    air_density_kg_m3: float = non_negative(1.2)
+    wind_velocity_m_s: tuple[float, float, float] = vector((0.0, 0.0, 0.0))
+    gust_std_m_s: float = non_negative(0.0)
+    gust_correlation_time_s: float = positive(2.0)
+    ground_enabled: bool = flag(True)
+    ground_stiffness_n_m: float = positive(5000.0)
+    ground_damping_n_s_m: float = non_negative(20.0)
+    ground_friction_coefficient: float = non_negative(0.5)
+    ground_friction_damping_n_s_m: float = non_negative(20.0)
 
     def __post_init__(self) -> None:
-        _positive("gravity_m_s2", self.gravity_m_s2)
-        _non_negative("air_density_kg_m3", self.air_density_kg_m3)
-        _vector3("wind_velocity_m_s", self.wind_velocity_m_s)
-        _non_negative("gust_std_m_s", self.gust_std_m_s)
-        _positive("gust_correlation_time_s", self.gust_correlation_time_s)
-        if not isinstance(self.ground_enabled, bool):
-            raise ValueError(f"ground_enabled: must be a bool, got {self.ground_enabled!r}")
-        _positive("ground_stiffness_n_m", self.ground_stiffness_n_m)
-        _non_negative("ground_damping_n_s_m", self.ground_damping_n_s_m)
-        _non_negative("ground_friction_coefficient", self.ground_friction_coefficient)
-        _non_negative("ground_friction_damping_n_s_m", self.ground_friction_damping_n_s_m)
+        validate_fields(self)
 
 
 BEBOP_VEHICLE_0 = QuadrotorParams()
@@ -372,10 +299,10 @@ class WorldParams:
     """
 
     vehicles: tuple[QuadrotorParams, QuadrotorParams] = (BEBOP_VEHICLE_0, BEBOP_VEHICLE_1)
-    bar: BarParams = field(default_factory=BarParams)
-    cables: CableParams = field(default_factory=CableParams)
-    environment: EnvironmentParams = field(default_factory=EnvironmentParams)
-    physics_rate_hz: float = 1000.0
+    bar: BarParams = nested(BarParams)
+    cables: CableParams = nested(CableParams)
+    environment: EnvironmentParams = nested(EnvironmentParams)
+    physics_rate_hz: float = positive(1000.0)
 
     def __post_init__(self) -> None:
         if (
@@ -384,10 +311,7 @@ class WorldParams:
             or not all(isinstance(v, QuadrotorParams) for v in self.vehicles)
         ):
             raise ValueError("vehicles: must be a tuple of exactly two QuadrotorParams")
-        for name, cls in (("bar", BarParams), ("cables", CableParams), ("environment", EnvironmentParams)):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"{name}: must be {cls.__name__}")
-        _positive("physics_rate_hz", self.physics_rate_hz)
+        validate_fields(self)
         dt = 1.0 / self.physics_rate_hz
         # Stiffest modes: a bar end on one cable or on the floor (effective mass m/4 of a
         # uniform bar; added point masses only make it heavier). A symplectic Euler step is
@@ -395,13 +319,16 @@ class WorldParams:
         # explicit damper is stable below c*dt/m = 2.
         m_end = self.bar.mass_kg / 4.0
         env = self.environment
-        omega_dt = max(
-            math.sqrt(self.cables.stiffness_n_m / m_end),
-            math.sqrt(env.ground_stiffness_n_m / m_end),
-        ) * dt
-        damping_dt = max(
-            self.cables.damping_n_s_m, env.ground_damping_n_s_m, env.ground_friction_damping_n_s_m
-        ) * dt / m_end
+        omega_dt = (
+            max(
+                math.sqrt(self.cables.stiffness_n_m / m_end),
+                math.sqrt(env.ground_stiffness_n_m / m_end),
+            )
+            * dt
+        )
+        damping_dt = (
+            max(self.cables.damping_n_s_m, env.ground_damping_n_s_m, env.ground_friction_damping_n_s_m) * dt / m_end
+        )
         if omega_dt > 0.5 or damping_dt > 1.0:
             raise ValueError(
                 f"physics_rate_hz: {self.physics_rate_hz:g} Hz is too low for the cable/ground "

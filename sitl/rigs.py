@@ -9,7 +9,8 @@
 from __future__ import annotations
 
 from .params import AutopilotKind
-from .world import AttitudeSetpoint, World
+from .state import AttitudeSetpoint
+from .world import World
 
 
 def lift_with_holds(world: World, height_m: float, *, speed_m_s: float = 0.5, settle_s: float = 2.0) -> None:

@@ -26,11 +26,12 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, Protocol, TypeVar
 
 import numpy as np
 
 from .rotations import quat_from_rotation_vector, quat_multiply
+from .validation import number_arg
 
 _EPS_S = 1e-9
 VEHICLE_BODIES = ("vehicle0", "vehicle1")
@@ -95,30 +96,21 @@ class OdometryFrame:
     bodies: dict[str, BodyOdometry]
 
 
-def _check_rate(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name}: must be > 0, got {value!r}")
-    return value
+class _Delivered(Protocol):
+    @property
+    def t_available_s(self) -> float: ...
 
 
-def _check_non_negative(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value < 0.0:
-        raise ValueError(f"{name}: must be >= 0, got {value!r}")
-    return value
-
-
-F = TypeVar("F")
+F = TypeVar("F", bound=_Delivered)
 
 
 class _SampledSensor(Generic[F]):
     """Capture schedule on integer ticks plus a latency queue."""
 
     def __init__(self, rate_hz: float, latency_s: float, physics_rate_hz: float, seed: int) -> None:
-        self.rate_hz = _check_rate("rate_hz", rate_hz)
-        self.latency_s = _check_non_negative("latency_s", latency_s)
-        self.physics_rate_hz = _check_rate("physics_rate_hz", physics_rate_hz)
+        self.rate_hz = number_arg("rate_hz", rate_hz, gt=0.0)
+        self.latency_s = number_arg("latency_s", latency_s, ge=0.0)
+        self.physics_rate_hz = number_arg("physics_rate_hz", physics_rate_hz, gt=0.0)
         if self.rate_hz > self.physics_rate_hz:
             raise ValueError(f"rate_hz: must not exceed physics_rate_hz ({physics_rate_hz}), got {rate_hz!r}")
         self._ratio = self.physics_rate_hz / self.rate_hz
@@ -163,7 +155,7 @@ class _SampledSensor(Generic[F]):
         """Frames delivered by time ``t_s`` (in capture order), removed from the queue."""
         out = []
         q = self._queue
-        while q and q[0].t_available_s <= t_s + _EPS_S:  # type: ignore[attr-defined]
+        while q and q[0].t_available_s <= t_s + _EPS_S:
             out.append(q.popleft())
         return out
 
@@ -179,8 +171,9 @@ class _SampledSensor(Generic[F]):
             return np.array(q, dtype=float)
         r = self._rng.normal(0.0, std, 3)
         dq = quat_from_rotation_vector(float(r[0]), float(r[1]), float(r[2]))
-        out = np.array(quat_multiply(tuple(float(x) for x in q), dq))  # body-frame perturbation
-        return out / np.linalg.norm(out)
+        out: np.ndarray = np.array(quat_multiply([float(x) for x in q], dq))  # body-frame perturbation
+        normalized: np.ndarray = out / np.linalg.norm(out)
+        return normalized
 
     def _noisy(self, x: np.ndarray, std: float) -> np.ndarray:
         if std <= 0.0:
@@ -213,11 +206,9 @@ class MocapModel(_SampledSensor[MocapFrame]):
         dropout_probability: float = 0.0,
     ) -> None:
         super().__init__(rate_hz, latency_s, physics_rate_hz, seed)
-        self.pos_noise_m = _check_non_negative("pos_noise_m", pos_noise_m)
-        self.att_noise_rad = _check_non_negative("att_noise_rad", att_noise_rad)
-        self.dropout_probability = _check_non_negative("dropout_probability", dropout_probability)
-        if self.dropout_probability > 1.0:
-            raise ValueError(f"dropout_probability: must be in [0, 1], got {dropout_probability!r}")
+        self.pos_noise_m = number_arg("pos_noise_m", pos_noise_m, ge=0.0)
+        self.att_noise_rad = number_arg("att_noise_rad", att_noise_rad, ge=0.0)
+        self.dropout_probability = number_arg("dropout_probability", dropout_probability, ge=0.0, le=1.0)
 
     def _measure(self, j: int, t_capture: float, t_available: float, snapshot: Any) -> MocapFrame:
         truth = [(name, v.pos_m, v.quat_wxyz) for name, v in zip(VEHICLE_BODIES, snapshot.vehicles)]
@@ -255,10 +246,10 @@ class OdometryModel(_SampledSensor[OdometryFrame]):
         physics_rate_hz: float = 1000.0,
     ) -> None:
         super().__init__(rate_hz, latency_s, physics_rate_hz, seed)
-        self.pos_noise_m = _check_non_negative("pos_noise_m", pos_noise_m)
-        self.vel_noise_m_s = _check_non_negative("vel_noise_m_s", vel_noise_m_s)
-        self.att_noise_rad = _check_non_negative("att_noise_rad", att_noise_rad)
-        self.rate_noise_rad_s = _check_non_negative("rate_noise_rad_s", rate_noise_rad_s)
+        self.pos_noise_m = number_arg("pos_noise_m", pos_noise_m, ge=0.0)
+        self.vel_noise_m_s = number_arg("vel_noise_m_s", vel_noise_m_s, ge=0.0)
+        self.att_noise_rad = number_arg("att_noise_rad", att_noise_rad, ge=0.0)
+        self.rate_noise_rad_s = number_arg("rate_noise_rad_s", rate_noise_rad_s, ge=0.0)
 
     def _measure(self, j: int, t_capture: float, t_available: float, snapshot: Any) -> OdometryFrame:
         bodies = {}
@@ -288,17 +279,15 @@ class DelayLine(Generic[T]):
     """
 
     def __init__(self, latency_s: float, jitter_s: float = 0.0, seed: int = 0) -> None:
-        self.latency_s = _check_non_negative("latency_s", latency_s)
-        self.jitter_s = _check_non_negative("jitter_s", jitter_s)
+        self.latency_s = number_arg("latency_s", latency_s, ge=0.0)
+        self.jitter_s = number_arg("jitter_s", jitter_s, ge=0.0)
         self._rng = np.random.default_rng(seed)
         self._queue: deque[tuple[float, T]] = deque()
         self._last_due = -math.inf
 
     def push(self, t_s: float, item: T) -> float:
         """Queue ``item`` sent at ``t_s``; returns its delivery time."""
-        t = float(t_s)
-        if not math.isfinite(t):
-            raise ValueError(f"t_s: must be finite, got {t_s!r}")
+        t = number_arg("t_s", t_s)
         due = t + self.latency_s
         if self.jitter_s > 0.0:
             due += float(self._rng.uniform(0.0, self.jitter_s))

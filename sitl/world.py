@@ -14,20 +14,20 @@ centre, positive towards vehicle 0's end.
 
 Models (parameters in :mod:`sitl.params`):
 
-* vehicles: translational rigid bodies. The autopilot's attitude loop is a second-order
-  response of roll/pitch to their setpoints, yaw first order; thrust acts along the body z axis
-  of the achieved attitude, follows its command with a first-order motor lag and is limited;
-  linear drag per body axis against the air-relative velocity; optional drag plate. Climb-rate
-  autopilots run their PI vertical-speed loop at the physics rate (see QuadrotorParams).
-  While a vehicle rests on the floor its attitude is level.
+* vehicles: :class:`~sitl.quadrotor.Quadrotor` (translational rigid bodies behind their
+  autopilots' inner loops).
 * cables: massless springs that only pull, attached at the vehicle's centre of mass and at a
   bar end.
-* bar: rigid slender body with point masses on its axis; translation of the centre of mass and
-  rotation about it (the inertia about any axis normal to the bar is a scalar, the spin about
-  the bar's own axis is not modelled and carries no inertia). Cross-flow quadratic drag.
+* bar: :class:`~sitl.bar.Bar`, a rigid slender body with point masses on its axis; translation
+  of the centre of mass and rotation about it. Cross-flow quadratic drag.
 * floor: inelastic constraint with Coulomb friction for vehicles, penalty contact with friction
   at the bar ends.
-* wind: constant + Ornstein-Uhlenbeck gusts (seeded), uniform in space.
+* wind: constant + Ornstein-Uhlenbeck gusts (seeded), uniform in space (:mod:`sitl.wind`).
+
+Layout of the code: the state types (input setpoint, snapshots, crash, energy) are in
+:mod:`sitl.state`, each vehicle in :mod:`sitl.quadrotor`, the bar in :mod:`sitl.bar`, the wind in
+:mod:`sitl.wind`; :class:`World` owns them and the cables and runs the tick loop (one loop over
+the two cables; inlined float arithmetic on locals, the hot path of every simulation).
 
 Integration: fixed step ``dt = 1 / physics_rate_hz``, symplectic (semi-implicit) Euler for the
 coupled system: every force from the state at tick k, then velocities, then positions with the
@@ -42,503 +42,21 @@ Crashes end the flight: the first one is recorded in :attr:`World.crash`, after 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from .params import AutopilotKind, DragPlateParams, QuadrotorParams, WorldParams
-from .rotations import body_rates_from_euler_rates, quat_from_euler
+from .bar import Bar
+from .params import DragPlateParams, WorldParams
+from .quadrotor import Quadrotor
+from .rotations import quat_from_euler
+from .state import AttitudeSetpoint, BarSnapshot, CrashInfo, Energy, VehicleSnapshot, WorldSnapshot
+from .validation import number_arg, vector_arg
+from .wind import Wind
 
-_TAU = 2.0 * math.pi
-_PI = math.pi
 _DIVERGENCE_CHECK_TICKS = 64
 _MAX_POSITION_M = 1.0e4
 _MAX_SPEED_M_S = 200.0
 _MAX_BAR_RATE_RAD_S = 500.0
-
-
-@dataclass(frozen=True)
-class AttitudeSetpoint:
-    """What one autopilot receives (ENU/FLU, the same fields as the core's VehicleCommand).
-
-    Attributes:
-        roll_rad, pitch_rad, yaw_rad: desired attitude [rad; ZYX Euler, FLU body in ENU].
-        climb_rate_m_s: desired vertical speed [m/s; up] (climb-rate autopilots).
-        thrust: normalized collective thrust [0, 1] (thrust autopilots).
-    """
-
-    roll_rad: float
-    pitch_rad: float
-    yaw_rad: float
-    climb_rate_m_s: float | None = None
-    thrust: float | None = None
-
-
-@dataclass(frozen=True)
-class CrashInfo:
-    """Why and when the flight ended.
-
-    Attributes:
-        kind: one of ``ground_impact``, ``vehicle_collision``, ``tilt``, ``cable_overload``,
-            ``divergence``.
-        reason: a sentence for people.
-        t_s: simulated time of the crash [s].
-        vehicle: the vehicle concerned, if one is (None for the pair or the payload).
-    """
-
-    kind: str
-    reason: str
-    t_s: float
-    vehicle: int | None = None
-
-
-@dataclass(frozen=True)
-class VehicleSnapshot:
-    """Truth state of one vehicle.
-
-    Attributes:
-        pos_m: centre of mass [m; world ENU]; vel_m_s [m/s; world ENU].
-        quat_wxyz: attitude, body FLU -> world ENU.
-        euler_rad: (roll, pitch, yaw) [rad; ZYX].
-        omega_rad_s: angular velocity [rad/s; body FLU].
-        thrust_n: collective thrust produced now [N].
-        thrust_command: normalized motor command [0, 1] (the autopilot's output, or the
-            thrust setpoint of a thrust autopilot); produced thrust follows it with the motor lag.
-        on_ground: resting on (or touching) the floor.
-        motors_on: a setpoint is active (False after ``set_setpoint(i, None)``).
-        held: held by the test rig (``World.hold_vehicle``).
-        mass_kg: the vehicle's mass including a drag plate [kg].
-    """
-
-    pos_m: np.ndarray
-    vel_m_s: np.ndarray
-    quat_wxyz: np.ndarray
-    euler_rad: np.ndarray
-    omega_rad_s: np.ndarray
-    thrust_n: float
-    thrust_command: float
-    on_ground: bool
-    motors_on: bool
-    held: bool
-    mass_kg: float
-
-
-@dataclass(frozen=True)
-class BarSnapshot:
-    """Truth state of the payload bar (with its point masses).
-
-    Attributes:
-        pos_m, vel_m_s: centre of mass [m, m/s; world ENU].
-        centre_m: geometric centre of the bar [m; world ENU] (where mocap markers are centred).
-        axis: unit vector from end 0 (vehicle 0's) to end 1.
-        quat_wxyz: bar frame -> world: x along ``axis``, y horizontal, no roll (a slender bar
-            has none to speak of).
-        yaw_rad, pitch_rad: the paper's alpha and beta of the bar (pitch > 0 when end 1 is
-            higher).
-        omega_rad_s: angular velocity [rad/s; world], normal to the axis.
-        end_pos_m: (2, 3) positions of end 0 and end 1 (the cable attachments).
-        end_vel_m_s: (2, 3) velocities of the ends.
-        mass_kg: bar plus point masses [kg].
-        inertia_kg_m2: moment of inertia about an axis through the centre of mass normal to the bar.
-        com_offset_m: centre of mass along the bar from the geometric centre, + towards end 0.
-        ends_on_ground: (end 0, end 1) touching the floor.
-    """
-
-    pos_m: np.ndarray
-    vel_m_s: np.ndarray
-    centre_m: np.ndarray
-    axis: np.ndarray
-    quat_wxyz: np.ndarray
-    yaw_rad: float
-    pitch_rad: float
-    omega_rad_s: np.ndarray
-    end_pos_m: np.ndarray
-    end_vel_m_s: np.ndarray
-    mass_kg: float
-    inertia_kg_m2: float
-    com_offset_m: float
-    ends_on_ground: tuple[bool, bool]
-
-
-@dataclass(frozen=True)
-class WorldSnapshot:
-    """Everything true about the world at one tick (built only when asked).
-
-    Attributes:
-        t_s: simulated time [s] = ``tick / physics_rate_hz``.
-        tick: integer physics tick.
-        vehicles: (vehicle 0, vehicle 1).
-        bar: the payload.
-        cable_tension_n: (2,) tension of cable 0 and cable 1 [N] at this state.
-        cable_taut: stretched beyond the rest length.
-        cable_attached: whether each cable is attached.
-        payload_mass_kg: bar plus point masses (drag plates are counted with the vehicles).
-        wind_m_s: (3,) wind now, constant + gust [m/s; world ENU].
-        crash: the crash, if the flight has ended.
-    """
-
-    t_s: float
-    tick: int
-    vehicles: tuple[VehicleSnapshot, VehicleSnapshot]
-    bar: BarSnapshot
-    cable_tension_n: np.ndarray
-    cable_taut: tuple[bool, bool]
-    cable_attached: tuple[bool, bool]
-    payload_mass_kg: float
-    wind_m_s: np.ndarray
-    crash: CrashInfo | None
-
-
-@dataclass(frozen=True)
-class Energy:
-    """Mechanical energy of the whole world [J] (gravity potential zero at z = 0)."""
-
-    kinetic_j: float
-    potential_j: float
-    elastic_j: float
-
-    @property
-    def total_j(self) -> float:
-        return self.kinetic_j + self.potential_j + self.elastic_j
-
-
-def _finite_number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{name}: must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
-    return value
-
-
-def _vector3(name: str, value: Any) -> tuple[float, float, float]:
-    try:
-        items = [float(x) for x in value]
-    except TypeError:
-        raise ValueError(f"{name}: must be 3 numbers, got {value!r}") from None
-    if len(items) != 3 or not all(math.isfinite(x) for x in items):
-        raise ValueError(f"{name}: must be 3 finite numbers, got {value!r}")
-    return items[0], items[1], items[2]
-
-
-class _Vehicle:
-    """One quadrotor's state, inner loops and constants (hot path: plain floats, slots)."""
-
-    __slots__ = (
-        # state
-        "px", "py", "pz", "vx", "vy", "vz",
-        "roll", "pitch", "yaw", "roll_rate", "pitch_rate", "yaw_rate",
-        "thrust", "motor_command", "vz_ref", "integral", "on_ground", "armed", "held", "ctilt", "impact_speed",
-        # setpoint
-        "sp_roll", "sp_pitch", "sp_yaw", "sp_climb", "sp_thrust",
-        # constants
-        "params", "index", "dt", "g", "ground", "mu", "climb_mode",
-        "mass_own", "mass", "dt_over_m", "wn2", "two_zeta_wn", "alpha_yaw", "alpha_thrust",
-        "thrust_gain", "ff_over_max", "inv_tau_z", "kp", "ki_dt", "ilim", "max_climb", "max_tilt",
-        "dragx", "dragy", "dragz", "plate", "plate_k", "plate_n",
-        "cos_crash_tilt", "crash_speed",
-    )
-
-    def __init__(self, index: int, params: QuadrotorParams, world: WorldParams, x: float, y: float):
-        env = world.environment
-        dt = 1.0 / world.physics_rate_hz
-        self.params = params
-        self.index = index
-        self.dt = dt
-        self.g = env.gravity_m_s2
-        self.ground = env.ground_enabled
-        self.mu = env.ground_friction_coefficient
-        self.climb_mode = params.autopilot is AutopilotKind.CLIMB_RATE
-        self.mass_own = params.mass_kg
-        wn = params.attitude_natural_frequency_rad_s
-        self.wn2 = wn * wn
-        self.two_zeta_wn = 2.0 * params.attitude_damping_ratio * wn
-        self.alpha_yaw = 1.0 - math.exp(-dt / params.yaw_time_constant_s)
-        self.alpha_thrust = 1.0 - math.exp(-dt / params.thrust_time_constant_s)
-        self.ff_over_max = params.mass_kg / params.max_thrust_n
-        self.inv_tau_z = 1.0 / params.climb_rate_time_constant_s
-        self.kp = params.climb_rate_kp_1_s
-        self.ki_dt = params.climb_rate_ki_1_s2 * dt
-        self.ilim = params.climb_rate_integral_limit_m_s2
-        self.max_climb = params.max_climb_rate_m_s
-        self.max_tilt = math.radians(params.max_tilt_deg)
-        self.dragx, self.dragy, self.dragz = params.drag_coefficients_n_s_m
-        self.cos_crash_tilt = math.cos(math.radians(params.crash_tilt_deg))
-        self.crash_speed = params.crash_impact_speed_m_s
-        self.configure_plate(params.drag_plate, env.air_density_kg_m3)
-
-        self.px, self.py, self.pz = x, y, 0.0
-        self.vx = self.vy = self.vz = 0.0
-        self.roll = self.pitch = self.yaw = 0.0
-        self.roll_rate = self.pitch_rate = self.yaw_rate = 0.0
-        self.thrust = 0.0
-        self.motor_command = 0.0
-        self.vz_ref = 0.0
-        self.integral = 0.0
-        self.on_ground = self.ground
-        self.armed = False
-        self.held = False
-        self.ctilt = 1.0
-        self.impact_speed = 0.0
-        self.sp_roll = self.sp_pitch = self.sp_yaw = 0.0
-        self.sp_climb = 0.0
-        self.sp_thrust = 0.0
-
-    def configure_plate(self, plate: DragPlateParams | None, air_density: float) -> None:
-        """Mount (or remove) a drag plate; the plate moves with the vehicle (momentum kept)."""
-        p = self.params
-        self.plate = plate
-        loss = 0.0
-        if plate is None:
-            self.mass = p.mass_kg
-            self.plate_k = 0.0
-            self.plate_n = None
-        else:
-            self.mass = p.mass_kg + plate.mass_kg
-            self.plate_k = 0.5 * air_density * plate.drag_coefficient * plate.area_m2
-            self.plate_n = plate.normal_body
-            loss = plate.thrust_loss
-        self.dt_over_m = self.dt / self.mass
-        self.thrust_gain = p.thrust_scale * p.max_thrust_n * (1.0 - loss)
-
-    def set_setpoint(self, sp: Any | None) -> None:
-        if sp is None:
-            self.armed = False
-            self.sp_roll = self.sp_pitch = 0.0
-            return
-        p = self.params
-        roll = _finite_number("roll_rad", sp.roll_rad)
-        pitch = _finite_number("pitch_rad", sp.pitch_rad)
-        yaw = _finite_number("yaw_rad", sp.yaw_rad)
-        lim = self.max_tilt
-        roll = max(-lim, min(lim, roll))
-        pitch = max(-lim, min(lim, pitch))
-        cos_tilt = math.cos(roll) * math.cos(pitch)
-        if cos_tilt < math.cos(lim):
-            k = lim / math.acos(cos_tilt)
-            roll *= k
-            pitch *= k
-        if self.climb_mode:
-            if getattr(sp, "climb_rate_m_s", None) is None:
-                raise ValueError(
-                    f"climb_rate_m_s: vehicle {self.index} has a climb-rate autopilot, the setpoint has none"
-                )
-            climb = _finite_number("climb_rate_m_s", sp.climb_rate_m_s)
-            self.sp_climb = max(-self.max_climb, min(self.max_climb, climb))
-        else:
-            if getattr(sp, "thrust", None) is None:
-                raise ValueError(f"thrust: vehicle {self.index} has a thrust autopilot, the setpoint has none")
-            thrust = _finite_number("thrust", sp.thrust)
-            self.sp_thrust = max(0.0, min(1.0, thrust))
-        if not self.armed:
-            # Arming resets the vertical-speed loop (reference at the current speed).
-            self.vz_ref = self.vz
-            self.integral = 0.0
-        self.sp_roll, self.sp_pitch, self.sp_yaw = roll, pitch, yaw
-        self.armed = True
-
-    def forces(self, wx: float, wy: float, wz: float) -> tuple[float, float, float]:
-        """Advance the inner loops by one tick; return the non-cable force at tick k [N]."""
-        if self.held:
-            return 0.0, 0.0, 0.0
-        dt = self.dt
-        roll = self.roll
-        pitch = self.pitch
-        if self.on_ground:
-            roll = pitch = rr = pr = 0.0
-        else:
-            wn2 = self.wn2
-            c = self.two_zeta_wn
-            rr = self.roll_rate
-            pr = self.pitch_rate
-            rr += dt * (wn2 * (self.sp_roll - roll) - c * rr)
-            pr += dt * (wn2 * (self.sp_pitch - pitch) - c * pr)
-            roll += dt * rr
-            pitch += dt * pr
-        self.roll = roll
-        self.pitch = pitch
-        self.roll_rate = rr
-        self.pitch_rate = pr
-        yaw = self.yaw
-        e = self.sp_yaw - yaw
-        if e > _PI or e < -_PI:
-            e = (e + _PI) % _TAU - _PI
-        dyaw = self.alpha_yaw * e
-        yaw += dyaw
-        if yaw > _PI:
-            yaw -= _TAU
-        elif yaw < -_PI:
-            yaw += _TAU
-        self.yaw = yaw
-        self.yaw_rate = dyaw / dt
-
-        sr = math.sin(roll)
-        cr = math.cos(roll)
-        sp = math.sin(pitch)
-        cp = math.cos(pitch)
-        sy = math.sin(yaw)
-        cy = math.cos(yaw)
-        cc = cp * cr
-        self.ctilt = cc
-
-        if self.armed:
-            if self.climb_mode:
-                vzr = self.vz_ref
-                vref_dot = (self.sp_climb - vzr) * self.inv_tau_z
-                err = vzr - self.vz
-                integral = self.integral
-                u = self.ff_over_max * (self.g + vref_dot + self.kp * err + integral) / (cc if cc > 0.5 else 0.5)
-                if u >= 1.0:
-                    u = 1.0
-                    if err < 0.0:
-                        integral += self.ki_dt * err
-                elif u <= 0.0:
-                    u = 0.0
-                    if err > 0.0:
-                        integral += self.ki_dt * err
-                else:
-                    integral += self.ki_dt * err
-                lim = self.ilim
-                if integral > lim:
-                    integral = lim
-                elif integral < -lim:
-                    integral = -lim
-                self.integral = integral
-                self.vz_ref = vzr + vref_dot * dt
-            else:
-                u = self.sp_thrust
-            self.motor_command = u
-            target = self.thrust_gain * u
-        else:
-            self.motor_command = 0.0
-            target = 0.0
-        thrust = self.thrust
-        thrust += self.alpha_thrust * (target - thrust)
-        self.thrust = thrust
-
-        # R = Rz(yaw) Ry(pitch) Rx(roll), body -> world
-        r00 = cy * cp
-        r10 = sy * cp
-        r20 = -sp
-        spsr = sp * sr
-        spcr = sp * cr
-        r01 = cy * spsr - sy * cr
-        r11 = sy * spsr + cy * cr
-        r21 = cp * sr
-        r02 = cy * spcr + sy * sr
-        r12 = sy * spcr - cy * sr
-        r22 = cc
-        # air-relative velocity, body frame; linear drag per body axis
-        ux = self.vx - wx
-        uy = self.vy - wy
-        uz = self.vz - wz
-        bx = -self.dragx * (r00 * ux + r10 * uy + r20 * uz)
-        by = -self.dragy * (r01 * ux + r11 * uy + r21 * uz)
-        bz = -self.dragz * (r02 * ux + r12 * uy + r22 * uz) + thrust
-        fx = r00 * bx + r01 * by + r02 * bz
-        fy = r10 * bx + r11 * by + r12 * bz
-        fz = r20 * bx + r21 * by + r22 * bz - self.mass * self.g
-        k = self.plate_k
-        if k:
-            n = self.plate_n
-            if n is None:
-                s = -k * math.sqrt(ux * ux + uy * uy + uz * uz)
-                fx += s * ux
-                fy += s * uy
-                fz += s * uz
-            else:
-                nx = r00 * n[0] + r01 * n[1] + r02 * n[2]
-                ny = r10 * n[0] + r11 * n[1] + r12 * n[2]
-                nz = r20 * n[0] + r21 * n[1] + r22 * n[2]
-                un = ux * nx + uy * ny + uz * nz
-                s = -k * un * abs(un)
-                fx += s * nx
-                fy += s * ny
-                fz += s * nz
-        return fx, fy, fz
-
-    def integrate(self, fx: float, fy: float, fz: float) -> str | None:
-        """Symplectic Euler with the total force; floor contact. Returns a crash kind or None."""
-        dt = self.dt
-        if self.held:
-            self.px += self.vx * dt
-            self.py += self.vy * dt
-            self.pz += self.vz * dt
-            return None
-        im = self.dt_over_m
-        vx = self.vx + fx * im
-        vy = self.vy + fy * im
-        vz = self.vz + fz * im
-        crash = None
-        if self.ground and self.pz + vz * dt <= 0.0:
-            # Inelastic contact: the normal impulse cancels the vertical speed; Coulomb friction
-            # with that impulse (exact, implicit: sticks when the impulse suffices).
-            if self.pz > 0.0 and -vz > self.crash_speed:
-                crash = "ground_impact"
-                self.impact_speed = -vz
-            cap = -self.mu * vz if vz < 0.0 else 0.0
-            vh = math.sqrt(vx * vx + vy * vy)
-            if vh <= cap:
-                vx = vy = 0.0
-            else:
-                s = 1.0 - cap / vh
-                vx *= s
-                vy *= s
-            self.px += vx * dt
-            self.py += vy * dt
-            self.pz = 0.0
-            vz = 0.0
-            self.on_ground = True
-        else:
-            self.px += vx * dt
-            self.py += vy * dt
-            self.pz += vz * dt
-            self.on_ground = False
-        self.vx = vx
-        self.vy = vy
-        self.vz = vz
-        if self.ctilt < self.cos_crash_tilt:
-            crash = "tilt"
-        return crash
-
-    def hold(self, pos: tuple[float, float, float], vel: tuple[float, float, float]) -> None:
-        self.held = True
-        self.px, self.py, self.pz = pos
-        self.vx, self.vy, self.vz = vel
-        self.on_ground = False
-        self.roll = self.pitch = 0.0
-        self.roll_rate = self.pitch_rate = self.yaw_rate = 0.0
-        self.thrust = 0.0
-
-    def release(self) -> None:
-        self.held = False
-        self.vz_ref = self.vz
-        self.integral = 0.0
-
-    def snapshot(self) -> VehicleSnapshot:
-        roll, pitch, yaw = self.roll, self.pitch, self.yaw
-        # one allocation, five read-only views (cheaper than five arrays)
-        a = np.array(
-            (self.px, self.py, self.pz, self.vx, self.vy, self.vz)
-            + quat_from_euler(roll, pitch, yaw)
-            + (roll, pitch, yaw)
-            + body_rates_from_euler_rates(roll, pitch, self.roll_rate, self.pitch_rate, self.yaw_rate)
-        )
-        a.flags.writeable = False
-        return VehicleSnapshot(
-            pos_m=a[0:3],
-            vel_m_s=a[3:6],
-            quat_wxyz=a[6:10],
-            euler_rad=a[10:13],
-            omega_rad_s=a[13:16],
-            thrust_n=self.thrust,
-            thrust_command=self.motor_command,
-            on_ground=self.on_ground,
-            motors_on=self.armed,
-            held=self.held,
-            mass_kg=self.mass,
-        )
 
 
 class World:
@@ -561,38 +79,27 @@ class World:
     ) -> None:
         if not isinstance(params, WorldParams):
             raise ValueError(f"params: must be WorldParams, got {type(params).__name__}")
-        cx, cy, cz = _vector3("bar_centre_m", bar_centre_m)
+        cx, cy, cz = vector_arg("bar_centre_m", bar_centre_m)
         if cz != 0.0:
             raise ValueError("bar_centre_m: the bar starts resting on the floor, z must be 0")
-        yaw = _finite_number("bar_yaw_rad", bar_yaw_rad)
+        yaw = number_arg("bar_yaw_rad", bar_yaw_rad)
         self.params = params
         self.dt_s = 1.0 / params.physics_rate_hz
         self._tick = 0
         self._crash: CrashInfo | None = None
         env = params.environment
-        bar = params.bar
         self._g = env.gravity_m_s2
         self._ground = env.ground_enabled
 
         # bar
-        half = 0.5 * bar.length_m
-        ex, ey = math.cos(yaw), math.sin(yaw)
-        self._half = half
-        self._radius = bar.radius_m
-        self._point_masses: list[tuple[float, float]] = []  # (axis coordinate, mass)
-        self._m_bar = bar.mass_kg
-        self._update_mass_properties()
-        sink = (0.5 * self._mass * self._g / env.ground_stiffness_n_m) if self._ground else 0.0
-        self._cx, self._cy, self._cz = cx, cy, bar.radius_m - sink
-        self._bvx = self._bvy = self._bvz = 0.0
-        self._ex, self._ey, self._ez = ex, ey, 0.0
-        self._wx = self._wy = self._wz = 0.0
-        self._bar_drag = 0.5 * env.air_density_kg_m3 * bar.drag_coefficient * 2.0 * bar.radius_m * bar.length_m
+        self._bar = Bar(params.bar, env, cx, cy, yaw)
+        half = self._bar.half
+        ex, ey = self._bar.ex, self._bar.ey
 
         # vehicles at the horizontal positions of the ends
         self._vehicles = (
-            _Vehicle(0, params.vehicles[0], params, cx - half * ex, cy - half * ey),
-            _Vehicle(1, params.vehicles[1], params, cx + half * ex, cy + half * ey),
+            Quadrotor(0, params.vehicles[0], params, cx - half * ex, cy - half * ey),
+            Quadrotor(1, params.vehicles[1], params, cx + half * ex, cy + half * ey),
         )
         self._collision_distance = params.vehicles[0].collision_radius_m + params.vehicles[1].collision_radius_m
 
@@ -601,13 +108,13 @@ class World:
         self._attached = [True, True]
 
         # wind and gusts
-        self._rng = np.random.default_rng(seed)
-        self._noise: list[float] = []
-        self._noise_i = 0
-        self._gust = [0.0, 0.0, 0.0]
-        self._gust_tau = env.gust_correlation_time_s
-        self._wind0 = env.wind_velocity_m_s
-        self._set_gust_std(env.gust_std_m_s)
+        self._wind = Wind(
+            np.random.default_rng(seed),
+            self.dt_s,
+            env.wind_velocity_m_s,
+            env.gust_std_m_s,
+            env.gust_correlation_time_s,
+        )
 
     # ------------------------------------------------------------------ properties
 
@@ -628,7 +135,8 @@ class World:
 
     @property
     def payload_mass_kg(self) -> float:
-        return self._mass
+        """Bar plus point masses [kg]."""
+        return self._bar.mass
 
     # ------------------------------------------------------------------ inputs
 
@@ -648,24 +156,11 @@ class World:
         The mass joins moving with the bar at that point (no impulse): the centre of mass, the
         total mass and the inertia change; the rigid velocity field is kept.
         """
-        offset = _finite_number("offset_m", offset_m)
-        mass = _finite_number("mass_kg", mass_kg)
-        if mass <= 0.0:
-            raise ValueError(f"mass_kg: must be > 0, got {mass_kg!r}")
-        if abs(offset) > self._half + 1e-9:
-            raise ValueError(f"offset_m: must lie on the bar, |offset| <= {self._half}, got {offset_m!r}")
-        old = self._s_com
-        self._point_masses.append((-offset, mass))
-        self._update_mass_properties()
-        shift = self._s_com - old
-        ex, ey, ez = self._ex, self._ey, self._ez
-        wx, wy, wz = self._wx, self._wy, self._wz
-        self._cx += shift * ex
-        self._cy += shift * ey
-        self._cz += shift * ez
-        self._bvx += shift * (wy * ez - wz * ey)
-        self._bvy += shift * (wz * ex - wx * ez)
-        self._bvz += shift * (wx * ey - wy * ex)
+        offset = number_arg("offset_m", offset_m)
+        mass = number_arg("mass_kg", mass_kg, gt=0.0)
+        if abs(offset) > self._bar.half + 1e-9:
+            raise ValueError(f"offset_m: must lie on the bar, |offset| <= {self._bar.half}, got {offset_m!r}")
+        self._bar.add_point_mass(offset, mass)
 
     def set_wind(
         self,
@@ -674,16 +169,11 @@ class World:
         gust_correlation_time_s: float | None = None,
     ) -> None:
         """Set the constant wind [m/s; ENU] and the gusts' standard deviation (per axis)."""
-        self._wind0 = _vector3("velocity_m_s", velocity_m_s)
-        std = _finite_number("gust_std_m_s", gust_std_m_s)
-        if std < 0.0:
-            raise ValueError(f"gust_std_m_s: must be >= 0, got {gust_std_m_s!r}")
+        self._wind.velocity = vector_arg("velocity_m_s", velocity_m_s)
+        std = number_arg("gust_std_m_s", gust_std_m_s, ge=0.0)
         if gust_correlation_time_s is not None:
-            tau = _finite_number("gust_correlation_time_s", gust_correlation_time_s)
-            if tau <= 0.0:
-                raise ValueError(f"gust_correlation_time_s: must be > 0, got {gust_correlation_time_s!r}")
-            self._gust_tau = tau
-        self._set_gust_std(std)
+            self._wind.tau_s = number_arg("gust_correlation_time_s", gust_correlation_time_s, gt=0.0)
+        self._wind.set_gust_std(std)
 
     def set_drag_plates(
         self,
@@ -702,7 +192,7 @@ class World:
                 area_m2=float(area_m2),
                 drag_coefficient=float(drag_coefficient),
                 mass_kg=float(mass_kg),
-                normal_body=None if normal_body is None else tuple(float(x) for x in normal_body),
+                normal_body=None if normal_body is None else vector_arg("normal_body", normal_body),
                 thrust_loss=float(thrust_loss),
             )
             if enabled
@@ -732,7 +222,7 @@ class World:
         if pos_m is None:
             v.release()
             return
-        v.hold(_vector3("pos_m", pos_m), _vector3("vel_m_s", vel_m_s))
+        v.hold(vector_arg("pos_m", pos_m), vector_arg("vel_m_s", vel_m_s))
 
     # ------------------------------------------------------------------ stepping
 
@@ -751,14 +241,15 @@ class World:
         i1 = v1.integrate
         ground = self._ground
         # bar constants
-        mass = self._mass
+        bar = self._bar
+        mass = bar.mass
         dt_m = dt / mass
-        dt_i = dt / self._inertia
+        dt_i = dt / bar.inertia
         weight = mass * g
-        l0 = self._l0
-        l1 = self._l1
-        radius = self._radius
-        bar_drag = self._bar_drag
+        l0 = bar.l0
+        l1 = bar.l1
+        radius = bar.radius
+        bar_drag = bar.drag
         env = self.params.environment
         kg = env.ground_stiffness_n_m
         cg = env.ground_damping_n_s_m
@@ -770,31 +261,33 @@ class World:
         kc = cab.stiffness_n_m
         cc = cab.damping_n_s_m
         tmax = cab.max_tension_n
-        att0, att1 = self._attached
-        coll2 = self._collision_distance ** 2
+        # one cable per vehicle: vehicle k -> bar end k, at the arm l_k from the centre of mass
+        cables = tuple((k, v, lk) for k, (v, lk) in enumerate(((v0, l0), (v1, l1))) if self._attached[k])
+        tension = [0.0, 0.0]
+        coll2 = self._collision_distance**2
         # wind
-        w0x, w0y, w0z = self._wind0
-        gx, gy, gz = self._gust
-        ga = self._gust_a
-        gb = self._gust_b
+        wind = self._wind
+        w0x, w0y, w0z = wind.velocity
+        gx, gy, gz = wind.gust
+        ga = wind.a
+        gb = wind.b
         gusting = gb > 0.0
-        noise = self._noise
-        ni = self._noise_i
+        noise = wind.noise
+        ni = wind.noise_i
         # bar state
-        cx, cy, cz = self._cx, self._cy, self._cz
-        bvx, bvy, bvz = self._bvx, self._bvy, self._bvz
-        ex, ey, ez = self._ex, self._ey, self._ez
-        wx, wy, wz = self._wx, self._wy, self._wz
+        cx, cy, cz = bar.cx, bar.cy, bar.cz
+        bvx, bvy, bvz = bar.vx, bar.vy, bar.vz
+        ex, ey, ez = bar.ex, bar.ey, bar.ez
+        wx, wy, wz = bar.wx, bar.wy, bar.wz
         sqrt = math.sqrt
         tick = self._tick
         crash: tuple[str, str, int | None] | None = None
-        t0 = t1 = 0.0
 
         for _ in range(n):
             # --- wind
             if gusting:
                 if ni + 3 > len(noise):
-                    noise = self._refill_noise()
+                    noise = wind.refill()
                     ni = 0
                 gx = ga * gx + gb * noise[ni]
                 gy = ga * gy + gb * noise[ni + 1]
@@ -804,9 +297,9 @@ class World:
             ay = w0y + gy
             az = w0z + gz
 
-            # --- vehicles' own forces (inner loops advanced to this tick)
-            f0x, f0y, f0z = f0(ax, ay, az)
-            f1x, f1y, f1z = f1(ax, ay, az)
+            # --- vehicles' own forces (inner loops advanced to this tick), into v.fx, v.fy, v.fz
+            f0(ax, ay, az)
+            f1(ax, ay, az)
 
             # --- bar kinematics
             oex = wy * ez - wz * ey  # omega x axis
@@ -830,64 +323,34 @@ class World:
                 fy += s * uy
                 fz += s * uz
 
-            # --- cable 0 (vehicle 0 -> end 0)
-            t0 = 0.0
-            if att0:
-                dx = v0.px - (cx + l0 * ex)
-                dy = v0.py - (cy + l0 * ey)
-                dz = v0.pz - (cz + l0 * ez)
+            # --- cables (tension only: a massless spring-damper that pulls when stretched)
+            tension[0] = tension[1] = 0.0
+            for k, v, lk in cables:
+                dx = v.px - (cx + lk * ex)
+                dy = v.py - (cy + lk * ey)
+                dz = v.pz - (cz + lk * ez)
                 d2 = dx * dx + dy * dy + dz * dz
                 if d2 > rest2:
                     d = sqrt(d2)
                     rate = (
-                        dx * (v0.vx - bvx - l0 * oex) + dy * (v0.vy - bvy - l0 * oey) + dz * (v0.vz - bvz - l0 * oez)
+                        dx * (v.vx - bvx - lk * oex) + dy * (v.vy - bvy - lk * oey) + dz * (v.vz - bvz - lk * oez)
                     ) / d
-                    t0 = kc * (d - rest) + cc * rate
-                    if t0 > 0.0:
-                        s = t0 / d
+                    t = kc * (d - rest) + cc * rate
+                    if t > 0.0:
+                        tension[k] = t
+                        s = t / d
                         cfx = s * dx
                         cfy = s * dy
                         cfz = s * dz
                         fx += cfx
                         fy += cfy
                         fz += cfz
-                        gxs += l0 * cfx
-                        gys += l0 * cfy
-                        gzs += l0 * cfz
-                        f0x -= cfx
-                        f0y -= cfy
-                        f0z -= cfz
-                    else:
-                        t0 = 0.0
-            # --- cable 1 (vehicle 1 -> end 1)
-            t1 = 0.0
-            if att1:
-                dx = v1.px - (cx + l1 * ex)
-                dy = v1.py - (cy + l1 * ey)
-                dz = v1.pz - (cz + l1 * ez)
-                d2 = dx * dx + dy * dy + dz * dz
-                if d2 > rest2:
-                    d = sqrt(d2)
-                    rate = (
-                        dx * (v1.vx - bvx - l1 * oex) + dy * (v1.vy - bvy - l1 * oey) + dz * (v1.vz - bvz - l1 * oez)
-                    ) / d
-                    t1 = kc * (d - rest) + cc * rate
-                    if t1 > 0.0:
-                        s = t1 / d
-                        cfx = s * dx
-                        cfy = s * dy
-                        cfz = s * dz
-                        fx += cfx
-                        fy += cfy
-                        fz += cfz
-                        gxs += l1 * cfx
-                        gys += l1 * cfy
-                        gzs += l1 * cfz
-                        f1x -= cfx
-                        f1y -= cfy
-                        f1z -= cfz
-                    else:
-                        t1 = 0.0
+                        gxs += lk * cfx
+                        gys += lk * cfy
+                        gzs += lk * cfz
+                        v.fx -= cfx
+                        v.fy -= cfy
+                        v.fz -= cfz
 
             # --- floor under the bar ends (penalty + regularized Coulomb friction)
             if ground:
@@ -938,8 +401,8 @@ class World:
             ez *= s
 
             # --- integrate the vehicles, floor, crash checks
-            k0 = i0(f0x, f0y, f0z)
-            k1 = i1(f1x, f1y, f1z)
+            k0 = i0()
+            k1 = i1()
             tick += 1
             if k0 is not None:
                 crash = (k0, "", 0)
@@ -953,22 +416,22 @@ class World:
             if dx * dx + dy * dy + dz * dz < coll2:
                 crash = ("vehicle_collision", "", None)
                 break
+            t0, t1 = tension
             if t0 > tmax or t1 > tmax:
                 crash = ("cable_overload", f"{max(t0, t1):.1f} N", 0 if t0 > t1 else 1)
                 break
-            if not tick % _DIVERGENCE_CHECK_TICKS:
-                if not self._sane(cx, cy, cz, bvx, bvy, bvz, wx, wy, wz):
-                    crash = ("divergence", "", None)
-                    break
+            if not tick % _DIVERGENCE_CHECK_TICKS and not self._sane(cx, cy, cz, bvx, bvy, bvz, wx, wy, wz):
+                crash = ("divergence", "", None)
+                break
 
         # store back
         self._tick = tick
-        self._cx, self._cy, self._cz = cx, cy, cz
-        self._bvx, self._bvy, self._bvz = bvx, bvy, bvz
-        self._ex, self._ey, self._ez = ex, ey, ez
-        self._wx, self._wy, self._wz = wx, wy, wz
-        self._gust = [gx, gy, gz]
-        self._noise_i = ni
+        bar.cx, bar.cy, bar.cz = cx, cy, cz
+        bar.vx, bar.vy, bar.vz = bvx, bvy, bvz
+        bar.ex, bar.ey, bar.ez = ex, ey, ez
+        bar.wx, bar.wy, bar.wz = wx, wy, wz
+        wind.gust = [gx, gy, gz]
+        wind.noise_i = ni
         if crash is not None:
             self._record_crash(*crash)
 
@@ -979,15 +442,16 @@ class World:
 
         The arrays are fresh, read-only views of one buffer per snapshot (copy to modify).
         """
-        ex, ey, ez = self._ex, self._ey, self._ez
-        oex = self._wy * ez - self._wz * ey
-        oey = self._wz * ex - self._wx * ez
-        oez = self._wx * ey - self._wy * ex
+        b = self._bar
+        ex, ey, ez = b.ex, b.ey, b.ez
+        oex = b.wy * ez - b.wz * ey
+        oey = b.wz * ex - b.wx * ez
+        oez = b.wx * ey - b.wy * ex
         ends = []
         end_vels = []
-        for lk in (self._l0, self._l1):
-            ends.append((self._cx + lk * ex, self._cy + lk * ey, self._cz + lk * ez))
-            end_vels.append((self._bvx + lk * oex, self._bvy + lk * oey, self._bvz + lk * oez))
+        for lk in (b.l0, b.l1):
+            ends.append((b.cx + lk * ex, b.cy + lk * ey, b.cz + lk * ez))
+            end_vels.append((b.vx + lk * oex, b.vy + lk * oey, b.vz + lk * oez))
         tensions = []
         taut = []
         for k, v in enumerate(self._vehicles):
@@ -996,22 +460,18 @@ class World:
             taut.append(self._attached[k] and d > self._cable.length_m)
         yaw = math.atan2(ey, ex)
         pitch = math.atan2(ez, math.hypot(ex, ey))
-        gx, gy, gz = self._gust
-        w0 = self._wind0
-        sc = self._s_com
+        wind_now = self._wind.now_m_s()
+        sc = b.s_com
         # one allocation, read-only views
+        # fmt: off
         a = np.array(
-            (
-                self._cx, self._cy, self._cz,
-                self._bvx, self._bvy, self._bvz,
-                self._cx - sc * ex, self._cy - sc * ey, self._cz - sc * ez,
-                ex, ey, ez,
-            )
+            (b.cx, b.cy, b.cz, b.vx, b.vy, b.vz, b.cx - sc * ex, b.cy - sc * ey, b.cz - sc * ez, ex, ey, ez)
             + quat_from_euler(0.0, -pitch, yaw)
-            + (self._wx, self._wy, self._wz)
+            + (b.wx, b.wy, b.wz)
             + ends[0] + ends[1] + end_vels[0] + end_vels[1]
-            + (tensions[0], tensions[1], w0[0] + gx, w0[1] + gy, w0[2] + gz)
+            + (tensions[0], tensions[1]) + wind_now
         )
+        # fmt: on
         a.flags.writeable = False
         bar = BarSnapshot(
             pos_m=a[0:3],
@@ -1024,10 +484,10 @@ class World:
             omega_rad_s=a[16:19],
             end_pos_m=a[19:25].reshape(2, 3),
             end_vel_m_s=a[25:31].reshape(2, 3),
-            mass_kg=self._mass,
-            inertia_kg_m2=self._inertia,
+            mass_kg=b.mass,
+            inertia_kg_m2=b.inertia,
             com_offset_m=0.0 - sc,
-            ends_on_ground=(self._ground and ends[0][2] < self._radius, self._ground and ends[1][2] < self._radius),
+            ends_on_ground=(self._ground and ends[0][2] < b.radius, self._ground and ends[1][2] < b.radius),
         )
         return WorldSnapshot(
             t_s=self.t_s,
@@ -1037,7 +497,7 @@ class World:
             cable_tension_n=a[31:33],
             cable_taut=(taut[0], taut[1]),
             cable_attached=(self._attached[0], self._attached[1]),
-            payload_mass_kg=self._mass,
+            payload_mass_kg=b.mass,
             wind_m_s=a[33:36],
             crash=self._crash,
         )
@@ -1048,33 +508,37 @@ class World:
         Springs are the cables and the floor contact of the bar ends. Held vehicles count with
         their prescribed velocity.
         """
+        b = self._bar
         g = self._g
-        ke = 0.5 * self._mass * (self._bvx**2 + self._bvy**2 + self._bvz**2)
-        ke += 0.5 * self._inertia * (self._wx**2 + self._wy**2 + self._wz**2)
-        pe = self._mass * g * self._cz
+        ke = 0.5 * b.mass * (b.vx**2 + b.vy**2 + b.vz**2)
+        ke += 0.5 * b.inertia * (b.wx**2 + b.wy**2 + b.wz**2)
+        pe = b.mass * g * b.cz
         for v in self._vehicles:
             ke += 0.5 * v.mass * (v.vx**2 + v.vy**2 + v.vz**2)
             pe += v.mass * g * v.pz
         el = 0.0
-        ex, ey, ez = self._ex, self._ey, self._ez
-        for k, (v, lk) in enumerate(zip(self._vehicles, (self._l0, self._l1))):
-            d = math.dist((v.px, v.py, v.pz), (self._cx + lk * ex, self._cy + lk * ey, self._cz + lk * ez))
+        ex, ey, ez = b.ex, b.ey, b.ez
+        for k, (v, lk) in enumerate(zip(self._vehicles, (b.l0, b.l1))):
+            d = math.dist((v.px, v.py, v.pz), (b.cx + lk * ex, b.cy + lk * ey, b.cz + lk * ez))
             if self._attached[k] and d > self._cable.length_m:
                 el += 0.5 * self._cable.stiffness_n_m * (d - self._cable.length_m) ** 2
             if self._ground:
-                pen = self._radius - (self._cz + lk * ez)
+                pen = b.radius - (b.cz + lk * ez)
                 if pen > 0.0:
                     el += 0.5 * self.params.environment.ground_stiffness_n_m * pen * pen
         return Energy(kinetic_j=ke, potential_j=pe, elastic_j=el)
 
     # ------------------------------------------------------------------ internals
 
-    def _vehicle(self, i: int) -> _Vehicle:
+    def _vehicle(self, i: int) -> Quadrotor:
         if i not in (0, 1) or isinstance(i, bool):
             raise ValueError(f"i: vehicle index must be 0 or 1, got {i!r}")
         return self._vehicles[i]
 
-    def _cable_tension(self, v: _Vehicle, end: tuple, end_vel: tuple) -> tuple[float, float]:
+    def _cable_tension(
+        self, v: Quadrotor, end: tuple[float, float, float], end_vel: tuple[float, float, float]
+    ) -> tuple[float, float]:
+        """Tension [N] of the cable from ``v`` to a bar end, and its length [m]."""
         dx, dy, dz = v.px - end[0], v.py - end[1], v.pz - end[2]
         d = math.sqrt(dx * dx + dy * dy + dz * dz)
         if d <= self._cable.length_m:
@@ -1083,42 +547,8 @@ class World:
         t = self._cable.stiffness_n_m * (d - self._cable.length_m) + self._cable.damping_n_s_m * rate
         return max(0.0, t), d
 
-    def _update_mass_properties(self) -> None:
-        """Total mass, CoM axis coordinate, inertia about the CoM normal to the bar, end arms."""
-        m = self._m_bar
-        ms = 0.0
-        for s, mk in self._point_masses:
-            m += mk
-            ms += mk * s
-        s_com = ms / m
-        inertia = self._m_bar * (self._half * 2.0) ** 2 / 12.0 + self._m_bar * s_com**2
-        for s, mk in self._point_masses:
-            inertia += mk * (s - s_com) ** 2
-        self._mass = m
-        self._s_com = s_com
-        self._inertia = inertia
-        self._l0 = -self._half - s_com
-        self._l1 = self._half - s_com
-
-    def _set_gust_std(self, std: float) -> None:
-        old = getattr(self, "_gust_std", 0.0)
-        self._gust_std = std
-        a = math.exp(-self.dt_s / self._gust_tau)
-        self._gust_a = a
-        self._gust_b = std * math.sqrt(1.0 - a * a)
-        if std == 0.0:
-            self._gust = [0.0, 0.0, 0.0]
-        elif old == 0.0:
-            # start from the stationary distribution
-            self._gust = [float(x) * std for x in self._rng.standard_normal(3)]
-        else:
-            self._gust = [x * std / old for x in self._gust]
-
-    def _refill_noise(self) -> list[float]:
-        self._noise = self._rng.standard_normal(3 * 4096).tolist()
-        return self._noise
-
     def _sane(self, *values: float) -> bool:
+        """Bar state ``values`` (centre, velocity, rate) and the vehicles' finite and in bounds."""
         for v in self._vehicles:
             values += (v.px, v.py, v.pz, v.vx, v.vy, v.vz)
         if not all(math.isfinite(x) for x in values):
@@ -1139,14 +569,8 @@ class World:
 
     def _record_crash(self, kind: str, detail: str, vehicle: int | None) -> None:
         t = self.t_s
-        v = self._vehicles[vehicle] if vehicle is not None else None
-        if kind == "ground_impact":
-            reason = (
-                f"vehicle {vehicle} hit the ground at {v.impact_speed:.2f} m/s "
-                f"(limit {v.crash_speed:.1f} m/s)"
-            )
-        elif kind == "tilt":
-            reason = f"vehicle {vehicle} tilted beyond {v.params.crash_tilt_deg:.0f} deg"
+        if kind in ("ground_impact", "tilt") and vehicle is not None:
+            reason = self._vehicles[vehicle].crash_reason(kind)
         elif kind == "vehicle_collision":
             reason = f"vehicles closer than {self._collision_distance:.2f} m (collision)"
         elif kind == "cable_overload":

@@ -95,7 +95,7 @@ async def systems_by_id(m: Mavsdk, ids: set[int], timeout_s: float = 5.0) -> dic
 
 async def test_mavsdk_flies_both_vehicles_on_default_ports():
     sim = await start_sim(SitlOptions())  # the physics world with the bar; PX4 SITL's ports: 14580+i -> 14540+i
-    gcs_transport, gcs = await listen(14550)                   # and 18570+i -> 14550
+    gcs_transport, gcs = await listen(14550)  # and 18570+i -> 14550
     try:
         config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         async with Mavsdk(config) as m:
@@ -108,10 +108,12 @@ async def test_mavsdk_flies_both_vehicles_on_default_ports():
                 vehicles.append((TelemetryAsync(s), ActionAsync(s), OffboardAsync(s)))
             # telemetry as MAVSDK decodes it (NED): start positions at the two bar ends, east -/+0.725 m
             for (tel, _, _), east in zip(vehicles, (-0.725, 0.725)):
-                pv = await eventually(tel.position_velocity_ned, lambda v: math.isfinite(v.position.north_m), 3,
-                                      "position_velocity_ned")
+                pv = await eventually(
+                    tel.position_velocity_ned, lambda v: math.isfinite(v.position.north_m), 3, "position_velocity_ned"
+                )
                 assert (pv.position.north_m, pv.position.east_m, pv.position.down_m) == pytest.approx(
-                    (0.0, east, 0.0), abs=1e-3)
+                    (0.0, east, 0.0), abs=1e-3
+                )
                 att = await tel.attitude_euler()
                 assert att.yaw_deg == pytest.approx(90.0, abs=0.5)  # facing east
                 assert not await tel.armed()
@@ -154,8 +156,14 @@ async def test_mavsdk_flies_both_vehicles_on_default_ports():
 
 async def test_mavsdk_offboard_refused_without_stream_then_fallback_when_stream_stops():
     base = 44500
-    opts = SitlOptions(vehicles=1, physics="point_mass", api_bind_base_port=base + 80,
-                       api_remote_base_port=base + 40, gcs_bind_base_port=base + 70, gcs_remote_port=base + 50)
+    opts = SitlOptions(
+        vehicles=1,
+        physics="point_mass",
+        api_bind_base_port=base + 80,
+        api_remote_base_port=base + 40,
+        gcs_bind_base_port=base + 70,
+        gcs_remote_port=base + 50,
+    )
     sim = await start_sim(opts)
     gcs_transport, gcs = await listen(base + 50)
     assert gcs is not None
@@ -174,10 +182,30 @@ async def test_mavsdk_offboard_refused_without_stream_then_fallback_when_stream_
             await param.set_param_float("MPC_LAND_SPEED", 1.5)
             await param.set_param_float("COM_DISARM_LAND", 0.5)
             # OFFBOARD requested with no setpoint stream: PX4 refuses (TEMPORARILY_REJECTED)
-            ack = await direct.send_command(MavlinkMessage(
-                "COMMAND_LONG", 0, 0, 1, 1, json.dumps({
-                    "target_system": 1, "target_component": 1, "command": 176, "confirmation": 0,
-                    "param1": 1, "param2": 6, "param3": 0, "param4": 0, "param5": 0, "param6": 0, "param7": 0})))
+            ack = await direct.send_command(
+                MavlinkMessage(
+                    "COMMAND_LONG",
+                    0,
+                    0,
+                    1,
+                    1,
+                    json.dumps(
+                        {
+                            "target_system": 1,
+                            "target_component": 1,
+                            "command": 176,
+                            "confirmation": 0,
+                            "param1": 1,
+                            "param2": 6,
+                            "param3": 0,
+                            "param4": 0,
+                            "param5": 0,
+                            "param6": 0,
+                            "param7": 0,
+                        }
+                    ),
+                )
+            )
             assert json.loads(ack.fields_json)["result"] == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
             assert await tel.flight_mode() != FlightMode.OFFBOARD
             assert sim.vehicles[0].nav_mode is Px4Mode.AUTO_LOITER

@@ -18,8 +18,13 @@ BASE = 34500  # non-default ports: API 34580+i -> 34540+i, GCS 34570+i -> 34550
 
 
 def options(**kw) -> SitlOptions:
-    base = dict(api_bind_base_port=BASE + 80, api_remote_base_port=BASE + 40, gcs_bind_base_port=BASE + 70,
-                gcs_remote_port=BASE + 50, physics="point_mass")
+    base = dict(
+        api_bind_base_port=BASE + 80,
+        api_remote_base_port=BASE + 40,
+        gcs_bind_base_port=BASE + 70,
+        gcs_remote_port=BASE + 50,
+        physics="point_mass",
+    )
     base.update(kw)
     return SitlOptions(**base)
 
@@ -48,21 +53,22 @@ class Client(asyncio.DatagramProtocol):
         self.transport.sendto(data, addr)
 
     def of(self, mtype, sysid=None):
-        return [(m, a) for m, a in self.messages if m.get_type() == mtype
-                and (sysid is None or m.get_srcSystem() == sysid)]
+        return [
+            (m, a) for m, a in self.messages if m.get_type() == mtype and (sysid is None or m.get_srcSystem() == sysid)
+        ]
 
     async def wait_for(self, pred, timeout=3.0, after=0):
         t_end = time.monotonic() + timeout
         start = after
         while time.monotonic() < t_end:
-            for m, a in self.messages[start:]:
+            for m, _a in self.messages[start:]:
                 if pred(m):
                     return m
             start = len(self.messages)
             self.event.clear()
             try:
                 await asyncio.wait_for(self.event.wait(), max(0.01, t_end - time.monotonic()))
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 break
         raise AssertionError("timed out waiting for a message")
 
@@ -98,7 +104,10 @@ async def test_endpoints_ports_heartbeats_and_reply_address():
             try:
                 other.send(cmd(400, 1), ("127.0.0.1", BASE + 80))
                 ack = await other.wait_for(lambda m: m.get_type() == "COMMAND_ACK")
-                assert ack.result == mavlink.MAV_RESULT_ACCEPTED and (ack.target_system, ack.target_component) == (245, 190)
+                assert ack.result == mavlink.MAV_RESULT_ACCEPTED and (ack.target_system, ack.target_component) == (
+                    245,
+                    190,
+                )
                 await other.wait_for(lambda m: m.get_type() == "ATTITUDE")
                 n_before = len(api0.of("ATTITUDE"))
                 await asyncio.sleep(0.2)
@@ -151,9 +160,12 @@ async def test_lockstep_advances_one_period_per_setpoint():
         c = await client(BASE + 40)
         addr = ("127.0.0.1", BASE + 80)
         try:
+
             def sp(thrust=0.55):
-                return mavlink.MAVLink_set_attitude_target_message(0, 1, 1, 7, [math.sqrt(0.5), 0, 0, math.sqrt(0.5)],
-                                                                     0, 0, 0, thrust)
+                return mavlink.MAVLink_set_attitude_target_message(
+                    0, 1, 1, 7, [math.sqrt(0.5), 0, 0, math.sqrt(0.5)], 0, 0, 0, thrust
+                )
+
             # not in lockstep yet (disarmed): real time while we stream, switch and arm
             for _ in range(20):
                 c.send(sp(), addr)

@@ -92,9 +92,9 @@ def test_set_mode_refusals_and_nan():
 
 def test_command_target_filtering_and_ack_addressing():
     h = VehicleHarness()
-    assert h.send(gcs.command_long(ARM, 1, target_system=2)) == []          # other vehicle: no ack
-    assert h.send(gcs.command_long(ARM, 1, target_component=190)) == []     # other component
-    assert h.send(gcs.command_long(ARM, 1, target_system=0)) == []          # broadcast: not for 400
+    assert h.send(gcs.command_long(ARM, 1, target_system=2)) == []  # other vehicle: no ack
+    assert h.send(gcs.command_long(ARM, 1, target_component=190)) == []  # other component
+    assert h.send(gcs.command_long(ARM, 1, target_system=0)) == []  # broadcast: not for 400
     outs = h.send(gcs.command_long(SET_MODE, 1, 4, 3, target_component=0))  # all components: ok
     ack = of_type(outs, "COMMAND_ACK")[0]
     assert (ack.command, ack.result, ack.target_system, ack.target_component) == (SET_MODE, ACCEPTED, 245, 190)
@@ -107,7 +107,7 @@ def test_command_target_filtering_and_ack_addressing():
 def test_unknown_command_unsupported_and_int32max_in_long_denied():
     h = VehicleHarness()
     assert acks(h.send(gcs.command_long(31000))) == [UNSUPPORTED]
-    big = float(2 ** 31 - 1)
+    big = float(2**31 - 1)
     assert acks(h.send(gcs.command_long(NAV_LAND, math.nan, math.nan, math.nan, math.nan, big, big))) == [DENIED]
 
 
@@ -191,9 +191,17 @@ def test_heartbeats_do_not_keep_offboard_alive():
     assert h.vehicle.nav_mode is not FlightMode.OFFBOARD
 
 
-@pytest.mark.parametrize("action,expected", [
-    (0, FlightMode.AUTO_LOITER), (1, FlightMode.AUTO_LOITER), (2, FlightMode.AUTO_LOITER),
-    (3, FlightMode.AUTO_RTL), (4, FlightMode.AUTO_LAND), (5, FlightMode.AUTO_LOITER)])
+@pytest.mark.parametrize(
+    "action,expected",
+    [
+        (0, FlightMode.AUTO_LOITER),
+        (1, FlightMode.AUTO_LOITER),
+        (2, FlightMode.AUTO_LOITER),
+        (3, FlightMode.AUTO_RTL),
+        (4, FlightMode.AUTO_LAND),
+        (5, FlightMode.AUTO_LOITER),
+    ],
+)
 def test_offboard_loss_fallback(action, expected):
     h = VehicleHarness([VehicleConfig(0, params=(("COM_OBL_RC_ACT", action),))])
     armed_in_offboard(h, thrust=0.58)
@@ -261,8 +269,11 @@ def test_climb_rate_encoding():
 
 def test_position_target_local_ned():
     h = VehicleHarness()
-    pos_sp = gcs.wire(mavlink.MAVLink_set_position_target_local_ned_message(
-        0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, 0b0000_1111_1111_1000, 2.0, 1.0, -1.5, 0, 0, 0, 0, 0, 0, 0, 0))
+    pos_sp = gcs.wire(
+        mavlink.MAVLink_set_position_target_local_ned_message(
+            0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, 0b0000_1111_1111_1000, 2.0, 1.0, -1.5, 0, 0, 0, 0, 0, 0, 0, 0
+        )
+    )
     h.run(0.5, lambda t: [(0, pos_sp)])
     assert acks(h.send(gcs.command_long(SET_MODE, 1, 6, 0))) == [ACCEPTED]
     assert acks(h.send(gcs.command_long(ARM, 1))) == [ACCEPTED]
@@ -309,8 +320,18 @@ def test_param_list_count_and_index():
     assert n >= 10
     assert [m.param_index for m in vals] == list(range(n)) and {m.param_count for m in vals} == {n}
     by_name = {m.param_id: m for m in vals}
-    for name in ("COM_OF_LOSS_T", "COM_OBL_RC_ACT", "MAV_SYS_ID", "COM_DISARM_LAND", "COM_DISARM_PRFLT",
-                 "MIS_TAKEOFF_ALT", "MPC_LAND_SPEED", "EKF2_EV_CTRL", "EKF2_HGT_REF", "MPC_THR_HOVER"):
+    for name in (
+        "COM_OF_LOSS_T",
+        "COM_OBL_RC_ACT",
+        "MAV_SYS_ID",
+        "COM_DISARM_LAND",
+        "COM_DISARM_PRFLT",
+        "MIS_TAKEOFF_ALT",
+        "MPC_LAND_SPEED",
+        "EKF2_EV_CTRL",
+        "EKF2_HGT_REF",
+        "MPC_THR_HOVER",
+    ):
         assert name in by_name
     sysid = by_name["MAV_SYS_ID"]
     assert sysid.param_type == mavlink.MAV_PARAM_TYPE_INT32
@@ -366,9 +387,20 @@ def test_request_message_and_intervals():
 def test_default_rates_per_link():
     h = VehicleHarness()
     outs = h.run(2.0)
-    api = {k: len(of_type(outs, k, Link.API)) / 2.0 for k in (
-        "ATTITUDE", "ATTITUDE_QUATERNION", "LOCAL_POSITION_NED", "ODOMETRY", "SYS_STATUS",
-        "EXTENDED_SYS_STATE", "TIMESYNC", "BATTERY_STATUS", "HOME_POSITION")}
+    api = {
+        k: len(of_type(outs, k, Link.API)) / 2.0
+        for k in (
+            "ATTITUDE",
+            "ATTITUDE_QUATERNION",
+            "LOCAL_POSITION_NED",
+            "ODOMETRY",
+            "SYS_STATUS",
+            "EXTENDED_SYS_STATE",
+            "TIMESYNC",
+            "BATTERY_STATUS",
+            "HOME_POSITION",
+        )
+    }
     assert api["ATTITUDE"] == pytest.approx(100, abs=1) and api["ATTITUDE_QUATERNION"] == pytest.approx(50, abs=1)
     assert api["LOCAL_POSITION_NED"] == pytest.approx(30, abs=1) and api["ODOMETRY"] == pytest.approx(30, abs=1)
     assert api["SYS_STATUS"] == pytest.approx(5, abs=0.5) and api["TIMESYNC"] == pytest.approx(10, abs=0.5)
@@ -419,10 +451,27 @@ def test_vision_required_when_configured():
     assert acks(h.send(gcs.command_long(ARM, 1))) == [TEMP_REJECTED]  # Hold needs a position
     assert acks(h.send(gcs.command_long(NAV_TAKEOFF))) == [TEMP_REJECTED]
     # mocap odometry with estimator MOCAP is not fused
-    mocap = gcs.wire(mavlink.MAVLink_odometry_message(
-        0, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, 0.5, 0.25, -0.1, [1, 0, 0, 0],
-        math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, [math.nan] * 21, [math.nan] * 21,
-        0, mavlink.MAV_ESTIMATOR_TYPE_MOCAP))
+    mocap = gcs.wire(
+        mavlink.MAVLink_odometry_message(
+            0,
+            mavlink.MAV_FRAME_LOCAL_NED,
+            mavlink.MAV_FRAME_BODY_FRD,
+            0.5,
+            0.25,
+            -0.1,
+            [1, 0, 0, 0],
+            math.nan,
+            math.nan,
+            math.nan,
+            math.nan,
+            math.nan,
+            math.nan,
+            [math.nan] * 21,
+            [math.nan] * 21,
+            0,
+            mavlink.MAV_ESTIMATOR_TYPE_MOCAP,
+        )
+    )
     h.run(0.2, lambda t: [(0, mocap)])
     assert not h.vehicle.estimate(h.t_s).xy_valid
     # VISION_POSITION_ESTIMATE with an offset of the vision frame: the estimate follows it
@@ -432,10 +481,27 @@ def test_vision_required_when_configured():
     assert (lpos.x, lpos.y, lpos.z) == pytest.approx((0.5, 0.25, -0.1))
     assert acks(h.send(gcs.command_long(ARM, 1))) == [ACCEPTED]
     # vision ODOMETRY (estimator VISION) is fused too; then it times out
-    vis = gcs.wire(mavlink.MAVLink_odometry_message(
-        0, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, 1.0, 0.0, 0.0, [1, 0, 0, 0],
-        math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, [math.nan] * 21, [math.nan] * 21,
-        0, mavlink.MAV_ESTIMATOR_TYPE_VISION))
+    vis = gcs.wire(
+        mavlink.MAVLink_odometry_message(
+            0,
+            mavlink.MAV_FRAME_LOCAL_NED,
+            mavlink.MAV_FRAME_BODY_FRD,
+            1.0,
+            0.0,
+            0.0,
+            [1, 0, 0, 0],
+            math.nan,
+            math.nan,
+            math.nan,
+            math.nan,
+            math.nan,
+            math.nan,
+            [math.nan] * 21,
+            [math.nan] * 21,
+            0,
+            mavlink.MAV_ESTIMATOR_TYPE_VISION,
+        )
+    )
     h.run(0.1, lambda t: [(0, vis)])
     assert h.vehicle.estimate(h.t_s).pos_m[1] == pytest.approx(1.0)  # NED x = ENU y
     h.send(gcs.command_long(ARM, 0))

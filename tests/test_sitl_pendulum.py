@@ -18,6 +18,7 @@ A point mass at the centre adds to M but not to I.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 
@@ -195,7 +196,7 @@ def test_energy_decays_with_cable_damping() -> None:
     for _ in range(5):
         world.step(1000)
         e.append(world.energy().total_j)
-    assert all(b <= a + 1e-9 for a, b in zip(e, e[1:]))
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(e))
 
 
 def test_finer_step_agrees() -> None:

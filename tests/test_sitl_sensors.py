@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 import pytest
 
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, OdometryModel, World, WorldParams
-from sitl.rotations import quat_multiply
 from sitl.rigs import lift_with_holds
+from sitl.rotations import quat_multiply
 
 
 def _flying_world() -> World:
@@ -34,7 +35,7 @@ def test_capture_schedule_on_integer_ticks() -> None:
     ticks = [mocap.capture_tick(j) for j in range(121)]
     assert ticks[:4] == [0, 8, 17, 25]
     assert ticks[120] == 1000  # exactly 120 frames per second, no drift
-    assert all(7 <= b - a <= 9 for a, b in zip(ticks, ticks[1:]))
+    assert all(7 <= b - a <= 9 for a, b in itertools.pairwise(ticks))
     for t in range(0, 300):
         n = mocap.next_capture_tick(t)
         assert n >= t and mocap.is_capture_tick(n)
@@ -158,7 +159,7 @@ def test_delay_line_fifo_latency_and_jitter() -> None:
     dues = [jittery.push(k * 0.001, k) for k in range(1000)]
     delays = np.array(dues) - np.arange(1000) * 0.001
     assert delays.min() >= 0.02 - 1e-12 and delays.max() <= 0.05 + 1e-12
-    assert all(b >= a for a, b in zip(dues, dues[1:]))  # FIFO: no overtaking
+    assert all(b >= a for a, b in itertools.pairwise(dues))  # FIFO: no overtaking
     out = []
     for k in range(2000):
         out += jittery.pop_due(k * 0.001)

@@ -223,9 +223,7 @@ def test_climb_rate_loop_holds_rate_under_half_the_task5_payload() -> None:
         world.set_setpoint(i, climb(0.0))
     world.step(4000)
     s = world.snapshot()
-    np.testing.assert_allclose(
-        s.cable_tension_n, [(0.0775 + 0.18) * G, (0.0775 + 0.24) * G], rtol=0.02
-    )
+    np.testing.assert_allclose(s.cable_tension_n, [(0.0775 + 0.18) * G, (0.0775 + 0.24) * G], rtol=0.02)
     z0 = [v.pos_m[2] for v in s.vehicles]
     for v in s.vehicles:
         assert abs(v.vel_m_s[2]) < 0.01
@@ -316,7 +314,12 @@ def test_point_mass_added_in_flight_keeps_momentum() -> None:
     before = world.snapshot().bar
     world.add_point_mass(-0.5, 0.1)
     after = world.snapshot().bar
-    np.testing.assert_allclose(after.mass_kg * after.vel_m_s, before.mass_kg * before.vel_m_s + 0.1 * _point_velocity(before, -0.5), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        after.mass_kg * after.vel_m_s,
+        before.mass_kg * before.vel_m_s + 0.1 * _point_velocity(before, -0.5),
+        rtol=1e-12,
+        atol=1e-12,
+    )
     np.testing.assert_allclose(after.centre_m, before.centre_m, atol=1e-12)
     np.testing.assert_allclose(after.end_pos_m, before.end_pos_m, atol=1e-12)
     np.testing.assert_allclose(after.omega_rad_s, before.omega_rad_s)

@@ -14,7 +14,23 @@ from .server import SitlOptions, SitlServer, main, run_sitl, serve
 from .vehicle import Estimate, Px4Vehicle
 
 __all__ = [
-    "AttitudeSetpoint", "BackendSnapshot", "Estimate", "FlightMode", "Link", "Outgoing", "PhysicsBackend",
-    "PointMassBackend", "PointMassParams", "Px4Vehicle", "SetpointInput", "SitlOptions", "SitlServer",
-    "VehicleConfig", "VehicleTruth", "WorldBackend", "main", "run_sitl", "serve",
+    "AttitudeSetpoint",
+    "BackendSnapshot",
+    "Estimate",
+    "FlightMode",
+    "Link",
+    "Outgoing",
+    "PhysicsBackend",
+    "PointMassBackend",
+    "PointMassParams",
+    "Px4Vehicle",
+    "SetpointInput",
+    "SitlOptions",
+    "SitlServer",
+    "VehicleConfig",
+    "VehicleTruth",
+    "WorldBackend",
+    "main",
+    "run_sitl",
+    "serve",
 ]

@@ -14,9 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..params import GRAVITY_M_S2
 from .interfaces import AttitudeSetpoint, SetpointInput
-
-GRAVITY_M_S2 = 9.81
 
 
 @dataclass(frozen=True)
@@ -78,8 +77,15 @@ class PositionController:
         self._prev_vel_err_xy = None
         self._yaw_sp = None
 
-    def update(self, dt_s: float, pos_m: np.ndarray, vel_m_s: np.ndarray, yaw_rad: float,
-               target: MotionTarget, limits: ControllerLimits) -> AttitudeSetpoint:
+    def update(
+        self,
+        dt_s: float,
+        pos_m: np.ndarray,
+        vel_m_s: np.ndarray,
+        yaw_rad: float,
+        target: MotionTarget,
+        limits: ControllerLimits,
+    ) -> AttitudeSetpoint:
         g = self.gains
         dt = max(1e-4, float(dt_s))
         # yaw setpoint
@@ -119,8 +125,9 @@ class PositionController:
         for k in range(3):
             ff = target.acc_m_s2[k] if math.isfinite(target.acc_m_s2[k]) else 0.0
             if math.isfinite(vel_sp[k]):
-                self._int[k] = float(np.clip(self._int[k] + ki[k] * err[k] * dt,
-                                             -g.integrator_limit_m_s2, g.integrator_limit_m_s2))
+                self._int[k] = float(
+                    np.clip(self._int[k] + ki[k] * err[k] * dt, -g.integrator_limit_m_s2, g.integrator_limit_m_s2)
+                )
                 acc_sp[k] = kv[k] * err[k] + self._int[k] + ff
                 if k < 2:
                     acc_sp[k] += g.vel_d_xy * d_xy[k]
@@ -138,8 +145,9 @@ class PositionController:
             return AttitudeSetpoint(0.0, 0.0, float(yaw_rad), climb_rate_m_s=-0.5)
         return AttitudeSetpoint(0.0, 0.0, float(yaw_rad), thrust=0.0)
 
-    def _attitude(self, acc_sp: np.ndarray, yaw_sp: float, limits: ControllerLimits, *,
-                  climb_rate: float | None = None) -> AttitudeSetpoint:
+    def _attitude(
+        self, acc_sp: np.ndarray, yaw_sp: float, limits: ControllerLimits, *, climb_rate: float | None = None
+    ) -> AttitudeSetpoint:
         # specific force the rotors must produce [m/s^2, ENU]
         if climb_rate is not None:
             f = np.array([acc_sp[0], acc_sp[1], GRAVITY_M_S2])

@@ -7,15 +7,16 @@ A backend advances in fixed steps of ``dt_s``; ``t_s`` is an integer tick count 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, Sequence, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..params import GRAVITY_M_S2
+from ..rotations import quat_from_euler
+from ..validation import positive, validate_fields
 from .interfaces import AttitudeSetpoint, VehicleTruth
-from .mathutil import quat_from_euler
-
-GRAVITY_M_S2 = 9.81
 
 
 @dataclass(frozen=True)
@@ -61,25 +62,27 @@ class PointMassParams:
         ground_z_m: floor height.
     """
 
-    physics_rate_hz: float = 500.0
-    attitude_tau_s: float = 0.08
-    thrust_tau_s: float = 0.03
-    hover_thrust: float = 0.5
-    climb_rate_gain_1_s: float = 3.0
+    physics_rate_hz: float = positive(500.0)
+    attitude_tau_s: float = positive(0.08)
+    thrust_tau_s: float = positive(0.03)
+    hover_thrust: float = positive(0.5)
+    climb_rate_gain_1_s: float = positive(3.0)
     drag_1_s: float = 0.25
     ground_z_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("physics_rate_hz", "attitude_tau_s", "thrust_tau_s", "hover_thrust", "climb_rate_gain_1_s"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: must be positive")
+        validate_fields(self)
 
 
 class PointMassBackend:
     """Independent point-mass vehicles (no cables, no bar): enough to fly the protocol."""
 
-    def __init__(self, start_positions_m: Sequence[Sequence[float]], params: PointMassParams = PointMassParams(),
-                 start_yaws_rad: Sequence[float] | None = None) -> None:
+    def __init__(
+        self,
+        start_positions_m: Sequence[Sequence[float]],
+        params: PointMassParams = PointMassParams(),
+        start_yaws_rad: Sequence[float] | None = None,
+    ) -> None:
         n = len(start_positions_m)
         self.params = params
         self._dt = 1.0 / params.physics_rate_hz
@@ -91,7 +94,7 @@ class PointMassBackend:
         if start_yaws_rad is not None:
             self._att[:, 2] = np.asarray(start_yaws_rad, dtype=float)
         self._att_rate = np.zeros((n, 3))
-        self._thrust = np.zeros(n)      # normalized collective thrust actually produced
+        self._thrust = np.zeros(n)  # normalized collective thrust actually produced
         self._climb_int = np.zeros(n)
         self._sp: list[AttitudeSetpoint | None] = [None] * n
         self._on_ground = np.ones(n, dtype=bool)
@@ -145,11 +148,13 @@ class PointMassBackend:
             self._thrust[i] += (thrust_cmd - self._thrust[i]) * min(1.0, dt / p.thrust_tau_s)
             roll, pitch, yaw = self._att[i]
             # body z axis in the world: Rz(yaw) Ry(pitch) Rx(roll) e_z
-            bz = np.array([
-                math.cos(yaw) * math.sin(pitch) * math.cos(roll) + math.sin(yaw) * math.sin(roll),
-                math.sin(yaw) * math.sin(pitch) * math.cos(roll) - math.cos(yaw) * math.sin(roll),
-                math.cos(pitch) * math.cos(roll),
-            ])
+            bz = np.array(
+                [
+                    math.cos(yaw) * math.sin(pitch) * math.cos(roll) + math.sin(yaw) * math.sin(roll),
+                    math.sin(yaw) * math.sin(pitch) * math.cos(roll) - math.cos(yaw) * math.sin(roll),
+                    math.cos(pitch) * math.cos(roll),
+                ]
+            )
             acc = bz * (self._thrust[i] / p.hover_thrust * g) - np.array([0.0, 0.0, g]) - p.drag_1_s * self._vel[i]
             if self._on_ground[i] and acc[2] <= 0.0:
                 self._vel[i] = 0.0
@@ -167,20 +172,28 @@ class PointMassBackend:
         vehicles = []
         for i in range(self.n_vehicles):
             r, pch, y = self._att[i]
-            vehicles.append(VehicleTruth(
-                pos_m=self._pos[i].copy(), vel_m_s=self._vel[i].copy(), quat_wxyz=quat_from_euler(r, pch, y),
-                omega_rad_s=self._euler_rates_to_body(i), thrust=float(self._thrust[i]),
-                on_ground=bool(self._on_ground[i])))
+            vehicles.append(
+                VehicleTruth(
+                    pos_m=self._pos[i].copy(),
+                    vel_m_s=self._vel[i].copy(),
+                    quat_wxyz=np.array(quat_from_euler(r, pch, y)),
+                    omega_rad_s=self._euler_rates_to_body(i),
+                    thrust=float(self._thrust[i]),
+                    on_ground=bool(self._on_ground[i]),
+                )
+            )
         return BackendSnapshot(self.t_s, tuple(vehicles))
 
     def _euler_rates_to_body(self, i: int) -> np.ndarray:
         roll, pitch, _ = self._att[i]
         dr, dp, dy = self._att_rate[i]
-        return np.array([
-            dr - math.sin(pitch) * dy,
-            math.cos(roll) * dp + math.sin(roll) * math.cos(pitch) * dy,
-            -math.sin(roll) * dp + math.cos(roll) * math.cos(pitch) * dy,
-        ])
+        return np.array(
+            [
+                dr - math.sin(pitch) * dy,
+                math.cos(roll) * dp + math.sin(roll) * math.cos(pitch) * dy,
+                -math.sin(roll) * dp + math.cos(roll) * math.cos(pitch) * dy,
+            ]
+        )
 
 
 # ---------------------------------------------------------------------------------------- sitl.World
@@ -245,8 +258,14 @@ def _truth_from(v: Any) -> VehicleTruth:
     omega = _first_attr(v, ("omega_rad_s", "omega", "body_rates_rad_s"), None)
     thrust = _first_attr(v, ("thrust_command", "thrust", "thrust_normalized"), None)
     on_ground = _first_attr(v, ("on_ground", "ground_contact"), None)
-    return VehicleTruth(pos, vel, quat, np.zeros(3) if omega is None else np.asarray(omega, dtype=float),
-                        None if thrust is None else float(thrust), None if on_ground is None else bool(on_ground))
+    return VehicleTruth(
+        pos,
+        vel,
+        quat,
+        np.zeros(3) if omega is None else np.asarray(omega, dtype=float),
+        None if thrust is None else float(thrust),
+        None if on_ground is None else bool(on_ground),
+    )
 
 
 def default_world_params(kind: str = "thrust") -> Any:
@@ -260,9 +279,15 @@ def default_world_params(kind: str = "thrust") -> Any:
     return p.WorldParams(vehicles=vehicles)
 
 
-def make_world_backend(*, seed: int, no_payload: bool, world_params: Any = None, kind: str = "thrust",
-                       bar_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                       bar_yaw_rad: float = 0.0) -> WorldBackend:
+def make_world_backend(
+    *,
+    seed: int,
+    no_payload: bool,
+    world_params: Any = None,
+    kind: str = "thrust",
+    bar_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    bar_yaw_rad: float = 0.0,
+) -> WorldBackend:
     """The real physics (``sitl.World``); ``no_payload`` detaches both cables (the bar stays on
     the floor)."""
     from sitl.world import World

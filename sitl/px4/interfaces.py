@@ -2,32 +2,27 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any, NamedTuple
 
 import numpy as np
 
-try:  # the physics world's own setpoint type, once sitl/world.py exists
-    from sitl.world import AttitudeSetpoint  # type: ignore[attr-defined]
-except ModuleNotFoundError as exc:  # only "no such module": any other error in world.py must surface
-    if exc.name not in ("sitl.world",):
-        raise
+from ..state import AttitudeSetpoint
+from ..validation import number, positive, validate_fields
 
-    @dataclass(frozen=True)
-    class AttitudeSetpoint:  # type: ignore[no-redef]
-        """What one autopilot's inner loops receive (ENU/FLU), as in docs/architecture.md.
+MavMessage = Any
+"""A pymavlink message object (pymavlink has no type hints)."""
 
-        Exactly one of ``climb_rate_m_s`` (climb-rate autopilot) and ``thrust`` (normalized
-        collective thrust [0, 1]) is set.
-        """
-
-        roll_rad: float
-        pitch_rad: float
-        yaw_rad: float
-        climb_rate_m_s: float | None = None
-        thrust: float | None = None
+__all__ = [
+    "AttitudeSetpoint",
+    "Link",
+    "MavMessage",
+    "Outgoing",
+    "SetpointInput",
+    "VehicleConfig",
+    "VehicleTruth",
+]
 
 
 class SetpointInput(str, Enum):
@@ -50,7 +45,7 @@ class Outgoing(NamedTuple):
     """A message the vehicle wants sent on one link."""
 
     link: Link
-    msg: Any  # a pymavlink MAVLink_message
+    msg: MavMessage
 
 
 @dataclass(frozen=True)
@@ -92,31 +87,23 @@ class VehicleConfig:
         gcs_link_raised_rates: SITL raises several GCS-link rates to 50 Hz (px4-mavlink.md §5).
     """
 
-    instance: int = 0
+    instance: int = number(0, ge=0, le=248)
     setpoint_input: SetpointInput = SetpointInput.THRUST
-    climb_rate_max_m_s: float = 1.0
+    climb_rate_max_m_s: float = positive(1.0)
     params: tuple[tuple[str, float], ...] = ()
     home_lat_deg: float = 47.397742
     home_lon_deg: float = 8.545594
     home_alt_m: float = 488.0
-    battery_cells: int = 4
-    battery_capacity_mah: float = 5000.0
-    max_tilt_deg: float = 30.0
-    vision_timeout_s: float = 0.5
+    battery_cells: int = number(4, ge=1)
+    battery_capacity_mah: float = positive(5000.0)
+    max_tilt_deg: float = number(30.0, ge=1.0, le=89.0)
+    vision_timeout_s: float = positive(0.5)
     gcs_link_raised_rates: bool = False
 
     def __post_init__(self) -> None:
-        if not 0 <= self.instance <= 248:
-            raise ValueError("instance: must be in [0, 248]")
-        if not (math.isfinite(self.climb_rate_max_m_s) and self.climb_rate_max_m_s > 0):
-            raise ValueError("climb_rate_max_m_s: must be positive")
-        if self.battery_cells < 1 or not self.battery_capacity_mah > 0:
-            raise ValueError("battery_cells, battery_capacity_mah: must be positive")
-        if not 1.0 <= self.max_tilt_deg <= 89.0:
-            raise ValueError("max_tilt_deg: must be in [1, 89]")
-        if not self.vision_timeout_s > 0:
-            raise ValueError("vision_timeout_s: must be positive")
+        validate_fields(self)
 
     @property
     def sysid(self) -> int:
+        """MAVLink system id: PX4 SITL instance i is system i + 1."""
         return self.instance + 1

@@ -83,8 +83,7 @@ class FlightMode(Enum):
     @property
     def needs_manual_input(self) -> bool:
         """Modes flown from RC sticks (this simulator has no RC: they are refused)."""
-        return self in (FlightMode.MANUAL, FlightMode.ALTCTL, FlightMode.POSCTL, FlightMode.ACRO,
-                        FlightMode.STABILIZED)
+        return self in (FlightMode.MANUAL, FlightMode.ALTCTL, FlightMode.POSCTL, FlightMode.ACRO, FlightMode.STABILIZED)
 
     def base_mode(self, armed: bool) -> int:
         """HEARTBEAT ``base_mode`` as PX4 computes it from its vehicle_control_mode flags."""

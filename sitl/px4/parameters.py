@@ -45,8 +45,13 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     _i("MAV_COMP_ID", 1, 1, 250, "MAVLink component id"),
     _i("MAV_TYPE", 2, 0, 50, "MAV_TYPE (2 quadrotor)"),
     _f("COM_OF_LOSS_T", 1.0, 0.0, 60.0, "offboard setpoint timeout [s]"),
-    _i("COM_OBL_RC_ACT", 0, 0, 7, "offboard loss action: 0 Position, 1 Altitude, 2 Stabilized, 3 Return, "
-       "4 Land, 5 Hold, 6 Terminate, 7 Disarm"),
+    _i(
+        "COM_OBL_RC_ACT",
+        0,
+        0,
+        7,
+        "offboard loss action: 0 Position, 1 Altitude, 2 Stabilized, 3 Return, 4 Land, 5 Hold, 6 Terminate, 7 Disarm",
+    ),
     _f("COM_DISARM_LAND", 2.0, -1.0, 20.0, "auto-disarm delay after landing [s] (<= 0: off)"),
     _f("COM_DISARM_PRFLT", 10.0, -1.0, 20.0, "auto-disarm delay after arming without take-off [s] (<= 0: off)"),
     _i("COM_RC_IN_MODE", 4, 0, 4, "manual control source (4: none; this simulator has no RC)"),
@@ -60,8 +65,13 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     _f("MPC_THR_HOVER", 0.5, 0.1, 0.8, "hover thrust (initial estimate) [0, 1]"),
     _f("MPC_THR_MIN", 0.12, 0.05, 0.5, "minimum collective thrust in the air [0, 1]"),
     _f("RTL_RETURN_ALT", 60.0, 0.0, 150.0, "RTL altitude (unused here: RTL returns at current altitude)"),
-    _i("EKF2_EV_CTRL", 15, 0, 15, "external vision aiding: bit 0 horizontal position, 1 vertical position, "
-       "2 velocity, 3 yaw"),
+    _i(
+        "EKF2_EV_CTRL",
+        15,
+        0,
+        15,
+        "external vision aiding: bit 0 horizontal position, 1 vertical position, 2 velocity, 3 yaw",
+    ),
     _i("EKF2_GPS_CTRL", 7, 0, 15, "GNSS aiding: bit 0 lon/lat, 1 altitude, 2 3D velocity, 3 dual-antenna heading"),
     _i("EKF2_HGT_REF", 1, 0, 3, "height reference: 0 baro, 1 GPS, 2 range, 3 vision"),
     _f("EKF2_EV_DELAY", 0.0, 0.0, 300.0, "vision measurement delay [ms] (recorded, not used)"),
@@ -76,7 +86,7 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
 def encode_value(spec: ParamSpec, value: float) -> float:
     """Wire ``param_value`` for ``value``: bytewise for INT32, plain for REAL32."""
     if spec.is_int:
-        return struct.unpack("<f", struct.pack("<i", int(value)))[0]
+        return float(struct.unpack("<f", struct.pack("<i", int(value)))[0])
     return float(value)
 
 
@@ -105,9 +115,6 @@ class ParamStore:
     def __getitem__(self, name: str) -> float:
         return self._values[self._index[name]]
 
-    def int(self, name: str) -> int:
-        return int(self[name])
-
     def index_of(self, name: str) -> int | None:
         return self._index.get(name)
 
@@ -129,3 +136,8 @@ class ParamStore:
             return False
         self._values[i] = float(value)
         return True
+
+    # last in the class: below this definition ``int`` in annotations would name this method
+    def int(self, name: str) -> int:
+        """An integer parameter's value."""
+        return int(self[name])

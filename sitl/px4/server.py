@@ -31,13 +31,13 @@ import asyncio
 import logging
 import math
 import time
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
-from typing import Callable, Sequence
-
 from typing import Any
 
+from ..validation import number, positive, validate_fields
 from .backend import PhysicsBackend, PointMassBackend, make_world_backend, vehicle_limits_from_world
-from .interfaces import Link, SetpointInput, VehicleConfig
+from .interfaces import Link, MavMessage, Outgoing, SetpointInput, VehicleConfig
 from .modes import FlightMode
 from .udp import MavlinkUdpEndpoint, open_endpoint
 from .vehicle import Px4Vehicle
@@ -81,7 +81,7 @@ class SitlOptions:
         duration_s: stop ``serve`` after this much simulated time (None: run until cancelled).
     """
 
-    vehicles: int = 2
+    vehicles: int = number(2, ge=1, le=16)
     host: str = "127.0.0.1"
     remote_host: str = "127.0.0.1"
     api_bind_base_port: int = 14580
@@ -89,11 +89,11 @@ class SitlOptions:
     gcs_bind_base_port: int = 18570
     gcs_remote_port: int = 14550
     gcs_link: bool = True
-    speed: float = 1.0
+    speed: float = positive(1.0)
     lockstep: bool = False
-    control_period_s: float = 0.01
-    lockstep_period_s: float | None = None
-    lockstep_timeout_s: float = 0.2
+    control_period_s: float = positive(0.01)
+    lockstep_period_s: float | None = number(None, gt=0.0, optional=True)
+    lockstep_timeout_s: float = positive(0.2)
     no_payload: bool = False
     physics: str = "auto"
     world_params: Any = None
@@ -101,25 +101,17 @@ class SitlOptions:
     bar_yaw_rad: float = 0.0
     seed: int = 0
     setpoint_input: SetpointInput = SetpointInput.THRUST
-    climb_rate_max_m_s: float = 1.0
+    climb_rate_max_m_s: float = positive(1.0)
     params: tuple[tuple[str, float], ...] = ()
     vehicle_configs: tuple[VehicleConfig, ...] = ()
     start_positions_m: tuple[tuple[float, float, float], ...] | None = None
-    duration_s: float | None = None
+    duration_s: float | None = number(None, ge=0.0, optional=True)
 
     def __post_init__(self) -> None:
-        if not 1 <= self.vehicles <= 16:
-            raise ValueError("vehicles: must be in [1, 16]")
-        if not (math.isfinite(self.speed) and self.speed > 0):
-            raise ValueError("speed: must be a positive number")
-        if not (self.control_period_s > 0 and self.lockstep_timeout_s > 0):
-            raise ValueError("control_period_s, lockstep_timeout_s: must be positive")
-        if self.lockstep_period_s is not None and not self.lockstep_period_s > 0:
-            raise ValueError("lockstep_period_s: must be positive")
+        validate_fields(self)
         if self.physics not in ("auto", "world", "point_mass"):
             raise ValueError("physics: one of auto, world, point_mass")
-        for port in (self.api_bind_base_port, self.api_remote_base_port, self.gcs_bind_base_port,
-                     self.gcs_remote_port):
+        for port in (self.api_bind_base_port, self.api_remote_base_port, self.gcs_bind_base_port, self.gcs_remote_port):
             if not 1 <= port <= 65535 - self.vehicles:
                 raise ValueError("ports: out of range")
         if self.start_positions_m is not None and len(self.start_positions_m) < self.vehicles:
@@ -133,17 +125,26 @@ class SitlOptions:
             if cfg.instance != i:
                 cfg = replace(cfg, instance=i)
             return cfg
-        return VehicleConfig(instance=i, setpoint_input=self.setpoint_input,
-                             climb_rate_max_m_s=self.climb_rate_max_m_s, params=self.params)
+        return VehicleConfig(
+            instance=i,
+            setpoint_input=self.setpoint_input,
+            climb_rate_max_m_s=self.climb_rate_max_m_s,
+            params=self.params,
+        )
 
 
 def make_backend(options: SitlOptions) -> PhysicsBackend:
     if options.physics in ("auto", "world"):
         if options.vehicles > 2:
             raise ValueError("vehicles: the physics world has two vehicles (use physics=point_mass for more)")
-        return make_world_backend(seed=options.seed, no_payload=options.no_payload,
-                                  world_params=options.world_params, kind=options.setpoint_input.value,
-                                  bar_centre_m=options.bar_centre_m, bar_yaw_rad=options.bar_yaw_rad)
+        return make_world_backend(
+            seed=options.seed,
+            no_payload=options.no_payload,
+            world_params=options.world_params,
+            kind=options.setpoint_input.value,
+            bar_centre_m=options.bar_centre_m,
+            bar_yaw_rad=options.bar_yaw_rad,
+        )
     starts = options.start_positions_m
     if starts is None:
         if options.vehicles <= 2:
@@ -163,11 +164,17 @@ def vehicle_configs_for(options: SitlOptions, backend: PhysicsBackend) -> list[V
             lim = vehicle_limits_from_world(world_params, i)
             kind = SetpointInput(lim["setpoint_input"])
             if i < len(options.vehicle_configs) and cfg.setpoint_input is not kind:
-                raise ValueError(f"vehicle_configs[{i}].setpoint_input: {cfg.setpoint_input.value} but the "
-                                 f"physics vehicle {i} has a {kind.value} autopilot")
-            cfg = replace(cfg, setpoint_input=kind, climb_rate_max_m_s=lim["climb_rate_max_m_s"],
-                          max_tilt_deg=lim["max_tilt_deg"],
-                          params=(("MPC_THR_HOVER", round(lim["hover_thrust"], 4)),) + tuple(cfg.params))
+                raise ValueError(
+                    f"vehicle_configs[{i}].setpoint_input: {cfg.setpoint_input.value} but the "
+                    f"physics vehicle {i} has a {kind.value} autopilot"
+                )
+            cfg = replace(
+                cfg,
+                setpoint_input=kind,
+                climb_rate_max_m_s=lim["climb_rate_max_m_s"],
+                max_tilt_deg=lim["max_tilt_deg"],
+                params=(("MPC_THR_HOVER", round(lim["hover_thrust"], 4)),) + tuple(cfg.params),
+            )
         configs.append(cfg)
     return configs
 
@@ -175,8 +182,13 @@ def vehicle_configs_for(options: SitlOptions, backend: PhysicsBackend) -> list[V
 class SitlServer:
     """The physics plus one :class:`Px4Vehicle` and its UDP links per vehicle."""
 
-    def __init__(self, options: SitlOptions = SitlOptions(), backend: PhysicsBackend | None = None, *,
-                 on_tick: Callable[[SitlServer], None] | None = None) -> None:
+    def __init__(
+        self,
+        options: SitlOptions = SitlOptions(),
+        backend: PhysicsBackend | None = None,
+        *,
+        on_tick: Callable[[SitlServer], None] | None = None,
+    ) -> None:
         """``on_tick(server)`` runs after every control period (e.g. to publish mocap of
         ``server.backend.world.snapshot()`` on a NatNet server); its exceptions are logged."""
         self.options = options
@@ -196,7 +208,7 @@ class SitlServer:
         self._last_sp_wall = [-math.inf] * n
         self._setpoint_event = asyncio.Event()
         self._stopped = asyncio.Event()
-        self._task: asyncio.Task | None = None
+        self._task: asyncio.Task[None] | None = None
         self.ticks = 0
         self.lockstep_advances = 0
 
@@ -206,12 +218,22 @@ class SitlServer:
         try:
             for i, v in enumerate(self.vehicles):
                 self.links[i][Link.API] = await open_endpoint(
-                    f"vehicle{i}/api", v.sysid, v.compid, (o.host, o.api_bind_base_port + i),
-                    (o.remote_host, o.api_remote_base_port + i), self._handler(i, Link.API))
+                    f"vehicle{i}/api",
+                    v.sysid,
+                    v.compid,
+                    (o.host, o.api_bind_base_port + i),
+                    (o.remote_host, o.api_remote_base_port + i),
+                    self._handler(i, Link.API),
+                )
                 if o.gcs_link:
                     self.links[i][Link.GCS] = await open_endpoint(
-                        f"vehicle{i}/gcs", v.sysid, v.compid, (o.host, o.gcs_bind_base_port + i),
-                        (o.remote_host, o.gcs_remote_port), self._handler(i, Link.GCS))
+                        f"vehicle{i}/gcs",
+                        v.sysid,
+                        v.compid,
+                        (o.host, o.gcs_bind_base_port + i),
+                        (o.remote_host, o.gcs_remote_port),
+                        self._handler(i, Link.GCS),
+                    )
         except OSError:
             self.close()
             raise
@@ -238,7 +260,7 @@ class SitlServer:
         await self.start()
         return self
 
-    async def __aexit__(self, *exc) -> None:
+    async def __aexit__(self, *exc: object) -> None:
         await self.stop()
 
     async def wait_closed(self) -> None:
@@ -246,10 +268,10 @@ class SitlServer:
             await self._task
 
     # ------------------------------------------------------------------ messages
-    def _handler(self, i: int, link: Link):
+    def _handler(self, i: int, link: Link) -> Callable[[MavMessage], None]:
         vehicle = self.vehicles[i]
 
-        def on_message(msg) -> None:
+        def on_message(msg: MavMessage) -> None:
             before = vehicle.counters["setpoints_in"]
             outs = vehicle.handle_message(msg, self.backend.t_s, link)
             self._send(i, outs)
@@ -260,7 +282,7 @@ class SitlServer:
 
         return on_message
 
-    def _send(self, i: int, outs) -> None:
+    def _send(self, i: int, outs: Iterable[Outgoing]) -> None:
         links = self.links[i]
         for out in outs:
             ep = links.get(out.link)
@@ -302,9 +324,13 @@ class SitlServer:
         if not self.options.lockstep:
             return []
         now = time.monotonic()
-        return [i for i, v in enumerate(self.vehicles)
-                if v.armed and v.nav_mode is FlightMode.OFFBOARD
-                and now - self._last_sp_wall[i] < self.options.lockstep_timeout_s]
+        return [
+            i
+            for i, v in enumerate(self.vehicles)
+            if v.armed
+            and v.nav_mode is FlightMode.OFFBOARD
+            and now - self._last_sp_wall[i] < self.options.lockstep_timeout_s
+        ]
 
     async def _run(self) -> None:
         o = self.options
@@ -321,7 +347,7 @@ class SitlServer:
                     if remaining > 0:
                         try:
                             await asyncio.wait_for(self._setpoint_event.wait(), remaining)
-                        except asyncio.TimeoutError:
+                        except TimeoutError:
                             pass
                         continue
                 for i in range(len(self._fresh)):
@@ -344,21 +370,34 @@ class SitlServer:
             next_wall += period_wall
 
 
-async def serve(options: SitlOptions = SitlOptions(), backend: PhysicsBackend | None = None, *,
-                on_tick: Callable[[SitlServer], None] | None = None) -> None:
+async def serve(
+    options: SitlOptions = SitlOptions(),
+    backend: PhysicsBackend | None = None,
+    *,
+    on_tick: Callable[[SitlServer], None] | None = None,
+) -> None:
     """Run the simulator until cancelled or for ``options.duration_s`` of simulated time."""
     server = SitlServer(options, backend, on_tick=on_tick)
     await server.start()
-    log.info("PX4 SITL: %d vehicle(s), physics %s, %s", options.vehicles, type(server.backend).__name__,
-             "lockstep" if options.lockstep else f"{options.speed:g}x real time")
+    log.info(
+        "PX4 SITL: %d vehicle(s), physics %s, %s",
+        options.vehicles,
+        type(server.backend).__name__,
+        "lockstep" if options.lockstep else f"{options.speed:g}x real time",
+    )
     try:
         await server.wait_closed()
     finally:
         await server.stop()
 
 
-def run_sitl(options: SitlOptions | None = None, *, backend: PhysicsBackend | None = None,
-             on_tick: Callable[[SitlServer], None] | None = None, **overrides) -> None:
+def run_sitl(
+    options: SitlOptions | None = None,
+    *,
+    backend: PhysicsBackend | None = None,
+    on_tick: Callable[[SitlServer], None] | None = None,
+    **overrides: Any,
+) -> None:
     """Blocking wrapper of :func:`serve`; keyword overrides are SitlOptions fields."""
     opts = replace(options or SitlOptions(), **overrides)
     try:
@@ -373,8 +412,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     g = ap.add_mutually_exclusive_group()
     g.add_argument("--speed", type=float, default=1.0, help="real-time factor (default 1)")
     g.add_argument("--lockstep", action="store_true", help="advance with the ground station's setpoints")
-    ap.add_argument("--lockstep-period", type=float, default=None, metavar="S",
-                    help="simulated time per lockstep advance (default: the control period, 0.01 s)")
+    ap.add_argument(
+        "--lockstep-period",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated time per lockstep advance (default: the control period, 0.01 s)",
+    )
     ap.add_argument("--no-payload", action="store_true", help="fly the vehicles without the bar")
     ap.add_argument("--vehicles", type=int, default=2)
     ap.add_argument("--host", default="127.0.0.1", help="bind address (0.0.0.0 for other machines)")
@@ -385,8 +429,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--gcs-remote-port", type=int, default=14550, help="... and sends to this")
     ap.add_argument("--no-gcs-link", action="store_true")
     ap.add_argument("--physics", choices=("world", "point_mass"), default="world")
-    ap.add_argument("--climb-rate", action="store_true",
-                    help="Bebop-like vehicles: SET_ATTITUDE_TARGET thrust carries a climb rate")
+    ap.add_argument(
+        "--climb-rate", action="store_true", help="Bebop-like vehicles: SET_ATTITUDE_TARGET thrust carries a climb rate"
+    )
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="PX4 parameter override")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--duration", type=float, default=None, help="stop after this simulated time [s]")
@@ -402,12 +447,24 @@ def main(argv: Sequence[str] | None = None) -> int:
             ap.error(f"--param {item}: expected NAME=NUMBER")
     try:
         opts = SitlOptions(
-            vehicles=a.vehicles, host=a.host, remote_host=a.remote_host, api_bind_base_port=a.api_port,
-            api_remote_base_port=a.api_remote_port, gcs_bind_base_port=a.gcs_port,
-            gcs_remote_port=a.gcs_remote_port, gcs_link=not a.no_gcs_link, speed=a.speed, lockstep=a.lockstep,
-            lockstep_period_s=a.lockstep_period, no_payload=a.no_payload, physics=a.physics, seed=a.seed,
-            params=tuple(params), duration_s=a.duration,
-            setpoint_input=SetpointInput.CLIMB_RATE if a.climb_rate else SetpointInput.THRUST)
+            vehicles=a.vehicles,
+            host=a.host,
+            remote_host=a.remote_host,
+            api_bind_base_port=a.api_port,
+            api_remote_base_port=a.api_remote_port,
+            gcs_bind_base_port=a.gcs_port,
+            gcs_remote_port=a.gcs_remote_port,
+            gcs_link=not a.no_gcs_link,
+            speed=a.speed,
+            lockstep=a.lockstep,
+            lockstep_period_s=a.lockstep_period,
+            no_payload=a.no_payload,
+            physics=a.physics,
+            seed=a.seed,
+            params=tuple(params),
+            duration_s=a.duration,
+            setpoint_input=SetpointInput.CLIMB_RATE if a.climb_rate else SetpointInput.THRUST,
+        )
         run_sitl(opts)
     except (ValueError, RuntimeError, OSError) as exc:
         ap.exit(2, f"error: {exc}\n")

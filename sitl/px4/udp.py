@@ -11,17 +11,20 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, cast
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
 log = logging.getLogger(__name__)
 
 
 @dataclass
 class LinkStats:
+    """Counters of one link (datagrams and messages in and out, errors, the senders seen)."""
+
     datagrams_in: int = 0
     messages_in: int = 0
     malformed_in: int = 0
@@ -46,8 +49,9 @@ class _Sink:
 class MavlinkUdpEndpoint(asyncio.DatagramProtocol):
     """One MAVLink link over UDP for one vehicle (one sysid/compid, own sequence numbers)."""
 
-    def __init__(self, name: str, sysid: int, compid: int, remote: tuple[str, int],
-                 on_message: Callable[[object], None]) -> None:
+    def __init__(
+        self, name: str, sysid: int, compid: int, remote: tuple[str, int], on_message: Callable[[object], None]
+    ) -> None:
         self.name = name
         self.default_remote = remote
         self.remote = remote
@@ -65,10 +69,10 @@ class MavlinkUdpEndpoint(asyncio.DatagramProtocol):
         return p
 
     # asyncio callbacks
-    def connection_made(self, transport) -> None:  # type: ignore[override]
-        self.transport = transport
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = cast(asyncio.DatagramTransport, transport)  # a datagram endpoint's transport
 
-    def datagram_received(self, data: bytes, addr) -> None:  # type: ignore[override]
+    def datagram_received(self, data: bytes, addr: tuple[str | Any, int]) -> None:
         self.stats.datagrams_in += 1
         try:
             msgs = self._parser.parse_buffer(data) or []
@@ -96,11 +100,12 @@ class MavlinkUdpEndpoint(asyncio.DatagramProtocol):
                 self.stats.handler_errors += 1
                 log.exception("%s: error handling %s", self.name, m.get_type())
 
-    def error_received(self, exc) -> None:  # type: ignore[override]
+    def error_received(self, exc: Exception) -> None:
         self.stats.send_errors += 1  # e.g. ICMP port unreachable while nobody listens
 
     # sending
-    def send(self, msg) -> None:
+    def send(self, msg: Any) -> None:
+        """Encode ``msg`` (a pymavlink message) and send it to the current remote; errors are counted."""
         if self.transport is None or self.transport.is_closing():
             return
         try:
@@ -115,9 +120,16 @@ class MavlinkUdpEndpoint(asyncio.DatagramProtocol):
             self.transport.close()
 
 
-async def open_endpoint(name: str, sysid: int, compid: int, bind: tuple[str, int], remote: tuple[str, int],
-                        on_message: Callable[[object], None]) -> MavlinkUdpEndpoint:
+async def open_endpoint(
+    name: str,
+    sysid: int,
+    compid: int,
+    bind: tuple[str, int],
+    remote: tuple[str, int],
+    on_message: Callable[[object], None],
+) -> MavlinkUdpEndpoint:
     loop = asyncio.get_running_loop()
     _, proto = await loop.create_datagram_endpoint(
-        lambda: MavlinkUdpEndpoint(name, sysid, compid, remote, on_message), local_addr=bind)
+        lambda: MavlinkUdpEndpoint(name, sysid, compid, remote, on_message), local_addr=bind
+    )
     return proto

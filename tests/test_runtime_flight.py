@@ -489,7 +489,7 @@ def test_one_vehicle_refusing_to_arm_leaves_neither_armed(tmp_path: Path) -> Non
     async def main() -> tuple[FlightReport, SimWatch]:
         async with running_sitl(mission=mission, natnet=False) as sim:
             v = sim.server.vehicles[1]
-            v._battery_used_mah = 0.99 * v.config.battery_capacity_mah
+            v.battery.used_mah = 0.99 * v.config.battery_capacity_mah
             report = await fly(_options(mission, tmp_path))
             await asyncio.sleep(0.5)
             return report, sim

@@ -42,7 +42,7 @@ presets:
     name: adaptive
     # DEPARTURE (gains): kappa_1 and kappa_D re-tuned for the loop delay (~0.2 s from capture to
     # tilt). The paper's kappa_D = 2.7 is a velocity-loop crossover of kappa_D / a1 ~ 7 rad/s,
-    # which has no phase margin left behind that delay (limit cycle at ~1 Hz, design.md
+    # which has no phase margin left behind that delay (limit cycle at ~1 Hz, docs/design.md
     # section 7). Lower kappa_D and higher kappa_1 on x_F, y_F; low gains on alpha_F and rho_F,
     # which excite the bar's twist mode (bifilar pendulum, ~1.3 Hz) when high; beta_F keeps the
     # paper's gain (it carries the vehicle-to-vehicle height difference, task 5's unbalanced load).
@@ -56,7 +56,7 @@ presets:
     # forces otherwise stay as a steady velocity error of c / kappa_D.
     bias_terms: true
     # DEPARTURE: gains that actually adapt. With the paper's per-second gains Theta moves
-    # ~1e-4 per second (design.md section 7): over a one-minute task it is a fixed compensator.
+    # ~1e-4 per second (docs/design.md section 7): over a one-minute task it is a fixed compensator.
     # Measured (docs/tuning.md): a1, a2 = 1 / (g tan(max tilt)) do not depend on the payload (the
     # autopilot's vertical loop scales the thrust with the load), b1, b2 = drag / ((m_vehicle +
     # its share of the payload) g max_tilt) do: 0.21 -> 0.16 expected with 335 g (measured

@@ -1,4 +1,4 @@
-"""The one place where the ENU/FLU world meets PX4's NED/FRD (design.md section 2).
+"""The one place where the ENU/FLU world meets PX4's NED/FRD (docs/design.md section 2).
 
 Inside the project everything is ENU (x east, y north, z up) with FLU body axes. PX4 and
 MAVLink speak NED (x north, y east, z down) with FRD body axes. Every MAVLink message in or
@@ -41,7 +41,7 @@ def quat_enu_flu_to_ned_frd(q_wxyz: np.ndarray) -> np.ndarray:
     """Attitude body FLU -> world ENU as body FRD -> world NED.
 
     ``q_ned_frd = q(ENU->NED) * q_enu_flu * q(FRD->FLU)``, which works out to
-    ``sqrt(1/2) * (w + z, x + y, x - y, w - z)`` (px4-mavlink.md section 4).
+    ``sqrt(1/2) * (w + z, x + y, x - y, w - z)`` (docs/px4-mavlink.md section 4).
     """
     w, x, y, z = (float(c) for c in q_wxyz)
     return _SQRT_HALF * np.array([w + z, x + y, x - y, w - z])

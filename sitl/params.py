@@ -101,7 +101,7 @@ class QuadrotorParams:
 
     * roll, pitch: second order, ``phi_dd = wn^2 (phi_sp - phi) - 2 zeta wn phi_d``; its
       low-frequency lag is ``2 zeta / wn`` (0.147 s with the defaults, the ~0.15 s effective
-      lag of design.md section 7). Setpoints are clamped to ``max_tilt_deg`` per axis and the
+      lag of docs/design.md section 7). Setpoints are clamped to ``max_tilt_deg`` per axis and the
       combined tilt ``acos(cos(roll) cos(pitch))`` is scaled back to ``max_tilt_deg``.
     * yaw: first order with ``yaw_time_constant_s``.
     * thrust: first-order motor lag ``thrust_time_constant_s`` towards the commanded thrust;

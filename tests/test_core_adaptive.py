@@ -202,7 +202,7 @@ def test_frozen_axes_hold_their_parameters() -> None:
 
 
 def test_paper_gains_barely_move_parameters() -> None:
-    """design.md section 7: with the published per-second gains, Theta moves ~1e-4 per second."""
+    """docs/design.md section 7: with the published per-second gains, Theta moves ~1e-4 per second."""
     p = ControllerParams()
     theta = initial_theta(VehicleModel(), p)
     g = regressor(np.array([1.0, 1.0, 0.5]), np.array([1.0, 1.0, 0.3]))

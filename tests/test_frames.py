@@ -1,4 +1,4 @@
-"""The one ENU/FLU <-> NED/FRD conversion module (design.md section 2, px4-mavlink.md section 4)."""
+"""The one ENU/FLU <-> NED/FRD conversion module (docs/design.md section 2, docs/px4-mavlink.md section 4)."""
 
 from __future__ import annotations
 

@@ -45,7 +45,7 @@ from groundstation.link.vehicle import VehicleLinkConfig
 NAN = float("nan")
 
 
-# values from px4-mavlink.md section 1 (commander/px4_custom_mode.h)
+# values from docs/px4-mavlink.md section 1 (commander/px4_custom_mode.h)
 @pytest.mark.parametrize(
     "mode, custom_mode",
     [

@@ -1,4 +1,4 @@
-"""Cable-bar physics against closed-form results (design.md section 5).
+"""Cable-bar physics against closed-form results (docs/design.md section 5).
 
 The vehicles are held on ideal mounts (``World.hold_vehicle``) so that only the cables, the bar
 and gravity act. Tolerances are stated per check.

@@ -1,6 +1,6 @@
 """The formation controller: one pure, deterministic control step for the pair.
 
-Data flow of :meth:`FormationController.step` (design.md section 1):
+Data flow of :meth:`FormationController.step` (docs/design.md section 1):
 
 0. with ``delay_compensation`` enabled (``predictor.py``, not in the paper): the measured state
    is replaced by the state predicted ``horizon_s`` ahead through the commands already sent,

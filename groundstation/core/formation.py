@@ -57,7 +57,7 @@ def bar_direction(alpha_rad: float, beta_rad: float) -> np.ndarray:
 def formation_from_positions(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     """Forward map eq. (4): vehicle positions [m] -> formation variables ``q`` (6,).
 
-    Uses the two-argument ``atan2`` (the paper's ``atan2(a / b)`` is a typo, design.md).
+    Uses the two-argument ``atan2`` (the paper's ``atan2(a / b)`` is a typo, docs/design.md).
     ``alpha`` is in ``[-pi, pi]``, ``beta`` in ``[-pi/2, pi/2]``.
     """
     x1 = np.asarray(x1, dtype=float)

@@ -3,7 +3,7 @@
 Frozen dataclasses with YAML-friendly field types only (``float``, ``int``, ``bool``, ``str``,
 ``tuple[float, ...]``, ``tuple[float, float, float]``, ``str`` enums, nested frozen dataclasses,
 ``X | None``) so that ``groundstation.schema.build`` can construct them from YAML. Defaults are
-the paper's values (Section VI; design.md section 3). Each field declares its range
+the paper's values (Section VI; docs/design.md section 3). Each field declares its range
 (``core/validation.py``); every ``__post_init__`` checks them, then the cross-field rules, and
 raises ``ValueError("field: reason")``.
 
@@ -33,7 +33,7 @@ PAPER_KAPPA_1 = (2.5, 2.5, 3.0, 2.0, 2.0, 2.0)
 PAPER_KAPPA_2 = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 PAPER_KAPPA_D = (2.7, 2.7, 3.0)
 PAPER_KAPPA_THETA = (1.0e-3, 1.0e-4, 1.0e-3, 1.0e-4, 2.0e-3, 5.0e-3)
-"""Paper Section VI: ``1e-3 diag(1.0, 0.1, 1.0, 0.1, 2.0, 5.0)`` (6x6, not 3x3: design.md)."""
+"""Paper Section VI: ``1e-3 diag(1.0, 0.1, 1.0, 0.1, 2.0, 5.0)`` (6x6, not 3x3: docs/design.md)."""
 
 THETA_NAMES = ("a1", "b1", "a2", "b2", "a3", "b3")
 BIAS_NAMES = ("c1", "c2", "c3")
@@ -47,7 +47,7 @@ class CompensatorKind(str, Enum):
 
 
 class ParameterBounds(str, Enum):
-    """How adapted parameters are kept bounded (design.md: eq. (19) alone drifts)."""
+    """How adapted parameters are kept bounded (docs/design.md: eq. (19) alone drifts)."""
 
     NONE = "none"
     """Pure eq. (19), as published."""
@@ -67,7 +67,7 @@ class ReferenceShaping(str, Enum):
 
 
 class AdaptationTimeBase(str, Enum):
-    """Meaning of ``kappa_theta`` (the paper is ambiguous, design.md section 7)."""
+    """Meaning of ``kappa_theta`` (the paper is ambiguous, docs/design.md section 7)."""
 
     PER_SECOND = "per_second"
     """``Theta += kappa G^T v dt`` with dt from measurement timestamps."""

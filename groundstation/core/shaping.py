@@ -2,7 +2,7 @@
 
 Eq. (2) puts the vehicles straight above the bar ends, which holds only in equilibrium: while
 a bar end accelerates at ``a`` its cable must lean along ``a + g e_z``, so an unshaped
-reference makes the bar trail the vehicles by about ``l a / g`` (design.md section 7).
+reference makes the bar trail the vehicles by about ``l a / g`` (docs/design.md section 7).
 
 With shaping, each bar end is treated as a point mass hanging from its cable (differential
 flatness of the point-mass pendulum). Vehicle ``i`` is placed at

@@ -84,7 +84,7 @@ class VehicleConfig:
         max_tilt_deg: tilt limit of the airframe's inner loop; the position controller stays within
             it and within MPC_TILTMAX_AIR.
         vision_timeout_s: external vision older than this no longer aids the estimate.
-        gcs_link_raised_rates: SITL raises several GCS-link rates to 50 Hz (px4-mavlink.md §5).
+        gcs_link_raised_rates: SITL raises several GCS-link rates to 50 Hz (docs/px4-mavlink.md §5).
     """
 
     instance: int = number(0, ge=0, le=248)

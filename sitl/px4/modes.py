@@ -1,7 +1,7 @@
 """PX4 flight modes as they appear on MAVLink (``commander/px4_custom_mode.h``).
 
 ``custom_mode = main_mode << 16 | sub_mode << 24``; the HEARTBEAT ``base_mode`` flags follow
-``mavlink/streams/HEARTBEAT.hpp`` (see ../shared/px4-mavlink.md section 1).
+``mavlink/streams/HEARTBEAT.hpp`` (see docs/px4-mavlink.md section 1).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Telemetry stream rates per link, as PX4 configures them (``mavlink_main.cpp``, px4-mavlink.md §5),
+"""Telemetry stream rates per link, as PX4 configures them (``mavlink_main.cpp``, docs/px4-mavlink.md §5),
 and the per-link schedule that SET_MESSAGE_INTERVAL adjusts.
 
 Rates are in simulated time: in lockstep, a stream at 100 Hz gives one message per 10 ms of

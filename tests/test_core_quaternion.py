@@ -73,7 +73,7 @@ def test_link_names_exist_with_their_arity(name: str) -> None:
 def test_core_names_are_the_same_implementation() -> None:
     assert rot_from_quat is quat_to_matrix and quat_from_rot is quat_from_matrix
     for name in ("euler_from_quat", "yaw_from_quat", "quat_from_euler", "rot_from_quat"):
-        assert getattr(geometry, name) is getattr(quaternion, name)
+        assert not hasattr(geometry, name), f"{name}: one quaternion module, core.quaternion"
 
 
 # --- known values ---------------------------------------------------------------------------------

@@ -2,10 +2,8 @@
 
 Two entry points:
 
-* :func:`load_yaml_file` reads a file and returns its top-level mapping as a YAML *node* (PyYAML's
-  composed tree, which remembers where every key and value sits). An empty, binary, non-UTF-8,
-  missing or malformed file, or one whose top level is not a mapping, raises :class:`InputError`
-  with one line such as ``missions/x.yaml:7: YAML syntax error: ...``.
+* :func:`load_yaml_file` (from :mod:`groundstation.yamlnodes`, re-exported here) reads a file and
+  returns its top-level mapping as a YAML *node*; bad and hostile files are refused with one line.
 * :func:`build` turns a mapping node (or plain Python data, then without line numbers) into a
   dataclass instance by reading the dataclass's type hints.
 
@@ -30,14 +28,36 @@ import re
 import types
 import typing
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
-from yaml.constructor import SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from groundstation.errors import InputError
+from groundstation.yamlnodes import (
+    BOOL_TAG,
+    FLOAT_TAG,
+    INT_TAG,
+    MAX_DEPTH,
+    MAX_FILE_BYTES,
+    NULL_TAG,
+    NUMBER_RE,
+    STR_TAG,
+    RawSection,
+    compose_yaml,
+    describe,
+    find_node,
+    input_error,
+    join_path,
+    key_text,
+    load_yaml_file,
+    locate,
+    node_line,
+    one_line,
+    pairs,
+    scalar_value,
+    to_node,
+)
 
 __all__ = [
     "MAX_DEPTH",
@@ -61,320 +81,6 @@ T = TypeVar("T")
 TYPE_KEY = "type"
 """Key that selects the dataclass in a tagged union (see module docstring)."""
 
-_NULL_TAG = "tag:yaml.org,2002:null"
-_BOOL_TAG = "tag:yaml.org,2002:bool"
-_INT_TAG = "tag:yaml.org,2002:int"
-_FLOAT_TAG = "tag:yaml.org,2002:float"
-_STR_TAG = "tag:yaml.org,2002:str"
-_MERGE_TAG = "tag:yaml.org,2002:merge"
-
-# A plain (unquoted) scalar that reads as a number to a person, including forms YAML 1.1 leaves as
-# strings ("1e3", "+5", "1_000"). Quoted strings are never numbers.
-_NUMBER_RE = re.compile(r"^[-+]?(\d[\d_]*\.?[\d_]*|\.\d[\d_]*)([eE][-+]?\d+)?$")
-
-MAX_FILE_BYTES = 1_000_000
-"""Largest mission or config file read [bytes]; the largest shipped one is about 5 kB."""
-MAX_DEPTH = 32
-"""Deepest nesting of mappings and lists accepted in a file (the shipped files nest 5 deep)."""
-MAX_NODES = 200_000
-"""Most nodes a file may expand to, aliases counted each time they are used ("billion laughs")."""
-_STANDARD_TAGS = frozenset({_NULL_TAG, _BOOL_TAG, _INT_TAG, _FLOAT_TAG, _STR_TAG, _MERGE_TAG,
-                            "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq", "tag:yaml.org,2002:timestamp"})
-
-
-@dataclasses.dataclass(frozen=True)
-class RawSection:
-    """A part of a file kept as its YAML node, for a layer that builds it with its own types.
-
-    The vehicle-pair config keeps its ``simulation.physics`` section this way: the config layer
-    does not know the simulator's parameter classes; the flight setup builds them from this node
-    with :func:`build`, so that errors still name the file and the line.
-
-    Attributes:
-        node: the section's YAML node (an empty mapping when the file does not have it).
-        source: the file it came from (None for defaults made in code).
-        path: the section's key path in that file, for messages (``simulation.physics``).
-    """
-
-    node: Any = None
-    source: str | None = None
-    path: str = ""
-
-    def plain(self) -> dict[str, Any]:
-        """The section as plain data (for writing the resolved config into a flight log)."""
-        if self.node is None:
-            return {}
-        data = yaml.load(yaml.serialize(self.node), Loader=yaml.SafeLoader)
-        return data if isinstance(data, dict) else {}
-
-    def mapping(self) -> MappingNode:
-        """The section as a mapping node (an empty one when absent)."""
-        if self.node is None:
-            return MappingNode("tag:yaml.org,2002:map", [])
-        return self.node  # type: ignore[no-any-return]  # a node checked to be a mapping when built
-
-
-# --------------------------------------------------------------------------------------------
-# reading files
-
-
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
-
-
-def _error(message: str, source: str | None, line: int | None) -> InputError:
-    return InputError(_one_line(message), source, line)
-
-
-def node_line(node: Node | None) -> int | None:
-    """1-based line where ``node`` starts (``None`` for nodes made from plain data)."""
-    if node is None or node.start_mark is None:
-        return None
-    return node.start_mark.line + 1
-
-
-def compose_yaml(text: str, source: str) -> Node | None:
-    """Parse one YAML document into a node tree; syntax errors become one-line InputErrors."""
-    try:
-        return yaml.compose(text, Loader=yaml.SafeLoader)
-    except RecursionError:
-        raise _error(f"nested deeper than the parser can follow (at most {MAX_DEPTH} levels are accepted)",
-                     source, None) from None
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = mark.line + 1 if mark is not None else None
-        what = exc.problem or exc.context or "cannot parse"
-        if exc.context and exc.problem:
-            what = f"{exc.problem} ({exc.context})"
-        column = f" at column {mark.column + 1}" if mark is not None else ""
-        if "'\\t'" in what:
-            what += "; indent with spaces, not tabs"
-        raise _error(f"YAML syntax error{column}: {what}", source, line) from None
-    except yaml.YAMLError as exc:  # ReaderError (control characters) and friends
-        line = None
-        position = getattr(exc, "position", None)
-        if isinstance(position, int):
-            line = text.count("\n", 0, position) + 1
-        reason = getattr(exc, "reason", None) or str(exc)
-        raise _error(f"not a YAML text file: {reason}", source, line) from None
-
-
-def load_yaml_file(path: str | Path) -> MappingNode:
-    """Read ``path`` and return its top-level mapping node.
-
-    Raises:
-        InputError: missing/unreadable file, empty file, binary or non-UTF-8 content, YAML syntax
-            error (with its line), or a top level that is not a mapping.
-    """
-    source = str(path)
-    p = Path(path)
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise _error("file not found", source, None) from None
-    except IsADirectoryError:
-        raise _error("is a directory, not a YAML file", source, None) from None
-    except OSError as exc:
-        raise _error(f"cannot read file: {exc.strerror or exc}", source, None) from None
-    if len(data) > MAX_FILE_BYTES:
-        raise _error(f"file too large ({len(data)} bytes; at most {MAX_FILE_BYTES} are read)", source, None)
-    if b"\x00" in data:
-        offset = data.index(b"\x00")
-        raise _error("binary file (NUL bytes), not YAML text", source, data.count(b"\n", 0, offset) + 1)
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        raise _error(
-            f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start}); save the file as UTF-8",
-            source,
-            line,
-        ) from None
-    if not text.strip():
-        raise _error("file is empty", source, None)
-    root = compose_yaml(text, source)
-    if root is None:
-        raise _error("file has no content (only comments or blank lines)", source, None)
-    _check_shape(root, source)
-    if not isinstance(root, MappingNode):
-        raise _error(
-            f"the top level must be a mapping of 'key: value' lines, got {_describe(root)}",
-            source,
-            node_line(root),
-        )
-    return root
-
-
-def _check_shape(root: Node, source: str) -> None:
-    """Refuse YAML tags (``!!python/object``, ``!custom``), nesting deeper than :data:`MAX_DEPTH`
-    and files that expand past :data:`MAX_NODES` through aliases, each with its line."""
-    count = 0
-    stack: list[tuple[Node, int]] = [(root, 1)]
-    while stack:
-        node, depth = stack.pop()
-        count += 1
-        if count > MAX_NODES:
-            raise _error(f"file expands to more than {MAX_NODES} values (aliases used too often)", source,
-                         node_line(node))
-        if depth > MAX_DEPTH:
-            raise _error(f"nested deeper than {MAX_DEPTH} levels", source, node_line(node))
-        if node.tag not in _STANDARD_TAGS:
-            raise _error(f"YAML tag {node.tag!r} is not accepted (plain values, lists and mappings only)",
-                         source, node_line(node))
-        if isinstance(node, ScalarNode) and node.tag in (_BOOL_TAG, _INT_TAG, _FLOAT_TAG):
-            try:
-                _scalar_value(node)
-            except (ValueError, yaml.YAMLError):  # e.g. "!!int abc"
-                raise _error(f"{node.value!r} is not a valid {node.tag.rsplit(':', 1)[-1]}", source,
-                             node_line(node)) from None
-        if isinstance(node, MappingNode):
-            for k, v in node.value:
-                stack.append((k, depth + 1))
-                stack.append((v, depth + 1))
-        elif isinstance(node, SequenceNode):
-            stack.extend((v, depth + 1) for v in node.value)
-
-
-# --------------------------------------------------------------------------------------------
-# navigating nodes
-
-
-def _pairs(node: MappingNode) -> list[tuple[Node, Node, bool]]:
-    """``(key, value, explicit)`` of a mapping with YAML merge keys (``<<: *anchor``) resolved.
-
-    Explicit keys come first, in file order (duplicates among them are kept, for the caller to
-    reject); merged keys follow unless an explicit key overrides them (earlier merges win).
-    The node itself is not modified.
-    """
-    explicit: list[tuple[Node, Node, bool]] = []
-    merged: list[tuple[Node, Node, bool]] = []
-    for k, v in node.value:
-        if k.tag == _MERGE_TAG:
-            subs = [v] if isinstance(v, MappingNode) else list(v.value) if isinstance(v, SequenceNode) else []
-            for sub in subs:
-                if isinstance(sub, MappingNode):
-                    merged.extend((kk, vv, False) for kk, vv, _ in _pairs(sub))
-        else:
-            explicit.append((k, v, True))
-    seen = {_key_text(k) for k, _, _ in explicit}
-    out = list(explicit)
-    for k, v, _ in merged:
-        name = _key_text(k)
-        if name not in seen:
-            seen.add(name)
-            out.append((k, v, False))
-    return out
-
-
-def _key_text(key: Node) -> str:
-    if isinstance(key, ScalarNode):
-        return str(key.value)
-    return f"<{_describe(key)}>"
-
-
-def find_node(node: Node | None, *path: str | int) -> Node | None:
-    """The node at ``path`` (mapping keys and sequence indices) under ``node``, or None."""
-    current = node
-    for part in path:
-        if isinstance(part, int) and isinstance(current, SequenceNode):
-            if not 0 <= part < len(current.value):
-                return None
-            current = current.value[part]
-        elif isinstance(part, str) and isinstance(current, MappingNode):
-            for k, v, _ in _pairs(current):
-                if _key_text(k) == part:
-                    current = v
-                    break
-            else:
-                return None
-        else:
-            return None
-    return current
-
-
-def locate(node: Node | None, *path: str | int) -> int | None:
-    """Line of the item at ``path`` (for a mapping key: the key's line); None when absent.
-
-    Falls back to the nearest existing parent so an error always has a line when one is known.
-    """
-    best = node_line(node)
-    current = node
-    for part in path:
-        if isinstance(part, str) and isinstance(current, MappingNode):
-            for k, v, _ in _pairs(current):
-                if _key_text(k) == part:
-                    best = node_line(k) or best
-                    current = v
-                    break
-            else:
-                return best
-        else:
-            nxt = find_node(current, part)
-            if nxt is None:
-                return best
-            best = node_line(nxt) or best
-            current = nxt
-    return best
-
-
-def join_path(path: str, part: str | int) -> str:
-    """``join_path("segments", 2) == "segments[2]"``, ``join_path("a", "b") == "a.b"``."""
-    if isinstance(part, int):
-        return f"{path}[{part}]"
-    return f"{path}.{part}" if path else part
-
-
-def to_node(data: Any) -> Node:
-    """Plain Python data -> a node tree without line numbers (for :func:`build` on dicts)."""
-    if isinstance(data, Node):
-        return data
-    return _Representer().represent_data(data)
-
-
-class _Representer(yaml.representer.SafeRepresenter):
-    pass
-
-
-def _represent_tuple(rep: yaml.representer.SafeRepresenter, data: tuple[Any, ...]) -> Node:
-    return rep.represent_list(list(data))
-
-
-def _represent_enum(rep: yaml.representer.SafeRepresenter, data: enum.Enum) -> Node:
-    return rep.represent_data(data.value)
-
-
-def _represent_other(rep: yaml.representer.SafeRepresenter, data: Any) -> Node:
-    # numpy scalars and arrays (and anything else with .tolist()) as plain numbers / lists
-    if hasattr(data, "tolist"):
-        return rep.represent_data(data.tolist())
-    if dataclasses.is_dataclass(data) and not isinstance(data, type):
-        return rep.represent_data({f.name: getattr(data, f.name) for f in dataclasses.fields(data)})
-    return rep.represent_undefined(data)
-
-
-_Representer.add_representer(tuple, _represent_tuple)
-_Representer.add_multi_representer(enum.Enum, _represent_enum)
-_Representer.add_multi_representer(object, _represent_other)
-
-
-def _describe(node: Node) -> str:
-    if isinstance(node, MappingNode):
-        return "a mapping"
-    if isinstance(node, SequenceNode):
-        return "a list"
-    if node.tag == _NULL_TAG:
-        return "nothing (null)"
-    text = node.value if len(node.value) <= 40 else node.value[:37] + "..."
-    if node.tag == _BOOL_TAG:
-        return f"a boolean ({text})"
-    if node.tag in (_INT_TAG, _FLOAT_TAG):
-        return f"the number {text}"
-    return repr(text)
-
-
-def _scalar_value(node: ScalarNode) -> Any:
-    return SafeConstructor().construct_object(node)
-
 
 # --------------------------------------------------------------------------------------------
 # building dataclasses
@@ -389,7 +95,7 @@ class _Ctx:
     def fail(self, node: Node | None, path: str, message: str, line: int | None = None) -> InputError:
         where = line if line is not None else node_line(node)
         text = f"{path}: {message}" if path else message
-        return _error(text, self.source, where)
+        return input_error(text, self.source, where)
 
 
 def build(cls: type[T], node: Any, source: str | None, path: str = "") -> T:
@@ -465,7 +171,7 @@ def _node_kind_matches(tp: Any, node: Node) -> bool:
 def _build(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
     if tp is RawSection:
         if not isinstance(node, MappingNode):
-            raise ctx.fail(node, path, f"expected a mapping, got {_describe(node)}")
+            raise ctx.fail(node, path, f"expected a mapping, got {describe(node)}")
         return RawSection(node, ctx.source, path)
     if _is_union(tp):
         return _build_union(tp, node, ctx, path)
@@ -495,7 +201,7 @@ def _build(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
 
 def _build_union(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
     args = typing.get_args(tp)
-    if type(None) in args and isinstance(node, ScalarNode) and node.tag == _NULL_TAG:
+    if type(None) in args and isinstance(node, ScalarNode) and node.tag == NULL_TAG:
         return None
     tagged = _tagged(args)
     if tagged is not None:
@@ -503,7 +209,7 @@ def _build_union(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
     candidates = [a for a in args if a is not type(None) and _node_kind_matches(a, node)]
     if not candidates:
         wanted = " or ".join(_type_name(a) for a in args if a is not type(None))
-        raise ctx.fail(node, path, f"expected {wanted}, got {_describe(node)}")
+        raise ctx.fail(node, path, f"expected {wanted}, got {describe(node)}")
     # Scalars: try the most specific type first so that 3 reads as a number, not as the text "3".
     order = {bool: 0, int: 1, float: 2}
     candidates.sort(key=lambda a: order.get(a, 3) if not (isinstance(a, type) and issubclass(a, enum.Enum)) else 3)
@@ -519,13 +225,13 @@ def _build_union(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
 
 def _build_tagged(classes: dict[str, type], node: Node, ctx: _Ctx, path: str) -> Any:
     if not isinstance(node, MappingNode):
-        raise ctx.fail(node, path, f"expected a mapping with a '{TYPE_KEY}' key, got {_describe(node)}")
+        raise ctx.fail(node, path, f"expected a mapping with a '{TYPE_KEY}' key, got {describe(node)}")
     type_node = find_node(node, TYPE_KEY)
     allowed = ", ".join(repr(k) for k in classes)
     if type_node is None:
         raise ctx.fail(node, path, f"missing key '{TYPE_KEY}' (one of {allowed})")
-    if not isinstance(type_node, ScalarNode) or type_node.tag == _NULL_TAG:
-        raise ctx.fail(type_node, join_path(path, TYPE_KEY), f"expected one of {allowed}, got {_describe(type_node)}")
+    if not isinstance(type_node, ScalarNode) or type_node.tag == NULL_TAG:
+        raise ctx.fail(type_node, join_path(path, TYPE_KEY), f"expected one of {allowed}, got {describe(type_node)}")
     name = type_node.value
     if name not in classes:
         raise ctx.fail(
@@ -547,13 +253,13 @@ def _did_you_mean(word: str, options: typing.Iterable[str]) -> str:
 
 def _build_dataclass(cls: type, node: Node, ctx: _Ctx, path: str, skip: tuple[str, ...] = ()) -> Any:
     if not isinstance(node, MappingNode):
-        raise ctx.fail(node, path, f"expected a mapping (key: value lines), got {_describe(node)}")
+        raise ctx.fail(node, path, f"expected a mapping (key: value lines), got {describe(node)}")
     hints = _hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     seen: dict[str, Node] = {}
     values: dict[str, Any] = {}
-    for key_node, value_node, _ in _pairs(node):
-        key = _key_text(key_node)
+    for key_node, value_node, _ in pairs(node):
+        key = key_text(key_node)
         if key in skip:
             continue
         if key in seen:
@@ -571,7 +277,7 @@ def _build_dataclass(cls: type, node: Node, ctx: _Ctx, path: str, skip: tuple[st
     try:
         return cls(**values)
     except ValueError as exc:
-        message = _one_line(str(exc))
+        message = one_line(str(exc))
         where, _, rest = message.partition(":")
         where = where.strip()
         match = _INDEXED_FIELD_RE.match(where)  # "field" or "field[2]" (an entry of a list field)
@@ -589,8 +295,8 @@ _INDEXED_FIELD_RE = re.compile(r"^(\w+)(?:\[(\d+)\])?$")
 
 
 def _value_of(node: MappingNode, key: str) -> Node | None:
-    for k, v, _ in _pairs(node):
-        if _key_text(k) == key:
+    for k, v, _ in pairs(node):
+        if key_text(k) == key:
             return v
     return None
 
@@ -603,7 +309,7 @@ def _build_sequence(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
             hint = f"a list of {len(args)} values like [{', '.join('0.0' for _ in args)}]"
         else:
             hint = "a list"
-        raise ctx.fail(node, path, f"expected {hint}, got {_describe(node)}")
+        raise ctx.fail(node, path, f"expected {hint}, got {describe(node)}")
     items = node.value
     if origin is tuple and not (len(args) == 2 and args[1] is Ellipsis) and args:
         if len(items) != len(args):
@@ -616,12 +322,12 @@ def _build_sequence(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
 
 def _build_dict(tp: Any, node: Node, ctx: _Ctx, path: str) -> dict[str, Any]:
     if not isinstance(node, MappingNode):
-        raise ctx.fail(node, path, f"expected a mapping, got {_describe(node)}")
+        raise ctx.fail(node, path, f"expected a mapping, got {describe(node)}")
     args = typing.get_args(tp)
     value_tp = args[1] if len(args) == 2 else Any
     out: dict[str, Any] = {}
-    for key_node, value_node, _ in _pairs(node):
-        key = _key_text(key_node)
+    for key_node, value_node, _ in pairs(node):
+        key = key_text(key_node)
         if key in out:
             raise ctx.fail(key_node, join_path(path, key), "duplicate key")
         out[key] = _build(value_tp, value_node, ctx, join_path(path, key))
@@ -630,7 +336,7 @@ def _build_dict(tp: Any, node: Node, ctx: _Ctx, path: str) -> dict[str, Any]:
 
 def _scalar_or_fail(node: Node, ctx: _Ctx, path: str, what: str) -> ScalarNode:
     if not isinstance(node, ScalarNode):
-        raise ctx.fail(node, path, f"expected {what}, got {_describe(node)}")
+        raise ctx.fail(node, path, f"expected {what}, got {describe(node)}")
     return node
 
 
@@ -659,22 +365,22 @@ def _build_enum(tp: type[enum.Enum], node: Node, ctx: _Ctx, path: str) -> Any:
 
 def _build_bool(node: Node, ctx: _Ctx, path: str) -> bool:
     scalar = _scalar_or_fail(node, ctx, path, "true or false")
-    if scalar.tag != _BOOL_TAG:
-        raise ctx.fail(node, path, f"expected true or false, got {_describe(scalar)}")
-    return bool(_scalar_value(scalar))
+    if scalar.tag != BOOL_TAG:
+        raise ctx.fail(node, path, f"expected true or false, got {describe(scalar)}")
+    return bool(scalar_value(scalar))
 
 
 def _number(node: Node, ctx: _Ctx, path: str, what: str) -> int | float:
     scalar = _scalar_or_fail(node, ctx, path, what)
-    if scalar.tag == _BOOL_TAG:
-        raise ctx.fail(node, path, f"expected {what}, got {_describe(scalar)}")
-    if scalar.tag in (_INT_TAG, _FLOAT_TAG):
-        value = _scalar_value(scalar)
-    elif scalar.tag == _STR_TAG and scalar.style is None and _NUMBER_RE.match(scalar.value):
+    if scalar.tag == BOOL_TAG:
+        raise ctx.fail(node, path, f"expected {what}, got {describe(scalar)}")
+    if scalar.tag in (INT_TAG, FLOAT_TAG):
+        value = scalar_value(scalar)
+    elif scalar.tag == STR_TAG and scalar.style is None and NUMBER_RE.match(scalar.value):
         text = scalar.value.replace("_", "")
         value = float(text) if any(c in text for c in ".eE") else int(text)
     else:
-        raise ctx.fail(node, path, f"expected {what}, got {_describe(scalar)}")
+        raise ctx.fail(node, path, f"expected {what}, got {describe(scalar)}")
     if isinstance(value, float) and not math.isfinite(value):
         raise ctx.fail(node, path, f"expected a finite number, got {scalar.value}")
     return typing.cast(int | float, value)
@@ -694,12 +400,12 @@ def _build_float(node: Node, ctx: _Ctx, path: str) -> float:
     try:
         return float(value)
     except OverflowError:
-        raise ctx.fail(node, path, f"expected a finite number, got {_describe(node)}") from None
+        raise ctx.fail(node, path, f"expected a finite number, got {describe(node)}") from None
 
 
 def _build_str(node: Node, ctx: _Ctx, path: str) -> str:
     scalar = _scalar_or_fail(node, ctx, path, "a text")
-    if scalar.tag == _NULL_TAG:
+    if scalar.tag == NULL_TAG:
         raise ctx.fail(node, path, "expected a text, got nothing (null)")
     return str(scalar.value)
 
@@ -708,10 +414,10 @@ def check_mapping_keys(node: Node, allowed: typing.Iterable[str], source: str | 
     """Reject keys of ``node`` that are not in ``allowed`` (for hand-parsed mappings)."""
     ctx = _Ctx(source)
     if not isinstance(node, MappingNode):
-        raise ctx.fail(node, path, f"expected a mapping, got {_describe(node)}")
+        raise ctx.fail(node, path, f"expected a mapping, got {describe(node)}")
     allowed = list(allowed)
-    for key_node, _, _ in _pairs(node):
-        key = _key_text(key_node)
+    for key_node, _, _ in pairs(node):
+        key = key_text(key_node)
         if key not in allowed:
             raise ctx.fail(key_node, join_path(path, key), f"unknown key{_did_you_mean(key, allowed)}; allowed keys: {', '.join(allowed)}")
 

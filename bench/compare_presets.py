@@ -4,6 +4,11 @@
     python bench/compare_presets.py --seeds 0 1 2    # several seeds (mean over seeds, worst crash)
     python bench/compare_presets.py --tasks task1 task3 --presets adaptive pid --jobs 2
     python bench/compare_presets.py --ablations      # `adaptive` with each departure turned off
+    python bench/compare_presets.py --config x500-pair --tasks examples/x500-lemniscate examples/x500-fast-circle
+
+``--config`` flies another vehicle-pair config (a path or a shipped name, default bebop2-pair);
+``--tasks`` takes paper task names or any mission (a path or a shipped name such as
+``examples/x500-lemniscate``).
 
 Prints one row per (task, preset): payload error norm RMS / p95 / max [m], yaw and pitch error
 RMS [deg], crash, task-5 recovery times [s] and how far the adapted parameters moved. Runs the
@@ -34,7 +39,7 @@ def _tuple(v: Any) -> Any:
     return tuple(v) if isinstance(v, list) else v
 
 
-def _build_controller(preset: str, overrides: dict[str, Any] | None):
+def _build_controller(preset: str, overrides: dict[str, Any] | None) -> Any:
     """The named preset with ``overrides`` (field -> value; a mapping for a nested dataclass such
     as ``pid`` or ``delay_compensation`` overrides its fields)."""
     from groundstation.config import load_controller
@@ -51,33 +56,54 @@ def _build_controller(preset: str, overrides: dict[str, Any] | None):
     return c
 
 
-def run_one(task: str, preset: str, seed: int = 0, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Fly one paper task; return a compact summary (plain data, picklable)."""
+def _mission_file(task: str) -> Path:
+    """A paper task by name (``task1``), else any mission path or shipped name."""
+    from groundstation import resources
+
+    if "/" in task or task.endswith(".yaml"):
+        return resources.mission_file(task)
+    return ROOT / "missions" / "paper" / f"{task}.yaml"
+
+
+def run_one(
+    task: str, preset: str, seed: int = 0, overrides: dict[str, Any] | None = None, config: str | None = None
+) -> dict[str, Any]:
+    """Fly one mission (a paper task name or a mission file); return a compact summary (plain
+    data, picklable). ``config``: a vehicle-pair config (path or shipped name; default bebop2-pair)."""
     from groundstation.config import load_pair_config
     from groundstation.mission import load_mission
     from groundstation.setup import resolve_setup
     from groundstation.sim.runner import run_simulation
 
-    mission = load_mission(ROOT / "missions" / "paper" / f"{task}.yaml")
+    mission = load_mission(_mission_file(task))
     ctrl = _build_controller(preset, overrides)
     t0 = time.process_time()
-    r = run_simulation(resolve_setup(load_pair_config(), ctrl, mission), seed=seed)
+    r = run_simulation(resolve_setup(load_pair_config(config), ctrl, mission), seed=seed)
     m = r.metrics
     return {
-        "task": task, "preset": preset, "seed": seed, "overrides": overrides or {},
-        "crashed": m["crashed"], "crash_reason": m["crash_reason"],
+        "task": Path(task).stem if "/" in task else task,
+        "preset": preset,
+        "seed": seed,
+        "overrides": overrides or {},
+        "config": config,
+        "crashed": m["crashed"],
+        "crash_reason": m["crash_reason"],
         "covered": m["evaluation_covered"],
-        "rms": m["payload_error_norm_m"]["rms"], "p95": m["payload_error_norm_m"]["p95"],
+        "rms": m["payload_error_norm_m"]["rms"],
+        "p95": m["payload_error_norm_m"]["p95"],
         "max": m["payload_error_norm_m"]["max"],
-        "yaw_rms": m["payload_yaw_error_deg"]["rms"], "pitch_rms": m["payload_pitch_error_deg"]["rms"],
-        "yaw_max": m["payload_yaw_error_deg"]["max"], "pitch_max": m["payload_pitch_error_deg"]["max"],
+        "yaw_rms": m["payload_yaw_error_deg"]["rms"],
+        "pitch_rms": m["payload_pitch_error_deg"]["rms"],
+        "yaw_max": m["payload_yaw_error_deg"]["max"],
+        "pitch_max": m["payload_pitch_error_deg"]["max"],
         "recovery": [e["recovery_s"] for e in m.get("mass_event_recovery", [])],
-        "params_initial": m["params_initial"], "params_final": m["params_final"],
+        "params_initial": m["params_initial"],
+        "params_final": m["params_final"],
         "cpu_s": time.process_time() - t0,
     }
 
 
-def run_many(jobs_list: list[tuple], n_proc: int = 2) -> list[dict[str, Any]]:
+def run_many(jobs_list: list[tuple[Any, ...]], n_proc: int = 2) -> list[dict[str, Any]]:
     """Run ``run_one(*args)`` for every tuple, in at most ``n_proc`` processes, order kept."""
     if n_proc <= 1:
         return [run_one(*a) for a in jobs_list]
@@ -105,20 +131,22 @@ def _moved(r: dict[str, Any]) -> str:
     return ", ".join(parts)
 
 
-def print_table(rows: list[dict[str, Any]], out=sys.stdout) -> None:
+def print_table(rows: list[dict[str, Any]], out: Any = sys.stdout) -> None:
     """Mean over seeds per (task, preset); crash if any seed crashed."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault((r["task"], r["preset"]), []).append(r)
-    hdr = (f"| {'task':12s} | {'preset':13s} | {'seeds':>5s} | {'RMS m':>6s} | {'p95 m':>6s} | {'max m':>6s} | "
-           f"{'yaw deg':>7s} | {'pitch deg':>9s} | crash | recovery s | parameters moved (seed 0) |")
+    hdr = (
+        f"| {'task':12s} | {'preset':13s} | {'seeds':>5s} | {'RMS m':>6s} | {'p95 m':>6s} | {'max m':>6s} | "
+        f"{'yaw deg':>7s} | {'pitch deg':>9s} | crash | recovery s | parameters moved (seed 0) |"
+    )
     print(hdr, file=out)
     print("|" + "|".join("-" * (len(c)) for c in hdr.split("|")[1:-1]) + "|", file=out)
     for (task, preset), rs in groups.items():
         n = len(rs)
 
         def mean(key: str, rs: list[dict[str, Any]] = rs, n: int = n) -> float:
-            return sum(r[key] for r in rs) / n
+            return float(sum(r[key] for r in rs)) / n
 
         crash = sum(r["crashed"] for r in rs)
         rec = rs[0]["recovery"]
@@ -129,9 +157,12 @@ def print_table(rows: list[dict[str, Any]], out=sys.stdout) -> None:
                 vals = [r["recovery"][k] for r in rs if len(r["recovery"]) > k]
                 worst.append(None if any(v is None for v in vals) else max(vals))
             rec_s = "/".join("never" if x is None else f"{x:.1f}" for x in worst) + " (worst)"
-        print(f"| {task:12s} | {preset:13s} | {n:5d} | {mean('rms'):6.3f} | {mean('p95'):6.3f} | {mean('max'):6.3f} | "
-              f"{mean('yaw_rms'):7.2f} | {mean('pitch_rms'):9.2f} | {f'{crash}/{n}' if crash else 'no':5s} | "
-              f"{rec_s:10s} | {_moved(rs[0])} |", file=out)
+        print(
+            f"| {task:12s} | {preset:13s} | {n:5d} | {mean('rms'):6.3f} | {mean('p95'):6.3f} | {mean('max'):6.3f} | "
+            f"{mean('yaw_rms'):7.2f} | {mean('pitch_rms'):9.2f} | {f'{crash}/{n}' if crash else 'no':5s} | "
+            f"{rec_s:10s} | {_moved(rs[0])} |",
+            file=out,
+        )
 
 
 def ablations() -> dict[str, dict[str, Any]]:
@@ -148,8 +179,12 @@ def ablations() -> dict[str, dict[str, Any]]:
         "-delay comp": {"delay_compensation": {"enabled": False}},
         "-shaping": {"shaping": ReferenceShaping.NONE},
         "-adaptation": {"kappa_theta": [0.0] * len(kt)},
-        "-bias terms": {"bias_terms": False, "kappa_theta": kt[:6], "theta_min": list(base.theta_min[:6]),
-                        "theta_max": list(base.theta_max[:6])},
+        "-bias terms": {
+            "bias_terms": False,
+            "kappa_theta": kt[:6],
+            "theta_min": list(base.theta_min[:6]),
+            "theta_max": list(base.theta_max[:6]),
+        },
         "-projection": {"parameter_bounds": ParameterBounds.NONE},
         "paper gains": {"kappa_1": list(PAPER_KAPPA_1), "kappa_d": list(PAPER_KAPPA_D)},
         "c3 adapts": {"kappa_theta": c3_on},
@@ -161,22 +196,31 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tasks", nargs="+", default=list(TASKS))
     ap.add_argument("--presets", nargs="+", default=list(PRESETS))
     ap.add_argument("--seeds", nargs="+", type=int, default=[0])
+    ap.add_argument(
+        "--config", default=None, help="vehicle-pair config, a path or a shipped name (default bebop2-pair)"
+    )
     ap.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
     ap.add_argument("--json", help="also write all rows to this file")
-    ap.add_argument("--ablations", action="store_true",
-                    help="instead of the presets: `adaptive` with each of its departures turned off")
+    ap.add_argument(
+        "--ablations",
+        action="store_true",
+        help="instead of the presets: `adaptive` with each of its departures turned off",
+    )
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
+    jobs: list[tuple[Any, ...]]
     if a.ablations:
         abl = ablations()
-        jobs = [(t, "adaptive", s, abl[name]) for t in a.tasks for name in abl for s in a.seeds]
+        jobs = [(t, "adaptive", s, abl[name], a.config) for t in a.tasks for name in abl for s in a.seeds]
         rows = run_many(jobs, a.jobs)
         names = [name for t in a.tasks for name in abl for s in a.seeds]
         for r, name in zip(rows, names):
             r["preset"] = name
     else:
-        jobs = [(t, p, s) for t in a.tasks for p in a.presets for s in a.seeds]
+        jobs = [(t, p, s, None, a.config) for t in a.tasks for p in a.presets for s in a.seeds]
         rows = run_many(jobs, a.jobs)
+    if a.config:
+        print(f"config: {a.config}\n")
     print_table(rows)
     cpu = sum(r["cpu_s"] for r in rows)
     print(f"\n{len(rows)} simulations, {cpu:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall")

@@ -53,9 +53,14 @@ def from_preset() -> tuple[dict[str, float], object]:
 
     c = load_controller("adaptive")
     g = {
-        "kd_xy": c.kappa_d[0], "k1_xy": c.kappa_1[0], "k1_shape": c.kappa_1[3], "k1_beta": c.kappa_1[4],
+        "kd_xy": c.kappa_d[0],
+        "k1_xy": c.kappa_1[0],
+        "k1_shape": c.kappa_1[3],
+        "k1_beta": c.kappa_1[4],
         "horizon": c.delay_compensation.horizon_s,
-        "ka": c.kappa_theta[0], "kb": c.kappa_theta[1], "kc": c.kappa_theta[6],
+        "ka": c.kappa_theta[0],
+        "kb": c.kappa_theta[1],
+        "kc": c.kappa_theta[6],
     }
     return g, c
 
@@ -131,14 +136,14 @@ def main(argv: list[str] | None = None) -> int:
         if not changed:
             break
     # stage 2: the best distinct candidates again on the check seeds (as bench/tune_pid.py)
-    ranked = sorted((v, k) for k, (v, _) in cache.items() if v < float("inf"))[:a.top]
+    ranked = sorted((v, k) for k, (v, _) in cache.items() if v < float("inf"))[: a.top]
     cands = [dict(zip(ORDER, k)) for _, k in ranked]
     print(f"robustness: the {len(cands)} best candidates on seeds {a.check_seeds}")
     rows = run_many([(a.task, "adaptive", seed, overrides(g, base)) for g in cands for seed in a.check_seeds], a.jobs)
     n_extra = len(rows)
     best_val = float("inf")
     for n, g in enumerate(cands):
-        rs = [cache[tuple(g[k] for k in ORDER)][1]] + rows[n * len(a.check_seeds):(n + 1) * len(a.check_seeds)]
+        rs = [cache[tuple(g[k] for k in ORDER)][1]] + rows[n * len(a.check_seeds) : (n + 1) * len(a.check_seeds)]
         cpu += sum(r["cpu_s"] for r in rs[1:])
         worst = max(objective(r) for r in rs)
         print(f"  {fmt(g)}  ->  RMS per seed " + " ".join(f"{r['rms']:.4f}" for r in rs) + f"  worst {worst:.4f}")

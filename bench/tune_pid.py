@@ -54,8 +54,18 @@ GRIDS: dict[str, tuple[float, ...]] = {
     "kd_z": (0.0, 0.025, 0.05, 0.1),
     "k1_z": (1.0, 1.5, 2.0, 3.0, 4.0),
 }
-START = {"kp_xy": 2.7, "k1_xy": 2.5, "ki_xy": 0.8, "kd_xy": 0.1, "k1_shape": 2.0, "k1_beta": 2.0,
-         "kp_z": 3.0, "ki_z": 0.8, "kd_z": 0.05, "k1_z": 3.0}   # the preset before the search
+START = {
+    "kp_xy": 2.7,
+    "k1_xy": 2.5,
+    "ki_xy": 0.8,
+    "kd_xy": 0.1,
+    "k1_shape": 2.0,
+    "k1_beta": 2.0,
+    "kp_z": 3.0,
+    "ki_z": 0.8,
+    "kd_z": 0.05,
+    "k1_z": 3.0,
+}  # the preset before the search
 COARSE_KP = (0.0, 0.1, 0.2, 0.4, 0.8, 1.3, 2.7)
 COARSE_K1 = (2.5, 3.0, 4.0)
 COARSE_SHAPE = (0.5, 2.0)
@@ -66,9 +76,11 @@ def overrides(g: dict[str, float]) -> dict:
     s = g["k1_shape"]
     return {
         "kappa_1": [g["k1_xy"], g["k1_xy"], g["k1_z"], s, g["k1_beta"], s],
-        "pid": {"kp": [g["kp_xy"], g["kp_xy"], g["kp_z"]],
-                "ki": [g["ki_xy"], g["ki_xy"], g["ki_z"]],
-                "kd": [g["kd_xy"], g["kd_xy"], g["kd_z"]]},
+        "pid": {
+            "kp": [g["kp_xy"], g["kp_xy"], g["kp_z"]],
+            "ki": [g["ki_xy"], g["ki_xy"], g["ki_z"]],
+            "kd": [g["kd_xy"], g["kd_xy"], g["kd_z"]],
+        },
     }
 
 
@@ -84,7 +96,7 @@ class Search:
     def __init__(self, task: str, seed: int, jobs: int) -> None:
         self.task, self.seed, self.jobs = task, seed, jobs
         self.cache: dict[tuple, tuple[float, dict]] = {}
-        self.extra: dict[tuple, tuple[float, dict]] = {}   # (candidate key, seed) -> result, other seeds
+        self.extra: dict[tuple, tuple[float, dict]] = {}  # (candidate key, seed) -> result, other seeds
         self.cpu = 0.0
 
     @property
@@ -118,13 +130,17 @@ def robustness_stage(s: Search, top: int, seeds: list[int]) -> dict[str, float]:
     rows = run_many(jobs, s.jobs)
     best, best_val = cands[0], float("inf")
     for n, g in enumerate(cands):
-        rs = [s.cache[s.key(g)][1]] + rows[n * len(seeds):(n + 1) * len(seeds)]
+        rs = [s.cache[s.key(g)][1]] + rows[n * len(seeds) : (n + 1) * len(seeds)]
         for seed, r in zip(seeds, rs[1:]):
             s.extra[(s.key(g), seed)] = (objective(r), r)
             s.cpu += r["cpu_s"]
         worst = max(objective(r) for r in rs)
-        print(f"  {fmt(g)}  ->  RMS per seed " + " ".join(f"{r['rms']:.4f}" for r in rs)
-              + f"  worst {worst:.4f}" + ("" if worst < float("inf") else " (rejected on some seed)"))
+        print(
+            f"  {fmt(g)}  ->  RMS per seed "
+            + " ".join(f"{r['rms']:.4f}" for r in rs)
+            + f"  worst {worst:.4f}"
+            + ("" if worst < float("inf") else " (rejected on some seed)")
+        )
         if worst < best_val:
             best, best_val = g, worst
     print(f"stage 3 winner (worst-seed RMS {best_val:.4f}): {fmt(best)}")
@@ -142,8 +158,10 @@ def describe(r: dict) -> str:
         why = f" CRASH {r['crash_reason']}"
     elif max(r["yaw_max"], r["pitch_max"]) > MAX_ORIENTATION_DEG:
         why = f" REJECTED orientation max {max(r['yaw_max'], r['pitch_max']):.1f} deg"
-    return (f"RMS {r['rms']:.4f} max {r['max']:.3f} yaw rms/max {r['yaw_rms']:.1f}/{r['yaw_max']:.1f}"
-            f"{why}{'' if obj < float('inf') else ' (inf)'}")
+    return (
+        f"RMS {r['rms']:.4f} max {r['max']:.3f} yaw rms/max {r['yaw_rms']:.1f}/{r['yaw_max']:.1f}"
+        f"{why}{'' if obj < float('inf') else ' (inf)'}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -161,8 +179,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"start (the preset before the search): {fmt(START)}")
     s.evaluate([START])
     print(f"stage 1: coarse grid kp_xy x k1_xy x k1_shape = {COARSE_KP} x {COARSE_K1} x {COARSE_SHAPE}")
-    grid = [dict(START, kp_xy=kp, k1_xy=k1, k1_shape=sh, k1_beta=sh)
-            for sh in COARSE_SHAPE for kp in COARSE_KP for k1 in COARSE_K1]
+    grid = [
+        dict(START, kp_xy=kp, k1_xy=k1, k1_shape=sh, k1_beta=sh)
+        for sh in COARSE_SHAPE
+        for kp in COARSE_KP
+        for k1 in COARSE_K1
+    ]
     vals = s.evaluate(grid)
     n1 = len(COARSE_K1)
     for m, sh in enumerate(COARSE_SHAPE):
@@ -183,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
             cands = [dict(best, **{p: grid_p[j]}) for j in (i - 1, i + 1) if 0 <= j < len(grid_p)]
             vals = s.evaluate(cands)
             for g, v in zip(cands, vals):
-                if v < best_val - 1e-4:   # a real improvement, not a tie in the 4th decimal
+                if v < best_val - 1e-4:  # a real improvement, not a tie in the 4th decimal
                     best, best_val, changed = g, v, True
             # keep walking in the improving direction
             while changed and best[p] != grid_p[i]:

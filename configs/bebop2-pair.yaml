@@ -22,6 +22,7 @@ vehicles:
       identified_a: [0.39, 0.40, 0.25]   # paper Section VI, one vehicle without payload
       identified_b: [0.21, 0.20, 1.01]
       yaw_deg: 0.0             # commanded heading (the paper leaves yaw free)
+      attitude_tau_s: 0.15     # roll/pitch lag 2 zeta / omega_n (simulated: 0.147 s and 0.16 s)
   - name: uav2
     sysid: 2
     model:
@@ -32,6 +33,7 @@ vehicles:
       identified_a: [0.39, 0.40, 0.25]
       identified_b: [0.21, 0.20, 1.01]
       yaw_deg: 0.0
+      attitude_tau_s: 0.15
 
 payload:
   bar_length_m: 1.45           # = rho_des, the distance between the vehicles

@@ -6,18 +6,49 @@
 # B = diag(0.21, 0.20, 1.01)) unless theta_initial is given.
 # Units: kappa_1 [m/s per m, rad/s per rad], kappa_2 [1/m, 1/rad], kappa_d [normalized command
 # per m/s], kappa_theta [parameter unit per (regressor * m/s) per second, or per sample].
+#
+# Scale-free presets (groundstation/core/scaling.py): the normalized command u = [pitch / max_tilt,
+# roll / max_tilt, climb / max_climb] makes every number that multiplies or bounds u depend on
+# the vehicle (a1 = 1 / (g max_tilt): 0.39 at 15 deg, 0.19 at 30 deg). Each preset below is
+# written for the paper's normalization, `reference_limits` (15 deg, 1 m/s, hover thrust 0.5);
+# for a vehicle with other limits kappa_d, kappa_theta, theta_min/theta_max (all nine
+# parameters) and the PID gains are multiplied per axis by max_tilt_ref / max_tilt (x, y) and
+# max_climb_ref / max_climb (z), the hover-thrust gain and bounds by hover_thrust /
+# hover_thrust_ref, so that they mean the same in physical units (tilt per m/s of velocity
+# error, the model per m/s^2) on every airframe. Only the limits enter, never the identified
+# model: a scenario's model_error moves neither the gains nor the box. On the shipped configs
+# (15 deg, 1 m/s, hover thrust 0.5) every factor is exactly 1.
 
 default: adaptive
 
 presets:
   # ---------------------------------------------------------------------------------------
-  # The paper exactly as published (Section VI). Nothing bounded, no bias terms, no shaping.
-  # The only reading we had to choose: kappa_Theta is 6x6 diagonal (the paper writes 3x3 with
-  # six entries) and is applied per second of measurement time. x_ddot_ref is analytic (the
-  # paper's "obtained by differentiating" is available as acceleration_reference:
-  # filtered_difference).
+  # The paper exactly as published (Sections II-VI): eqs. (2)-(6) formation and kinematic law
+  # with the Section VI gains, eqs. (16)-(19) adaptive compensator. Nothing bounded, no bias
+  # terms, no shaping, no delay compensation, per-axis command limits. Where the paper is silent
+  # or ambiguous, these are the readings this preset makes (docs/design.md section 3):
+  #   * command scalings (Section V): u_theta = pitch / 15 deg, u_phi = roll / 15 deg with the
+  #     sign of eq. (14) (M = [[c_psi, s_psi], [s_psi, -c_psi]]: u_phi > 0 tilts the thrust to
+  #     -y), u_z = climb rate / (1 m/s); each clipped to [-1, 1] (tilt_limit: per_axis, so a
+  #     diagonal command may tilt up to 21 deg); on a thrust autopilot u_z is the ground
+  #     station's emulated climb-rate loop (thrust below).
+  #   * R_psi of eq. (16) with the MEASURED yaw of each vehicle for a climb-rate autopilot (its
+  #     roll and pitch act in the current body heading), the commanded heading for a thrust
+  #     autopilot (PX4's attitude setpoint is in the frame of its own yaw); the heading is held
+  #     constant (yaw_deg of the vehicle config: the paper leaves it free).
+  #   * world-frame adaptation: eq. (15) w = A x_ddot + B x_dot with w = R_psi u, and the
+  #     regressor eq. (18) of world-frame x_ddot_ref, x_dot: A, B are diagonal per WORLD axis.
+  #   * angle wrapping: the formation errors of alpha_F, beta_F (and the bar yaw) are taken on
+  #     the circle, never by plain subtraction.
+  #   * kappa_Theta 6x6 diagonal (the paper prints a 3x3 with six entries), applied per second
+  #     of measurement time (eq. (19) integrated with the measurement timestamps).
+  #   * x_ddot_ref analytic: the derivative of eq. (3) and of J^{-1} (the paper's "obtained by
+  #     differentiating" is acceleration_reference: filtered_difference).
+  #   * on another airframe, its gains keep their physical meaning (reference_limits above).
   paper:
     name: paper
+    tilt_limit: per_axis                         # Section V: each of roll, pitch within 15 deg
+    reference_limits: {max_tilt_deg: 15.0, max_climb_rate_m_s: 1.0, hover_thrust: 0.5}
     kappa_1: [2.5, 2.5, 3.0, 2.0, 2.0, 2.0]
     kappa_2: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     compensator: adaptive
@@ -40,6 +71,11 @@ presets:
   # the values here are the search's start point, kept because they hold on every task.
   adaptive:
     name: adaptive
+    reference_limits: {max_tilt_deg: 15.0, max_climb_rate_m_s: 1.0, hover_thrust: 0.5}
+    # DEPARTURE: the combined tilt acos(cos roll cos pitch) is limited to max_tilt, as an
+    # autopilot's tilt limit does (the paper limits roll and pitch each: on a diagonal its
+    # commands tilt up to 21 deg, 28 % more horizontal authority than this).
+    tilt_limit: combined
     # DEPARTURE (gains): kappa_1 and kappa_D re-tuned for the loop delay (~0.2 s from capture to
     # tilt). The paper's kappa_D = 2.7 is a velocity-loop crossover of kappa_D / a1 ~ 7 rad/s,
     # which has no phase margin left behind that delay (limit cycle at ~1 Hz, docs/design.md
@@ -70,8 +106,12 @@ presets:
     # DEPARTURE: projection onto intervals. Eq. (19) alone drifts under noise and unmodelled
     # swing: after task5-abrupt's step halt the pendulum swing drives b1 down (to 0.03 without
     # the box; with kappa_a = 0.2 a1 ran from 0.39 to 0.85). a1, a2 within about +-40 % of
-    # 1 / (g tan 15 deg) = 0.39; b1, b2 from a quarter to 2.5 times the identified drag term
-    # (payload mass lowers b, drag plates raise it); z and c generous.
+    # 1 / (g max_tilt) = 0.39 (a1 g max_tilt in [0.64, 1.41]); b1, b2 from a quarter to 2.5
+    # times the identified drag term (b1 g max_tilt = drag / mass in [0.13, 1.3] 1/s: payload
+    # mass lowers b, drag plates raise it); a3 = tau_z / max_climb with tau_z in [0.15, 0.5] s,
+    # b3 max_climb in [0.5, 2]; c within 30 % (x, y: 4.5 deg of tilt) and 50 % of the reference
+    # command range. Stated for the reference limits, scaled to each vehicle's (above); an
+    # identified model outside the scaled box widens it to include that value.
     parameter_bounds: projection
     #          a1    b1    a2    b2    a3    b3   c1    c2    c3
     theta_min: [0.25, 0.05, 0.25, 0.05, 0.15, 0.5, -0.3, -0.3, -0.5]
@@ -95,7 +135,8 @@ presets:
     # later for its prediction target (delayed_adaptation: true) measured no different.
     # latency_s: mocap latency 10 ms + mean frame age at the control tick ~4 ms + command link
     # 30 ms + mean jitter 5 ms (the simulated paper set-up; measure it on a real system).
-    # attitude_tau_s: 2 zeta / omega_n of the autopilot's attitude response (0.147 / 0.16 s).
+    # attitude_tau_s: 2 zeta / omega_n of the autopilot's attitude response (0.147 / 0.16 s),
+    # for a vehicle whose config does not state its own (vehicles[i].model.attitude_tau_s).
     # velocity_lag_s: half the 50 ms linear-fit window of the velocity estimator.
     delay_compensation:
       enabled: true
@@ -106,7 +147,9 @@ presets:
       delayed_adaptation: false
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover
-    # thrust integral absorbs the payload weight and its task-5 changes.
+    # thrust integral absorbs the payload weight and its task-5 changes. Gain and bounds are
+    # for a hover thrust of 0.5 (reference_limits) and scale with the vehicle's (0.2 per m = 0.4
+    # hover thrusts per m; bounds 0.2 and 1.8 hover thrusts, inside the thrust limits).
     thrust:
       tau_z_s: 0.25
       hover_thrust_gain: 0.2
@@ -129,6 +172,8 @@ presets:
   # Shaping and delay compensation are off, as in the paper's comparison.
   pid:
     name: pid
+    reference_limits: {max_tilt_deg: 15.0, max_climb_rate_m_s: 1.0, hover_thrust: 0.5}
+    tilt_limit: combined                         # as `adaptive` (a departure from the paper)
     #         x_F  y_F  z_F  alpha beta rho
     kappa_1: [4.0, 4.0, 3.0, 0.75, 0.5, 0.75]
     kappa_2: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]

@@ -24,6 +24,7 @@ vehicles:
       identified_b: [0.21, 0.20, 1.01]
       hover_thrust: 0.5        # initial hover-thrust estimate, adapted in flight
       yaw_deg: 0.0             # commanded heading (the paper leaves yaw free)
+      attitude_tau_s: 0.15     # roll/pitch lag 2 zeta / omega_n (simulated: 0.147 s and 0.16 s)
   - name: uav2
     sysid: 2
     model:
@@ -35,6 +36,7 @@ vehicles:
       identified_b: [0.21, 0.20, 1.01]
       hover_thrust: 0.5
       yaw_deg: 0.0
+      attitude_tau_s: 0.15
 
 payload:
   bar_length_m: 1.45           # = rho_des, the distance between the vehicles

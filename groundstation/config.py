@@ -30,6 +30,7 @@ from typing import Any
 from groundstation import resources, schema
 from groundstation.core.estimator import VelocityEstimatorParams
 from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
+from groundstation.core.types import GRAVITY_M_S2, AutopilotKind
 from groundstation.core.validation import non_negative, number, positive, validate_fields
 from groundstation.errors import InputError
 from groundstation.mission.checks import RoomLimits
@@ -152,7 +153,10 @@ class MocapInputConfig:
     options: dict[str, str] = field(default_factory=dict)
     frame: MocapFrameConfig = field(default_factory=lambda: MocapFrameConfig(FramePreset.OPTITRACK_YUP, east_axis="+x"))
     bodies: tuple[RigidBodyConfig, ...] = (
-        RigidBodyConfig(1, "vehicle0"), RigidBodyConfig(2, "vehicle1"), RigidBodyConfig(3, "payload"))
+        RigidBodyConfig(1, "vehicle0"),
+        RigidBodyConfig(2, "vehicle1"),
+        RigidBodyConfig(3, "payload"),
+    )
     forward_rate_hz: float = 30.0
 
     def __post_init__(self) -> None:
@@ -170,8 +174,10 @@ class MocapInputConfig:
             if len({b.streamed_name for b in self.bodies}) != len(self.bodies):
                 raise ValueError("bodies: the streamed names (mocap_name, or name) must be unique")
             if self.system == "vicon" and self.frame.preset == FramePreset.OPTITRACK_YUP:
-                raise ValueError("frame: motioncapture's Vicon backend streams z-up; configure the frame "
-                                 "(e.g. {preset: zup, east_axis: +x}), not optitrack_yup")
+                raise ValueError(
+                    "frame: motioncapture's Vicon backend streams z-up; configure the frame "
+                    "(e.g. {preset: zup, east_axis: +x}), not optitrack_yup"
+                )
 
     def libmocap(self) -> LibMocapConfig:
         """The :class:`LibMocapConfig` for a motioncapture system."""
@@ -244,10 +250,83 @@ class PairConfig:
         validate_fields(self)
         if self.vehicles[0].model.autopilot is not self.vehicles[1].model.autopilot:
             raise ValueError("vehicles: both vehicles must take the same kind of setpoint (autopilot)")
+        _check_room(self.payload, self.limits)
+        for i, v in enumerate(self.vehicles):
+            _check_lift(i, v.model, self.payload)
 
     @property
     def vehicle_models(self) -> tuple[VehicleModel, VehicleModel]:
         return (self.vehicles[0].model, self.vehicles[1].model)
+
+
+MODEL_RATIO_RANGE = (1.0 / 3.0, 3.0)
+"""``a1 g max_tilt``, ``a2 g max_tilt`` and ``b3 max_climb`` must lie in this range (physics: ~1)."""
+
+
+def _check_room(payload: PayloadGeometry, limits: RoomLimits) -> None:
+    """The bar must fit in the room, and the bar must clear the floor below the ceiling."""
+    span_x = limits.room_x_m[1] - limits.room_x_m[0] - 2.0 * limits.wall_margin_m
+    span_y = limits.room_y_m[1] - limits.room_y_m[0] - 2.0 * limits.wall_margin_m
+    if payload.bar_length_m > max(span_x, span_y):
+        raise ValueError(
+            f"payload: a {payload.bar_length_m:g} m bar does not fit in the room (limits: {span_x:g} m x "
+            f"{span_y:g} m inside the {limits.wall_margin_m:g} m wall margin)"
+        )
+    head = limits.ceiling_z_m - limits.wall_margin_m - limits.floor_z_m - limits.min_clearance_m
+    if payload.cable_length_m >= head:
+        raise ValueError(
+            f"payload: {payload.cable_length_m:g} m cables cannot lift the bar {limits.min_clearance_m:g} m off the "
+            f"floor below the ceiling (limits: {head:g} m of height between them, wall margin included)"
+        )
+
+
+def _check_lift(index: int, model: VehicleModel, payload: PayloadGeometry) -> None:
+    """A thrust vehicle must be able to hover with its half of the bar."""
+    if model.autopilot is not AutopilotKind.THRUST:
+        return
+    loaded = model.hover_thrust * (1.0 + 0.5 * payload.bar_mass_kg / model.mass_kg)
+    if loaded >= model.max_thrust:
+        raise ValueError(
+            f"vehicles[{index}].model: hover thrust {model.hover_thrust:g} with half the {payload.bar_mass_kg:g} kg bar "
+            f"is {loaded:.2f}, at or above max_thrust {model.max_thrust:g}: this vehicle cannot lift the bar"
+        )
+
+
+def _refuse_inconsistent_models(pair: PairConfig, root: Any, source: str) -> None:
+    """An identified model that contradicts the vehicle's limits (e.g. a tilt limit changed, the
+    model of the old one kept): ``a1 = 1 / (g max_tilt)``, ``b3 = 1 / max_climb`` (sitl/params.py)."""
+    lo, hi = MODEL_RATIO_RANGE
+    for i, v in enumerate(pair.vehicles):
+        m = v.model
+        checks = (
+            (
+                "identified_a",
+                0,
+                m.identified_a[0] * GRAVITY_M_S2 * m.max_tilt_rad,
+                f"1 / (g max_tilt) = {1.0 / (GRAVITY_M_S2 * m.max_tilt_rad):.3f}",
+            ),
+            (
+                "identified_a",
+                1,
+                m.identified_a[1] * GRAVITY_M_S2 * m.max_tilt_rad,
+                f"1 / (g max_tilt) = {1.0 / (GRAVITY_M_S2 * m.max_tilt_rad):.3f}",
+            ),
+            (
+                "identified_b",
+                2,
+                m.identified_b[2] * m.max_climb_rate_m_s,
+                f"1 / max_climb_rate = {1.0 / m.max_climb_rate_m_s:.3f}",
+            ),
+        )
+        for key, k, ratio, expected in checks:
+            if not lo <= ratio <= hi:
+                value = getattr(m, key)[k]
+                raise InputError(
+                    f"vehicles[{i}].model.{key}[{k}]: {value:g} contradicts the vehicle's limits (physics: about "
+                    f"{expected}; {ratio:.2f} times that); identify the model for these limits",
+                    source,
+                    schema.locate(root, "vehicles", i, "model", key),
+                )
 
 
 def load_pair_config(path: str | Path | None = None) -> PairConfig:
@@ -255,12 +334,16 @@ def load_pair_config(path: str | Path | None = None) -> PairConfig:
     paper's setup (``bebop2-pair``).
 
     Raises:
-        InputError: with file and line, also for a physics section that restates a quantity.
+        InputError: with file and line, also for a physics section that restates a quantity, a bar
+            that does not fit in the room, a thrust vehicle that cannot lift its half of the bar,
+            and an identified model that contradicts the vehicle's limits.
     """
     p = resources.config_file(path if path is not None else DEFAULT_PAIR_CONFIG)
     root = schema.load_yaml_file(p)
     _refuse_restated(root, str(p))
-    return schema.build(PairConfig, root, str(p))
+    pair = schema.build(PairConfig, root, str(p))
+    _refuse_inconsistent_models(pair, root, str(p))
+    return pair
 
 
 def _refuse_restated(root: Any, source: str) -> None:
@@ -280,9 +363,12 @@ def _refuse_restated(root: Any, source: str) -> None:
             if schema.find_node(physics, *place) is not None:
                 where = "simulation.physics." + ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in place)
                 where = where.replace(".[", "[")
-                raise InputError(f"{where}: stated twice; it is {home} (one source for the ground station and the "
-                                 f"simulator; a simulated truth that differs is a scenario entry)",
-                                 source, schema.locate(physics, *place))
+                raise InputError(
+                    f"{where}: stated twice; it is {home} (one source for the ground station and the "
+                    f"simulator; a simulated truth that differs is a scenario entry)",
+                    source,
+                    schema.locate(physics, *place),
+                )
 
 
 def load_controller_presets(path: str | Path | None = None) -> tuple[dict[str, ControllerParams], str]:
@@ -302,7 +388,9 @@ def load_controller_presets(path: str | Path | None = None) -> tuple[dict[str, C
     default_node = schema.find_node(root, "default")
     default = schema.build(str, default_node, str(p), "default") if default_node is not None else "adaptive"
     if default not in presets:
-        raise InputError(f"default: {default!r} is not one of the presets {sorted(presets)}", str(p), schema.node_line(default_node))
+        raise InputError(
+            f"default: {default!r} is not one of the presets {sorted(presets)}", str(p), schema.node_line(default_node)
+        )
     return presets, default
 
 
@@ -311,8 +399,10 @@ def load_controller(name: str | None = None, path: str | Path | None = None) -> 
     presets, default = load_controller_presets(path)
     key = name or default
     if key not in presets:
-        raise InputError(f"controller {key!r} is not a preset; choose one of {', '.join(sorted(presets))}",
-                         str(resources.config_file(path if path is not None else DEFAULT_CONTROLLERS)))
+        raise InputError(
+            f"controller {key!r} is not a preset; choose one of {', '.join(sorted(presets))}",
+            str(resources.config_file(path if path is not None else DEFAULT_CONTROLLERS)),
+        )
     return presets[key]
 
 

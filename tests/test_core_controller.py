@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import types
 import typing
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from groundstation.core.params import (
     CompensatorKind,
     ControllerParams,
     PayloadGeometry,
+    TiltLimit,
     VehicleModel,
 )
 from groundstation.core.pid import PidState
@@ -37,6 +39,9 @@ def _build(cls: type, node: dict) -> object:
     kwargs = {}
     for key, value in node.items():
         hint = hints[key]
+        args = typing.get_args(hint)
+        if typing.get_origin(hint) is types.UnionType and type(None) in args:  # X | None
+            hint = next(a for a in args if a is not type(None))
         if dataclasses.is_dataclass(hint):
             kwargs[key] = _build(hint, value)
         elif isinstance(hint, type) and issubclass(hint, enum.Enum):
@@ -270,7 +275,10 @@ def test_commands_always_finite_and_in_range(
         state = out.state
         for c, m in zip(out.commands, ctrl.vehicles):
             assert all(math.isfinite(v) for v in (c.roll_rad, c.pitch_rad, c.yaw_rad, *c.u_normalized))
-            assert tilt_from_roll_pitch(c.roll_rad, c.pitch_rad) <= m.max_tilt_rad + 1e-12
+            if PRESETS[preset].tilt_limit is TiltLimit.COMBINED:
+                assert tilt_from_roll_pitch(c.roll_rad, c.pitch_rad) <= m.max_tilt_rad + 1e-12
+            else:  # the paper's per-axis limits
+                assert max(abs(c.roll_rad), abs(c.pitch_rad)) <= m.max_tilt_rad + 1e-12
             assert np.all(np.abs(c.u_normalized) <= 1.0 + 1e-12)
             if kind is AutopilotKind.THRUST:
                 assert c.thrust is not None and m.min_thrust <= c.thrust <= m.max_thrust
@@ -430,10 +438,21 @@ def test_filtered_difference_option_approximates_analytic() -> None:
     assert float(np.abs(a - f).max()) < 0.1 * float(np.abs(a).max())
 
 
-def test_constructor_rejects_initial_theta_outside_projection_box() -> None:
-    p = PRESETS["adaptive"]
+def test_constructor_rejects_initial_theta_outside_an_absolute_projection_box() -> None:
+    p = dataclasses.replace(PRESETS["adaptive"], reference_limits=None)  # a box in absolute numbers
     with pytest.raises(ValueError, match="theta_min/theta_max: vehicle 0 initial a1"):
         FormationController(p, (VehicleModel(identified_a=(5.0, 0.4, 0.25)), VehicleModel()), GEOM)
+
+
+def test_a_scale_free_box_widens_to_the_initial_model() -> None:
+    p = PRESETS["adaptive"]
+    ctrl = FormationController(p, (VehicleModel(identified_a=(0.2, 0.4, 0.25)), VehicleModel()), GEOM)
+    lo, hi = ctrl.vehicle_params[0].theta_min, ctrl.vehicle_params[0].theta_max
+    assert lo[0] == 0.2 and hi[0] == p.theta_max[0]  # only the side that excluded it moves
+    assert ctrl.vehicle_params[1].theta_min == p.theta_min  # the other vehicle keeps the box
+    state = ctrl.initial_state()
+    theta = state.vehicles[0].compensator
+    assert isinstance(theta, AdaptiveState) and theta.theta[0] == 0.2
 
 
 def test_pid_compensator_kind() -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import types
 import typing
 from pathlib import Path
 
@@ -18,14 +19,24 @@ from groundstation.core.params import (
     ParameterBounds,
     PayloadGeometry,
     PidGains,
+    ReferenceLimits,
     ReferenceShaping,
     ThrustEmulation,
+    TiltLimit,
     VehicleModel,
 )
 from groundstation.core.types import AutopilotKind
 
 PRESETS = Path(__file__).resolve().parents[1] / "configs" / "controllers.yaml"
 ALLOWED = (float, int, bool, str)
+
+
+def _unwrap_optional(hint: typing.Any) -> typing.Any:
+    """``X | None`` -> ``X`` (optional fields: None means "not given")."""
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) in (typing.Union, types.UnionType) and len(args) == 2 and type(None) in args:
+        return args[0] if args[1] is type(None) else args[1]
+    return hint
 
 
 def _build(cls: type, node: dict) -> object:
@@ -36,7 +47,7 @@ def _build(cls: type, node: dict) -> object:
     assert not unknown, f"unknown keys {unknown} for {cls.__name__}"
     kwargs = {}
     for key, value in node.items():
-        hint = hints[key]
+        hint = _unwrap_optional(hints[key])
         origin = typing.get_origin(hint)
         if dataclasses.is_dataclass(hint):
             kwargs[key] = _build(hint, value)
@@ -52,6 +63,7 @@ def _build(cls: type, node: dict) -> object:
 def test_field_types_are_yaml_friendly() -> None:
     for cls in (VehicleModel, PayloadGeometry, ControllerParams, PidGains, ThrustEmulation):
         for name, hint in typing.get_type_hints(cls).items():
+            hint = _unwrap_optional(hint)
             origin = typing.get_origin(hint)
             ok = (
                 hint in ALLOWED
@@ -60,7 +72,7 @@ def test_field_types_are_yaml_friendly() -> None:
                 or (origin is tuple and all(a in (float, Ellipsis) for a in typing.get_args(hint)))
             )
             assert ok, f"{cls.__name__}.{name}: {hint}"
-        assert cls.__dataclass_params__.frozen  # type: ignore[attr-defined]
+        assert cls.__dataclass_params__.frozen  # type: ignore[attr-defined]  # test-only access
 
 
 def test_defaults_are_the_paper() -> None:
@@ -94,17 +106,17 @@ def test_defaults_are_the_paper() -> None:
         ),
         (lambda: ControllerParams(parameter_bounds=ParameterBounds.SIGMA), "sigma_per_s"),
         (lambda: ControllerParams(kappa_d=(2.7, 2.7, float("nan"))), "kappa_d[2]"),
-        (lambda: ControllerParams(compensator="adaptive"), "compensator"),  # type: ignore[arg-type]
+        (lambda: ControllerParams(compensator="adaptive"), "compensator"),  # type: ignore[arg-type]  # a wrong type on purpose
         (lambda: ControllerParams(max_dt_s=0.0), "max_dt_s"),
         (lambda: VehicleModel(max_tilt_deg=60.0), "max_tilt_deg"),
         (lambda: VehicleModel(hover_thrust=0.99), "hover_thrust"),
         (lambda: VehicleModel(identified_a=(0.39, 0.0, 0.25)), "identified_a[1]"),
         (lambda: PayloadGeometry(cable_length_m=0.0), "cable_length_m"),
-        (lambda: PidGains(kp=(1.0, 1.0)), "kp"),  # type: ignore[arg-type]
+        (lambda: PidGains(kp=(1.0, 1.0)), "kp"),  # type: ignore[arg-type]  # a wrong type on purpose
         (lambda: ThrustEmulation(hover_thrust_min=0.9, hover_thrust_max=0.5), "hover_thrust_min"),
     ],
 )
-def test_validation_names_the_field(factory, field: str) -> None:  # type: ignore[no-untyped-def]
+def test_validation_names_the_field(factory, field: str) -> None:  # type: ignore[no-untyped-def]  # parametrized test
     with pytest.raises(ValueError) as err:
         factory()
     assert str(err.value).startswith(f"{field}:"), str(err.value)
@@ -120,7 +132,14 @@ def test_presets_file_builds() -> None:
     paper = presets["paper"]
     defaults = ControllerParams()
     for f in dataclasses.fields(ControllerParams):
-        assert getattr(paper, f.name) == pytest.approx(getattr(defaults, f.name)) or f.name in ("pid", "thrust"), f.name
+        same = f.name in ("pid", "thrust", "tilt_limit", "reference_limits")
+        assert same or getattr(paper, f.name) == pytest.approx(getattr(defaults, f.name)), f.name
+    # the paper limits roll and pitch each (Section V); the other presets the combined tilt (a departure)
+    assert paper.tilt_limit is TiltLimit.PER_AXIS
+    assert presets["adaptive"].tilt_limit is TiltLimit.COMBINED and presets["pid"].tilt_limit is TiltLimit.COMBINED
+    # every preset is stated for the paper's normalization (15 deg, 1 m/s, hover thrust 0.5): scale-free
+    for p in presets.values():
+        assert p.reference_limits == ReferenceLimits(max_tilt_deg=15.0, max_climb_rate_m_s=1.0, hover_thrust=0.5)
     adaptive = presets["adaptive"]
     assert adaptive.bias_terms and adaptive.n_theta == 9
     assert adaptive.parameter_bounds is ParameterBounds.PROJECTION

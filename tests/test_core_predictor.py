@@ -291,7 +291,7 @@ def test_delay_compensation_validation() -> None:
     with pytest.raises(ValueError, match="latency_s"):
         DelayCompensation(latency_s=2.0)
     with pytest.raises(ValueError, match="delayed_adaptation"):
-        DelayCompensation(delayed_adaptation=1)  # type: ignore[arg-type]
+        DelayCompensation(delayed_adaptation=1)  # type: ignore[arg-type]  # a wrong type on purpose
 
 
 def test_predict_bias_terms_enter_the_model() -> None:

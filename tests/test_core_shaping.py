@@ -20,7 +20,7 @@ from groundstation.core.types import GRAVITY_M_S2, PayloadReference
 GEOM = PayloadGeometry(bar_length_m=1.45, cable_length_m=0.8)
 
 
-def _assert_same_formation(a, b) -> None:  # type: ignore[no-untyped-def]
+def _assert_same_formation(a, b) -> None:  # type: ignore[no-untyped-def]  # parametrized test
     da = a.q_des - b.q_des
     da[3] = angle_diff(a.q_des[3], b.q_des[3])
     np.testing.assert_allclose(da, 0.0, atol=1e-12)

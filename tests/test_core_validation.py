@@ -70,15 +70,15 @@ class Sample:
 )
 def test_constraints_name_the_field(changes: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError) as err:
-        Sample(**changes)  # type: ignore[arg-type]
+        Sample(**changes)  # type: ignore[arg-type]  # a wrong type on purpose
     assert str(err.value).startswith(message), str(err.value)
 
 
 def test_valid_values_and_descriptions() -> None:
     Sample(rate_hz=2, count=5, extra=(), share=1.0, gain=2.0)
     fields = {f.name: f for f in dataclasses.fields(Sample)}
-    assert constraint_of(fields["rate_hz"]).describe() == "> 0"  # type: ignore[union-attr]
-    assert constraint_of(fields["share"]).describe() == "in [0, 1]"  # type: ignore[union-attr]
+    assert constraint_of(fields["rate_hz"]).describe() == "> 0"  # type: ignore[union-attr]  # known to be set here
+    assert constraint_of(fields["share"]).describe() == "in [0, 1]"  # type: ignore[union-attr]  # known to be set here
 
 
 @pytest.mark.parametrize(

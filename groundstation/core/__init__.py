@@ -5,7 +5,8 @@ ground station), ``formation`` (eqs. (1)-(6)), ``kinematic`` (eq. (3)), ``compen
 dynamic layer's protocol), ``adaptive`` (eqs. (15)-(20)), ``pid`` (the baseline), ``shaping``
 (cable-flatness references), ``command_mapping`` (u -> attitude + climb rate / thrust),
 ``estimator`` (velocity from positions), ``predictor`` (delay compensation: state prediction
-through the commands already sent, reference preview), ``params`` (configuration),
+through the commands already sent, reference preview), ``scaling`` (a preset converted to each
+vehicle's limits: scale-free presets), ``params`` (configuration),
 ``validation`` (field constraints), ``controller`` (the step), ``types`` (shared types).
 """
 
@@ -34,8 +35,10 @@ from groundstation.core.params import (
     ParameterBounds,
     PayloadGeometry,
     PidGains,
+    ReferenceLimits,
     ReferenceShaping,
     ThrustEmulation,
+    TiltLimit,
     VehicleModel,
 )
 from groundstation.core.types import (
@@ -65,8 +68,10 @@ __all__ = [
     "PayloadGeometry",
     "PayloadReference",
     "PidGains",
+    "ReferenceLimits",
     "ReferenceShaping",
     "ThrustEmulation",
+    "TiltLimit",
     "VehicleCommand",
     "VehicleControllerState",
     "VehicleModel",

@@ -1,8 +1,9 @@
 """Normalized command ``u = [u_theta, u_phi, u_z]`` -> :class:`VehicleCommand` (paper Section V).
 
-* ``u`` is clipped to [-1, 1] per component; ``pitch = u_theta max_tilt``, ``roll = u_phi max_tilt``;
-  then the combined tilt ``acos(cos(roll) cos(pitch))`` is limited to ``max_tilt`` keeping the
-  direction of the horizontal thrust component. Yaw is the configured heading.
+* ``u`` is clipped to [-1, 1] per component; ``pitch = u_theta max_tilt``, ``roll = u_phi max_tilt``
+  (the paper's per-axis limits, ``tilt_limit: per_axis``); with ``tilt_limit: combined`` (the
+  default) the combined tilt ``acos(cos(roll) cos(pitch))`` is then limited to ``max_tilt``
+  keeping the direction of the horizontal thrust component. Yaw is the configured heading.
 * CLIMB_RATE autopilots (Bebop-like): ``climb_rate = u_z max_climb_rate``.
 * THRUST autopilots (PX4 OFFBOARD, collective thrust): the ground station emulates the Bebop's
   climb-rate loop so that the paper's ``A``, ``B`` still describe the vehicle:
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groundstation.core.params import ThrustEmulation, VehicleModel
+from groundstation.core.params import ThrustEmulation, TiltLimit, VehicleModel
 from groundstation.core.types import GRAVITY_M_S2, AutopilotKind, NonFiniteInputError, VehicleCommand
 
 _TILT_MARGIN = 1.0 - 1e-12
@@ -107,6 +108,7 @@ def map_command(
     dt_s: float = 0.0,
     previous_thrust_saturation: int = 0,
     gravity_m_s2: float = GRAVITY_M_S2,
+    tilt_limit: TiltLimit = TiltLimit.COMBINED,
 ) -> MappedCommand:
     """Map a normalized body command to a vehicle command.
 
@@ -121,6 +123,7 @@ def map_command(
         dt_s: time since the previous cycle [s] (hover-thrust adaptation).
         previous_thrust_saturation: last cycle's ``thrust_saturation`` (anti-windup).
         gravity_m_s2: gravity [m/s^2].
+        tilt_limit: per-axis limits only, or also the combined tilt (:class:`TiltLimit`).
     """
     u = np.asarray(u_raw, dtype=float)
     if u.shape != (3,) or not np.all(np.isfinite(u)):
@@ -138,8 +141,11 @@ def map_command(
     sat_xy = u_theta != float(u[0]) or u_phi != float(u[1])
     sat_z = u_z != float(u[2])
     max_tilt = vehicle.max_tilt_rad
-    roll, pitch, limited = limit_tilt(u_phi * max_tilt, u_theta * max_tilt, max_tilt)
-    sat_xy = sat_xy or limited
+    if tilt_limit is TiltLimit.COMBINED:
+        roll, pitch, limited = limit_tilt(u_phi * max_tilt, u_theta * max_tilt, max_tilt)
+        sat_xy = sat_xy or limited
+    else:
+        roll, pitch = u_phi * max_tilt, u_theta * max_tilt
     u_eff = np.array([pitch / max_tilt, roll / max_tilt, u_z])
     yaw = math.atan2(math.sin(yaw_cmd_rad), math.cos(yaw_cmd_rad))
     climb = u_z * vehicle.max_climb_rate_m_s

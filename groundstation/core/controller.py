@@ -68,6 +68,7 @@ from groundstation.core.predictor import (
     predict,
     push_command,
 )
+from groundstation.core.scaling import model_floor, scaled_for_vehicle
 from groundstation.core.shaping import shaped_formation_reference
 from groundstation.core.types import (
     AutopilotKind,
@@ -281,11 +282,18 @@ class FormationController:
         self._k1 = np.array(params.kappa_1, dtype=float)
         self._k2 = np.array(params.kappa_2, dtype=float)
         self._thrust_any = any(v.autopilot is AutopilotKind.THRUST for v in self.vehicles)
-        self._lag_taus = lag_taus(params.delay_compensation.attitude_tau_s)
+        # The preset converted to each vehicle's limits (scaling.py; unchanged without reference_limits).
+        self.vehicle_params = (
+            scaled_for_vehicle(params, self.vehicles[0]),
+            scaled_for_vehicle(params, self.vehicles[1]),
+        )
+        tau = params.delay_compensation.attitude_tau_s
+        self._lag_taus = lag_taus(*(tau if v.attitude_tau_s is None else v.attitude_tau_s for v in self.vehicles))
+        self._a_floor = np.concatenate([model_floor(params, v) for v in self.vehicles])
         # One compensator per vehicle, chosen once; its state type is opaque to the step.
         kind = _COMPENSATORS[params.compensator]
-        c0: Compensator[Any] = kind(params, self.vehicles[0], 0)
-        c1: Compensator[Any] = kind(params, self.vehicles[1], 1)
+        c0: Compensator[Any] = kind(self.vehicle_params[0], self.vehicles[0], 0)
+        c1: Compensator[Any] = kind(self.vehicle_params[1], self.vehicles[1], 1)
         self._compensators = (c0, c1)
         self._delayed_regressors = c0.delayed_regressors
         self.theta_names: tuple[str, ...] = c0.theta_names + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
@@ -294,14 +302,15 @@ class FormationController:
         """The compensators' current model eq. (15), both vehicles stacked: ``a``, ``b``, ``c`` (6,).
 
         Adaptive: the adapted ``Theta`` (bias terms as ``c``, else 0); PID: the fixed nominal
-        A, B and no bias. ``a`` is floored at 0.05 (a prediction divides by it).
+        A, B and no bias. ``a`` is floored at 0.05 in the preset's reference units (a prediction
+        divides by it).
         """
         a = np.empty(6)
         b = np.empty(6)
         c = np.zeros(6)
         for i, (comp, vs) in enumerate(zip(self._compensators, state.vehicles)):
             a[3 * i : 3 * i + 3], b[3 * i : 3 * i + 3], c[3 * i : 3 * i + 3] = comp.model(vs.compensator)
-        return np.maximum(a, 0.05), b, c
+        return np.maximum(a, self._a_floor), b, c
 
     def initial_state(self) -> ControllerState:
         """State before the first measurement: identified parameters, empty filters."""
@@ -462,13 +471,14 @@ class FormationController:
             mapped = map_command(
                 u_raw,
                 model,
-                p.thrust,
+                self.vehicle_params[i].thrust,
                 t_s=t,
                 yaw_cmd_rad=model.yaw_rad,
                 z_dot_m_s=float(xd[2]),
                 hover_thrust=mem.hover_thrust,
                 dt_s=dt_int,
                 previous_thrust_saturation=mem.thrust_saturation,
+                tilt_limit=p.tilt_limit,
             )
             if self._thrust_any:
                 theta_tel = np.concatenate((theta_tel, [mapped.hover_thrust if thrust_kind else math.nan]))

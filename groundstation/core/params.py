@@ -75,6 +75,18 @@ class AdaptationTimeBase(str, Enum):
     """``Theta += kappa G^T v`` once per new measurement (gain per control sample)."""
 
 
+class TiltLimit(str, Enum):
+    """How the roll and pitch commands are limited (``command_mapping.py``)."""
+
+    PER_AXIS = "per_axis"
+    """The paper (Section V): ``u_theta``, ``u_phi`` each clipped to [-1, 1], i.e. pitch and roll
+    each within ``max_tilt``; on a diagonal the combined tilt reaches ~1.4 ``max_tilt``."""
+    COMBINED = "combined"
+    """Also limit the combined tilt ``acos(cos roll cos pitch)`` to ``max_tilt``, keeping the
+    direction of the horizontal thrust (what an autopilot's tilt limit does): on a diagonal
+    about 28 % less horizontal authority than two per-axis limits (a departure from the paper)."""
+
+
 class AccelerationReference(str, Enum):
     """How ``x_ddot_ref`` is obtained."""
 
@@ -97,13 +109,16 @@ class VehicleModel:
     Attributes:
         autopilot: command style (climb rate or collective thrust).
         mass_kg: vehicle mass [kg] (reporting).
-        max_tilt_deg: |roll|, |pitch| and combined tilt limit [deg], at most 45 (the small-angle
-            model eq. (14)); ``u = 1`` <-> this tilt.
+        max_tilt_deg: |roll|, |pitch| (and, with ``tilt_limit: combined``, combined) tilt limit
+            [deg], at most 45 (the small-angle model eq. (14)); ``u = 1`` <-> this tilt.
         max_climb_rate_m_s: ``u_z = 1`` <-> this climb rate [m/s].
         hover_thrust: initial hover-thrust estimate [0, 1] (thrust autopilots).
         min_thrust, max_thrust: normalized thrust command limits (thrust autopilots).
         identified_a, identified_b: nominal ``A``, ``B`` diagonals of eq. (15) (Section VI).
         yaw_deg: commanded heading [deg, ENU] (the paper leaves yaw free).
+        attitude_tau_s: first-order model of this vehicle's roll/pitch response [s] (about
+            ``2 zeta / omega_n`` of its attitude loop), used by the delay compensation; None: the
+            preset's ``delay_compensation.attitude_tau_s``.
     """
 
     autopilot: AutopilotKind = choice(AutopilotKind, AutopilotKind.CLIMB_RATE)
@@ -116,6 +131,7 @@ class VehicleModel:
     identified_a: tuple[float, float, float] = numbers((0.39, 0.40, 0.25), length=3, gt=0.0)
     identified_b: tuple[float, float, float] = numbers((0.21, 0.20, 1.01), length=3, ge=0.0)
     yaw_deg: float = number(0.0)
+    attitude_tau_s: float | None = non_negative(None, le=1.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -185,9 +201,16 @@ class ThrustEmulation:
     ``(c - z_dot) / tau_z_s`` and a collective thrust through an adapted hover thrust, so that
     the paper's ``A``, ``B`` still describe the vehicle as seen by the compensator.
 
+    With ``reference_limits`` the gain and the bounds are stated for a vehicle of the reference
+    hover thrust and scale with the vehicle's own (``hover_thrust / hover_thrust_ref``): the
+    loop ``d z_dd / dt ~ g gain / T_hover (c - z_dot)`` then has the same time constant on every
+    airframe, and the bounds are the same fractions of its hover thrust (capped by its thrust
+    limits).
+
     Attributes:
         tau_z_s: time constant of the emulated climb-rate loop [s] (``tau_z`` of eq. (14));
-            the paper's ``a3 / b3 = 0.25 / 1.01`` suggests 0.25 s.
+            the paper's ``a3 / b3 = 0.25 / 1.01`` suggests 0.25 s. A thrust vehicle's identified
+            ``a3``, ``b3`` describe this emulated loop: ``a3 = tau_z / max_climb``, ``b3 = 1 / max_climb``.
         hover_thrust_gain: ``d T_hover / dt = gain (c - z_dot)`` [1/m].
         hover_thrust_min, hover_thrust_max: bounds of the hover-thrust estimate.
         max_vertical_acc_m_s2: bound of the emulated vertical acceleration command [m/s^2], below
@@ -207,6 +230,35 @@ class ThrustEmulation:
 
 
 @dataclass(frozen=True)
+class ReferenceLimits:
+    """The vehicle normalization a preset's command-side numbers are stated for (``scaling.py``).
+
+    The paper's normalized command ``u = [pitch / max_tilt, roll / max_tilt, climb / max_climb]``
+    makes every number that multiplies or bounds ``u`` (``kappa_D``, ``kappa_Theta``, the
+    parameter box, the PID gains, the model ``A``, ``B`` themselves: ``a1 = 1 / (g max_tilt)``,
+    ``a3 = tau_z / max_climb``) depend on the vehicle's limits. A preset that states these limits
+    is written for a vehicle with them, and :func:`groundstation.core.scaling.scaled_for_vehicle`
+    converts each such number to every other vehicle so that its *physical* meaning (tilt per m/s
+    of velocity error, climb rate per m/s, the model per m/s^2) is the same: x, y entries times
+    ``max_tilt_ref / max_tilt``, z entries times ``max_climb_ref / max_climb``, hover-thrust
+    bounds and gain times ``hover_thrust / hover_thrust_ref``. For a vehicle with the reference
+    limits every factor is exactly 1.
+
+    Attributes:
+        max_tilt_deg: the reference ``u_theta = u_phi = 1`` tilt [deg].
+        max_climb_rate_m_s: the reference ``u_z = 1`` climb rate [m/s].
+        hover_thrust: the reference hover thrust (thrust autopilots) [normalized].
+    """
+
+    max_tilt_deg: float = positive(15.0, le=45.0)
+    max_climb_rate_m_s: float = positive(1.0)
+    hover_thrust: float = number(0.5, gt=0.0, lt=1.0)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass(frozen=True)
 class DelayCompensation:
     """Model-based state prediction across the loop delay (``predictor.py``); not in the paper.
 
@@ -221,7 +273,8 @@ class DelayCompensation:
             latency + wait for the control tick + command link. This and the next three times
             are each in [0, 1] s.
         horizon_s: how far ahead of the measurement time the state is predicted [s].
-        attitude_tau_s: first-order model of the autopilot's roll/pitch response [s] (0: none).
+        attitude_tau_s: first-order model of the autopilot's roll/pitch response [s] (0: none),
+            for a vehicle whose model does not state its own (``VehicleModel.attitude_tau_s``).
         velocity_lag_s: age of the velocity estimate relative to the position [s] (linear fit:
             half its window).
         delayed_adaptation: adapt (eq. (19)) with each cycle's regressor and velocity reference
@@ -244,7 +297,8 @@ class DelayCompensation:
 class ControllerParams:
     """One controller preset (``configs/controllers.yaml``: 'paper', 'adaptive', 'pid').
 
-    Defaults are the paper as published.
+    Defaults are the paper as published, except ``tilt_limit`` (combined, as every autopilot
+    limits its tilt; the ``paper`` preset says ``per_axis``).
 
     Attributes:
         name: preset name.
@@ -268,6 +322,11 @@ class ControllerParams:
         pid: PID baseline gains (used when ``compensator`` is pid).
         thrust: climb-rate emulation for THRUST autopilots.
         delay_compensation: state prediction across the loop delay (off in the paper).
+        tilt_limit: per-axis roll/pitch limits only (the paper) or also the combined tilt.
+        reference_limits: the vehicle limits the command-side numbers (``kappa_d``,
+            ``kappa_theta``, ``theta_initial``, ``theta_min``, ``theta_max``, ``pid``, the
+            hover-thrust bounds and gain) are stated for; each vehicle gets them converted to its
+            own limits (:class:`ReferenceLimits`). None: used as they are on every vehicle.
     """
 
     name: str = text("paper")
@@ -291,6 +350,8 @@ class ControllerParams:
     pid: PidGains = field(default_factory=PidGains)
     thrust: ThrustEmulation = field(default_factory=ThrustEmulation)
     delay_compensation: DelayCompensation = field(default_factory=DelayCompensation)
+    tilt_limit: TiltLimit = choice(TiltLimit, TiltLimit.COMBINED)
+    reference_limits: ReferenceLimits | None = None
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -318,6 +379,8 @@ class ControllerParams:
             raise ValueError("thrust: must be a thrust-emulation mapping")
         if not isinstance(self.delay_compensation, DelayCompensation):
             raise ValueError("delay_compensation: must be a delay-compensation mapping")
+        if self.reference_limits is not None and not isinstance(self.reference_limits, ReferenceLimits):
+            raise ValueError("reference_limits: must be a reference-limits mapping")
 
     @property
     def n_theta(self) -> int:

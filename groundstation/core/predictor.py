@@ -18,7 +18,8 @@ plus the link latency and the attitude lag):
 where ``w`` is the world-frame command *as sent* (after clipping and tilt limiting, i.e.
 ``R_psi u_normalized``), held from one control cycle to the next, ``L`` the latency from the
 measurement time to the setpoint acting (``latency_s``), and ``tau`` a first-order model of the
-attitude response (``attitude_tau_s``; 0 = none).
+attitude response (each vehicle's ``VehicleModel.attitude_tau_s``, else the preset's
+``attitude_tau_s``; 0 = none).
 
 Prediction: the measured velocity is ``velocity_lag_s`` old (linear-fit estimator: half its
 window), the measured position is current. From the measured state the model is integrated to
@@ -91,9 +92,13 @@ def _lag_factor(dt: float, taus: np.ndarray) -> np.ndarray:
     return out
 
 
-def lag_taus(attitude_tau_s: float) -> np.ndarray:
-    """Per-axis lag time constants, both vehicles stacked: the attitude lag on x, y; none on z."""
-    return np.array([attitude_tau_s, attitude_tau_s, 0.0, attitude_tau_s, attitude_tau_s, 0.0])
+def lag_taus(attitude_tau_s: float, attitude_tau_1_s: float | None = None) -> np.ndarray:
+    """Per-axis lag time constants, both vehicles stacked: the attitude lag on x, y; none on z.
+
+    ``attitude_tau_s`` is vehicle 0's (and vehicle 1's unless ``attitude_tau_1_s`` is given) [s].
+    """
+    t1 = attitude_tau_s if attitude_tau_1_s is None else attitude_tau_1_s
+    return np.array([attitude_tau_s, attitude_tau_s, 0.0, t1, t1, 0.0])
 
 
 def push_command(history: CommandHistory, t_s: float, w: np.ndarray, taus: np.ndarray, keep_s: float) -> CommandHistory:

@@ -10,6 +10,12 @@ the very code a live one runs:
   control core stepped, phase changes and touchdown detected.
 * :class:`CycleSchedule` - when a measurement starts a cycle, on the measurement clock.
 
+The operator's actions (pause, resume, land, quit, kill: the dashboard's keys) reach the plan
+through :meth:`ControlCycle.request`, at a measurement time, before the cycle of that measurement
+(:class:`groundstation.mission.flightplan.OperatedPlan`); :class:`OperatorInbox` carries them from
+the keyboard to the loop. :class:`CycleSnapshot` is what the dashboard shows after a cycle, built
+alike by both.
+
 The simulator decides when to run a cycle from its integer physics ticks (it knows the exact
 time; a cycle every ``physics_rate / control_rate`` ticks), the live ground station from the
 measurement clock with :class:`CycleSchedule`; both then run the same :class:`ControlCycle`.
@@ -19,6 +25,7 @@ Nothing here reads a clock or touches a socket.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -28,8 +35,16 @@ import numpy as np
 from groundstation.core.controller import ControllerState, ControlOutput, FormationController
 from groundstation.core.estimator import VelocityEstimator, VelocityEstimatorParams
 from groundstation.core.quaternion import yaw_from_quat
-from groundstation.core.types import VehicleState
-from groundstation.mission.flightplan import FlightPlan, Phase, PlanSample, TouchdownDetector
+from groundstation.core.types import VehicleCommand, VehicleState
+from groundstation.mission.flightplan import (
+    ActionOutcome,
+    FlightPlan,
+    OperatedPlan,
+    OperatorAction,
+    Phase,
+    PlanSample,
+    TouchdownDetector,
+)
 
 VEHICLE_BODIES = ("vehicle0", "vehicle1")
 """Rigid-body names of the two vehicles, index 0 the paper's vehicle 1 (every source uses these)."""
@@ -64,8 +79,9 @@ class MocapStateTracker:
                 vel = estimator.update(t_capture, pose.pos_m, fit=k == len(seen) - 1)
             if estimator.valid:
                 t_capture, pose = seen[-1]
-                self._states[i] = VehicleState(t_capture, pose.pos_m, vel, yaw_from_quat(pose.quat_wxyz),
-                                               pose.quat_wxyz)
+                self._states[i] = VehicleState(
+                    t_capture, pose.pos_m, vel, yaw_from_quat(pose.quat_wxyz), pose.quat_wxyz
+                )
                 changed[i] = True
         return (changed[0], changed[1])
 
@@ -106,9 +122,12 @@ class ControlCycle:
             measurement time (a live flight, whose clock starts anywhere).
     """
 
-    def __init__(self, controller: FormationController, plan: FlightPlan, *, clock_origin_s: float | None = None) -> None:
+    def __init__(
+        self, controller: FormationController, plan: FlightPlan, *, clock_origin_s: float | None = None
+    ) -> None:
         self.controller = controller
         self.plan = plan
+        self.operated = OperatedPlan(plan)
         self.state: ControllerState = controller.initial_state()
         self.clock_origin_s = clock_origin_s
         self.phase: Phase = Phase.TAKEOFF
@@ -120,6 +139,23 @@ class ControlCycle:
         origin = self.clock_origin_s if self.clock_origin_s is not None else t_meas_s
         return t_meas_s - origin
 
+    def request(self, action: OperatorAction, t_meas_s: float) -> ActionOutcome:
+        """An operator's action at measurement time ``t_meas_s`` [s], before that measurement's
+        cycle (see :class:`OperatedPlan`; a request before the first cycle starts the plan clock)."""
+        if self.clock_origin_s is None:
+            self.clock_origin_s = t_meas_s
+        return self.operated.request(action, t_meas_s - self.clock_origin_s)
+
+    @property
+    def paused(self) -> bool:
+        """The operator has paused the plan."""
+        return self.operated.paused
+
+    @property
+    def killed(self) -> bool:
+        """The operator has killed the flight (motors off): no more cycles."""
+        return self.operated.killed
+
     def step(self, states: tuple[VehicleState, VehicleState]) -> CycleResult:
         """One cycle on the vehicles' latest states (the older one's time is the cycle's time).
 
@@ -129,15 +165,22 @@ class ControlCycle:
         t_meas = min(states[0].t_s, states[1].t_s)
         if self.clock_origin_s is None:
             self.clock_origin_s = t_meas
-        ps = self.plan.sample(t_meas - self.clock_origin_s)
-        out = self.controller.step(states, ps.reference, self.state, lift_offset_m=ps.lift_offset_m,
-                                   lift_offset_rate_m_s=ps.lift_offset_rate_m_s, hold_adaptation=ps.near_ground)
+        ps = self.operated.sample(t_meas - self.clock_origin_s)
+        out = self.controller.step(
+            states,
+            ps.reference,
+            self.state,
+            lift_offset_m=ps.lift_offset_m,
+            lift_offset_rate_m_s=ps.lift_offset_rate_m_s,
+            hold_adaptation=ps.near_ground,
+        )
         self.state = out.state
         self.cycles += 1
         changed = ps.phase is not self.phase
         self.phase = ps.phase
         touched = ps.phase is Phase.LANDED and self._touchdown.update(
-            t_meas, (float(states[0].pos_m[2]), float(states[1].pos_m[2])), (_vz(states[0]), _vz(states[1])))
+            t_meas, (float(states[0].pos_m[2]), float(states[1].pos_m[2])), (_vz(states[0]), _vz(states[1]))
+        )
         return CycleResult(ps, out, changed, touched)
 
 
@@ -178,3 +221,117 @@ class CycleSchedule:
         self.last_t_s = t_meas_s
         p = self.period_s
         self._next_due_s = self._next_due_s + p if t_meas_s - self._next_due_s < p else t_meas_s + p
+
+
+class OperatorInbox:
+    """Operator actions on their way from the keyboard to the control loop: ``put`` from any
+    thread or task, ``drain`` in the loop (oldest first). Thread-safe (a deque's append and
+    popleft are atomic)."""
+
+    def __init__(self) -> None:
+        self._queue: deque[OperatorAction] = deque()
+
+    def put(self, action: OperatorAction) -> None:
+        self._queue.append(OperatorAction(action))
+
+    def drain(self) -> list[OperatorAction]:
+        """Every action put since the last drain."""
+        out = []
+        while self._queue:
+            out.append(self._queue.popleft())
+        return out
+
+    def __len__(self) -> int:
+        return len(self._queue)
+
+
+@dataclass(frozen=True)
+class VehicleSnapshot:
+    """One vehicle as the dashboard shows it after a control cycle.
+
+    Attributes:
+        name: the config's name of the vehicle.
+        mode: the PX4 mode it reports (None before its first heartbeat; ``sim`` in simulation).
+        armed: whether it reports armed (None: unknown).
+        link_age_s: time since its last heartbeat [s].
+        pos_m: measured position [m; world ENU].
+        command: the setpoint just sent.
+    """
+
+    name: str
+    mode: str | None
+    armed: bool | None
+    link_age_s: float
+    pos_m: np.ndarray
+    command: VehicleCommand
+
+
+@dataclass(frozen=True)
+class CycleSnapshot:
+    """What the dashboard shows after a control cycle (plain values, copied).
+
+    Attributes:
+        t_s, mission_t_s: plan and mission clocks [s].
+        phase: flight phase name.
+        q_tilde: formation error (eq. (3)'s ``q_des - q``) [m, rad].
+        payload_error_m: |desired - measured payload position| [m] (NaN when not measured).
+        vehicles: both vehicles.
+        theta_names, theta: the adapted parameters of each vehicle.
+        cycles: control cycles run so far.
+        loop_rate_hz: recent rate of the control loop [Hz].
+        paused: the operator has paused the plan.
+        latency_ms: recent worst time from a measurement to its setpoints on the wire [ms]
+            (NaN: not measured, e.g. in simulation).
+        late_cycles: cycles whose setpoints went out later than one control period.
+    """
+
+    t_s: float
+    mission_t_s: float
+    phase: str
+    q_tilde: np.ndarray
+    payload_error_m: float
+    vehicles: tuple[VehicleSnapshot, VehicleSnapshot]
+    theta_names: tuple[str, ...]
+    theta: tuple[np.ndarray, np.ndarray]
+    cycles: int
+    loop_rate_hz: float
+    paused: bool = False
+    latency_ms: float = math.nan
+    late_cycles: int = 0
+
+
+def cycle_snapshot(
+    result: CycleResult,
+    vehicles: tuple[VehicleSnapshot, VehicleSnapshot],
+    *,
+    theta_names: tuple[str, ...],
+    payload_pos_m: Any | None,
+    cycles: int,
+    loop_rate_hz: float,
+    paused: bool = False,
+    latency_ms: float = math.nan,
+    late_cycles: int = 0,
+) -> CycleSnapshot:
+    """The dashboard's :class:`CycleSnapshot` of one cycle (``payload_pos_m``: the measured or
+    true payload centre, None when not measured)."""
+    ps, tel = result.plan, result.output.telemetry
+    err = (
+        float(np.linalg.norm(np.asarray(ps.reference.pos_m) - np.asarray(payload_pos_m, dtype=float)))
+        if payload_pos_m is not None
+        else math.nan
+    )
+    return CycleSnapshot(
+        t_s=ps.t_s,
+        mission_t_s=ps.mission_t_s,
+        phase=ps.phase.value,
+        q_tilde=np.array(tel.q_tilde if tel.q_tilde is not None else np.full(6, np.nan)),
+        payload_error_m=err,
+        vehicles=vehicles,
+        theta_names=theta_names,
+        theta=(np.array(tel.theta[0]), np.array(tel.theta[1])),
+        cycles=cycles,
+        loop_rate_hz=loop_rate_hz,
+        paused=paused,
+        latency_ms=latency_ms,
+        late_cycles=late_cycles,
+    )

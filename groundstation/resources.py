@@ -7,7 +7,9 @@ an editable install of a checkout does.
 
 A user names a file either by its path (``missions/paper/task1.yaml``, ``./my-pair.yaml``) or, for a
 shipped one, by its name relative to the packaged folder with or without ``.yaml``
-(``paper/task1``, ``px4-pair``). An existing path always wins over a packaged name.
+(``paper/task1``, ``px4-pair``; the checkout's ``missions/paper/task1.yaml`` and
+``configs/px4-pair.yaml`` also name the shipped files from any directory). An existing path always
+wins over a packaged name.
 """
 
 from __future__ import annotations
@@ -50,7 +52,10 @@ def _resolve(spec: str | Path, root: Path, what: str) -> Path:
     if path.exists():
         return path
     text = str(spec)
-    candidates = [root / text, root / f"{text}.yaml"]
+    # "missions/paper/task1.yaml" as written from the checkout also names the packaged file
+    inside = text.removeprefix(f"{root.name}/") if root.name in ("configs", "missions") else text
+    inside = inside.removeprefix("missions/").removeprefix("configs/")
+    candidates = [root / text, root / f"{text}.yaml", root / inside, root / f"{inside}.yaml"]
     for c in candidates:
         if c.is_file():
             return c

@@ -269,7 +269,9 @@ def _build_dataclass(cls: type, node: Node, ctx: _Ctx, path: str, skip: tuple[st
         seen[key] = key_node
         if key not in fields:
             allowed = ", ".join(fields) if fields else "none"
-            raise ctx.fail(key_node, join_path(path, key), f"unknown key{_did_you_mean(key, fields)}; allowed keys: {allowed}")
+            raise ctx.fail(
+                key_node, join_path(path, key), f"unknown key{_did_you_mean(key, fields)}; allowed keys: {allowed}"
+            )
         values[key] = _build(hints[key], value_node, ctx, join_path(path, key))
     for name, f in fields.items():
         if name not in values and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
@@ -347,7 +349,9 @@ def _build_literal(tp: Any, node: Node, ctx: _Ctx, path: str) -> Any:
     for o in options:
         if str(o) == scalar.value:
             return o
-    raise ctx.fail(node, path, f"got {scalar.value!r}{_did_you_mean(scalar.value, map(str, options))}; allowed: {allowed}")
+    raise ctx.fail(
+        node, path, f"got {scalar.value!r}{_did_you_mean(scalar.value, map(str, options))}; allowed: {allowed}"
+    )
 
 
 def _build_enum(tp: type[enum.Enum], node: Node, ctx: _Ctx, path: str) -> Any:
@@ -419,7 +423,11 @@ def check_mapping_keys(node: Node, allowed: typing.Iterable[str], source: str | 
     for key_node, _, _ in pairs(node):
         key = key_text(key_node)
         if key not in allowed:
-            raise ctx.fail(key_node, join_path(path, key), f"unknown key{_did_you_mean(key, allowed)}; allowed keys: {', '.join(allowed)}")
+            raise ctx.fail(
+                key_node,
+                join_path(path, key),
+                f"unknown key{_did_you_mean(key, allowed)}; allowed keys: {', '.join(allowed)}",
+            )
 
 
 def mapping_of(data: Mapping[str, Any]) -> Node:

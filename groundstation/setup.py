@@ -35,6 +35,7 @@ from groundstation.config import (
     load_controller,
     load_pair_config,
 )
+from groundstation.core.controller import FormationController
 from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
 from groundstation.errors import InputError
 from groundstation.mission.checks import MissionLimits
@@ -112,12 +113,19 @@ class FlightSetup:
 
     def flight_plan(self, *, bar_start: Pose | None = None) -> FlightPlan:
         """The mission wrapped in take-off, lift, hold, set-down and landing."""
-        return FlightPlan(self.require_mission().trajectory, self.geometry.cable_length_m, self.pair.flight_plan,
-                          bar_start=bar_start)
+        return FlightPlan(
+            self.require_mission().trajectory, self.geometry.cable_length_m, self.pair.flight_plan, bar_start=bar_start
+        )
 
 
-def resolve_setup(pair: PairConfig, controller: ControllerParams, mission: Mission | None = None, *,
-                  scenario: Scenario | None = None, simulated: bool = True) -> FlightSetup:
+def resolve_setup(
+    pair: PairConfig,
+    controller: ControllerParams,
+    mission: Mission | None = None,
+    *,
+    scenario: Scenario | None = None,
+    simulated: bool = True,
+) -> FlightSetup:
     """Resolve one flight (see the module docstring).
 
     Args:
@@ -140,8 +148,11 @@ def resolve_setup(pair: PairConfig, controller: ControllerParams, mission: Missi
     active_scenario = mission.scenario if mission is not None else scenario
     geometry = pair.payload
     if mission is not None and mission.payload is not None:
-        given = {f.name: getattr(mission.payload, f.name) for f in dataclasses.fields(mission.payload)
-                 if getattr(mission.payload, f.name) is not None}
+        given = {
+            f.name: getattr(mission.payload, f.name)
+            for f in dataclasses.fields(mission.payload)
+            if getattr(mission.payload, f.name) is not None
+        }
         geometry = replace(geometry, **given)
     vehicles = pair.vehicles
     if simulated and active_scenario is not None and active_scenario.model_error is not None:
@@ -149,12 +160,22 @@ def resolve_setup(pair: PairConfig, controller: ControllerParams, mission: Missi
         new = []
         for v in vehicles:
             a, b = error.apply(v.model.identified_a, v.model.identified_b)
-            new.append(replace(v, model=replace(v.model, identified_a=(a[0], a[1], a[2]), identified_b=(b[0], b[1], b[2]))))
+            new.append(
+                replace(v, model=replace(v.model, identified_a=(a[0], a[1], a[2]), identified_b=(b[0], b[1], b[2])))
+            )
         vehicles = (new[0], new[1])
     resolved = replace(pair, payload=geometry, vehicles=vehicles)
-    limits = MissionLimits.for_geometry(pair.limits, max_tilt_deg=min(v.model.max_tilt_deg for v in vehicles),
-                                        bar_length_m=geometry.bar_length_m, cable_length_m=geometry.cable_length_m)
+    limits = MissionLimits.for_geometry(
+        pair.limits,
+        max_tilt_deg=min(v.model.max_tilt_deg for v in vehicles),
+        bar_length_m=geometry.bar_length_m,
+        cable_length_m=geometry.cable_length_m,
+    )
     truth = _simulated_truth(pair, geometry, active_scenario)
+    try:  # a preset that cannot fly these vehicles (e.g. an initial model outside its box): say so now
+        FormationController(controller, resolved.vehicle_models, geometry)
+    except ValueError as exc:
+        raise InputError(f"controller {controller.name!r} with {pair.name!r}: {exc}") from None
     return FlightSetup(resolved, controller, mission, active_scenario, geometry, limits, truth, simulated)
 
 
@@ -165,12 +186,16 @@ def _simulated_truth(pair: PairConfig, geometry: PayloadGeometry, scenario: Scen
     try:
         return _with_sources(world, pair, geometry, scenario)
     except ValueError as exc:  # e.g. a configured mass the simulated thrust cannot lift
-        raise InputError(f"{raw.path or 'simulation.physics'}: {exc}", raw.source,
-                         schema.node_line(raw.node) if raw.node is not None else None) from None
+        raise InputError(
+            f"{raw.path or 'simulation.physics'}: {exc}",
+            raw.source,
+            schema.node_line(raw.node) if raw.node is not None else None,
+        ) from None
 
 
-def _with_sources(world: WorldParams, pair: PairConfig, geometry: PayloadGeometry,
-                  scenario: Scenario | None) -> SimulatedTruth:
+def _with_sources(
+    world: WorldParams, pair: PairConfig, geometry: PayloadGeometry, scenario: Scenario | None
+) -> SimulatedTruth:
     truth_geometry = geometry
     truth_override = getattr(scenario, "truth", None) if scenario is not None else None
     if truth_override is not None:
@@ -178,19 +203,40 @@ def _with_sources(world: WorldParams, pair: PairConfig, geometry: PayloadGeometr
     vehicles = []
     for truth_v, gs_v in zip(world.vehicles, pair.vehicles):  # the configured models, before any model error
         m = gs_v.model
-        vehicles.append(replace(truth_v, mass_kg=m.mass_kg, autopilot=SimAutopilotKind(m.autopilot.value),
-                                max_tilt_deg=m.max_tilt_deg, max_climb_rate_m_s=m.max_climb_rate_m_s))
-    world = replace(world, vehicles=(vehicles[0], vehicles[1]),
-                    bar=replace(world.bar, length_m=truth_geometry.bar_length_m, mass_kg=truth_geometry.bar_mass_kg),
-                    cables=replace(world.cables, length_m=truth_geometry.cable_length_m))
+        vehicles.append(
+            replace(
+                truth_v,
+                mass_kg=m.mass_kg,
+                autopilot=SimAutopilotKind(m.autopilot.value),
+                max_tilt_deg=m.max_tilt_deg,
+                max_climb_rate_m_s=m.max_climb_rate_m_s,
+            )
+        )
+    world = replace(
+        world,
+        vehicles=(vehicles[0], vehicles[1]),
+        bar=replace(world.bar, length_m=truth_geometry.bar_length_m, mass_kg=truth_geometry.bar_mass_kg),
+        cables=replace(world.cables, length_m=truth_geometry.cable_length_m),
+    )
     sim = pair.simulation
     return SimulatedTruth(world, sim.mocap, sim.command_latency_s, sim.command_jitter_s)
 
 
-def load_setup(mission: str | Path | None, *, config: str | Path | None = None, controller: str | None = None,
-               controllers_file: str | Path | None = None, scenario: str | Path | None = None,
-               default_config: str | Path | None = None, simulated: bool = True) -> FlightSetup:
+def load_setup(
+    mission: str | Path | None,
+    *,
+    config: str | Path | None = None,
+    controller: str | None = None,
+    controllers_file: str | Path | None = None,
+    scenario: str | Path | None = None,
+    model: str | Path | None = None,
+    default_config: str | Path | None = None,
+    simulated: bool = True,
+) -> FlightSetup:
     """Load the files (paths, or names of shipped ones) and resolve them: the CLI's one call.
+
+    ``model``: a fragment written by ``groundstation identify`` whose identified ``A``, ``B``
+    replace the config's (the initial model of the controller).
 
     Raises:
         InputError: any file is missing or wrong, with file and line.
@@ -198,5 +244,9 @@ def load_setup(mission: str | Path | None, *, config: str | Path | None = None, 
     m = load_mission(resources.mission_file(mission)) if mission is not None else None
     sc = load_scenario(resources.mission_file(scenario)) if scenario is not None else None
     pair = load_pair_config(config if config is not None else default_config)
+    if model is not None:
+        from groundstation.identify import apply_identified_model
+
+        pair = apply_identified_model(pair, Path(model))
     ctrl = load_controller(controller, controllers_file)
     return resolve_setup(pair, ctrl, m, scenario=sc, simulated=simulated)

@@ -39,8 +39,19 @@ MAX_DEPTH = 32
 """Deepest nesting of mappings and lists accepted in a file (the shipped files nest 5 deep)."""
 MAX_NODES = 200_000
 """Most nodes a file may expand to, aliases counted each time they are used ("billion laughs")."""
-_STANDARD_TAGS = frozenset({NULL_TAG, BOOL_TAG, INT_TAG, FLOAT_TAG, STR_TAG, MERGE_TAG,
-                            "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq", "tag:yaml.org,2002:timestamp"})
+_STANDARD_TAGS = frozenset(
+    {
+        NULL_TAG,
+        BOOL_TAG,
+        INT_TAG,
+        FLOAT_TAG,
+        STR_TAG,
+        MERGE_TAG,
+        "tag:yaml.org,2002:map",
+        "tag:yaml.org,2002:seq",
+        "tag:yaml.org,2002:timestamp",
+    }
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,8 +110,9 @@ def compose_yaml(text: str, source: str) -> Node | None:
     try:
         return yaml.compose(text, Loader=yaml.SafeLoader)
     except RecursionError:
-        raise input_error(f"nested deeper than the parser can follow (at most {MAX_DEPTH} levels are accepted)",
-                     source, None) from None
+        raise input_error(
+            f"nested deeper than the parser can follow (at most {MAX_DEPTH} levels are accepted)", source, None
+        ) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
@@ -175,19 +187,24 @@ def _check_shape(root: Node, source: str) -> None:
         node, depth = stack.pop()
         count += 1
         if count > MAX_NODES:
-            raise input_error(f"file expands to more than {MAX_NODES} values (aliases used too often)", source,
-                         node_line(node))
+            raise input_error(
+                f"file expands to more than {MAX_NODES} values (aliases used too often)", source, node_line(node)
+            )
         if depth > MAX_DEPTH:
             raise input_error(f"nested deeper than {MAX_DEPTH} levels", source, node_line(node))
         if node.tag not in _STANDARD_TAGS:
-            raise input_error(f"YAML tag {node.tag!r} is not accepted (plain values, lists and mappings only)",
-                         source, node_line(node))
+            raise input_error(
+                f"YAML tag {node.tag!r} is not accepted (plain values, lists and mappings only)",
+                source,
+                node_line(node),
+            )
         if isinstance(node, ScalarNode) and node.tag in (BOOL_TAG, INT_TAG, FLOAT_TAG):
             try:
                 scalar_value(node)
             except (ValueError, yaml.YAMLError):  # e.g. "!!int abc"
-                raise input_error(f"{node.value!r} is not a valid {node.tag.rsplit(':', 1)[-1]}", source,
-                             node_line(node)) from None
+                raise input_error(
+                    f"{node.value!r} is not a valid {node.tag.rsplit(':', 1)[-1]}", source, node_line(node)
+                ) from None
         if isinstance(node, MappingNode):
             for k, v in node.value:
                 stack.append((k, depth + 1))
@@ -335,4 +352,3 @@ def describe(node: Node) -> str:
 
 def scalar_value(node: ScalarNode) -> Any:
     return SafeConstructor().construct_object(node)
-

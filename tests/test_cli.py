@@ -19,16 +19,24 @@ runner = CliRunner()
 def test_sim_writes_json_metrics_and_a_flight_log(tmp_path: Path) -> None:
     out = tmp_path / "m.json"
     log = tmp_path / "log"
-    result = runner.invoke(app, ["sim", str(EXAMPLE), "--controller", "adaptive", "--seed", "3",
-                                 "--json", str(out), "--log", str(log)])
+    result = runner.invoke(
+        app, ["sim", str(EXAMPLE), "--controller", "adaptive", "--seed", "3", "--json", str(out), "--log", str(log)]
+    )
     assert result.exit_code == 0, result.output
     assert "payload position error" in result.output
     m = json.loads(out.read_text())
     assert m["mission"] == "hover-and-move" and m["controller"] == "adaptive" and m["seed"] == 3
     assert m["crashed"] is False and m["crash_reason"] is None
     assert m["payload_error_norm_m"]["rms"] < 0.08  # measured 0.032 m (seed 3)
-    for name in ("timeseries.csv", "columns.json", "metrics.json", "mission.yaml", "config.yaml",
-                 "controller.yaml", "events.log"):
+    for name in (
+        "timeseries.csv",
+        "columns.json",
+        "metrics.json",
+        "mission.yaml",
+        "config.yaml",
+        "controller.yaml",
+        "events.log",
+    ):
         assert (log / name).is_file(), name
     cols = json.loads((log / "columns.json").read_text())
     assert all(c["name"].endswith(("_s", "_m", "_m_s", "_rad", "_1", "_n", "_kg")) for c in cols)
@@ -51,12 +59,22 @@ def test_unknown_controller_is_a_one_line_error() -> None:
 
 
 BAD_MISSIONS = {
-    "typo.yaml": ("name: x\nsegments:\n  - type: hold\n    duraton_s: 3\n    position_m: [0, 0, 1]\n",
-                  ":4:", "did you mean 'duration_s'"),
-    "string_period.yaml": ("name: x\nsegments:\n  - type: circle\n    rx_m: 1\n    ry_m: 1\n    z0_m: 0.6\n"
-                           "    period_s: fast\n    cycles: 1\n", ":7:", "period_s"),
-    "negative.yaml": ("name: x\nsegments:\n  - type: hold\n    duration_s: -2\n    position_m: [0, 0, 1]\n",
-                      ":", "duration_s"),
+    "typo.yaml": (
+        "name: x\nsegments:\n  - type: hold\n    duraton_s: 3\n    position_m: [0, 0, 1]\n",
+        ":4:",
+        "did you mean 'duration_s'",
+    ),
+    "string_period.yaml": (
+        "name: x\nsegments:\n  - type: circle\n    rx_m: 1\n    ry_m: 1\n    z0_m: 0.6\n"
+        "    period_s: fast\n    cycles: 1\n",
+        ":7:",
+        "period_s",
+    ),
+    "negative.yaml": (
+        "name: x\nsegments:\n  - type: hold\n    duration_s: -2\n    position_m: [0, 0, 1]\n",
+        ":",
+        "duration_s",
+    ),
     "empty.yaml": ("", "empty.yaml", "empty"),
     "missing.yaml": ("name: x\n", "missing.yaml", "segments"),
 }

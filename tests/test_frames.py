@@ -20,8 +20,11 @@ angles = st.floats(-math.pi, math.pi, allow_nan=False)
 
 
 def unit_quats():
-    return st.tuples(finite, finite, finite, finite).filter(lambda q: np.linalg.norm(q) > 1e-3).map(
-        lambda q: np.array(q) / np.linalg.norm(q))
+    return (
+        st.tuples(finite, finite, finite, finite)
+        .filter(lambda q: np.linalg.norm(q) > 1e-3)
+        .map(lambda q: np.array(q) / np.linalg.norm(q))
+    )
 
 
 def test_position_known_values() -> None:

@@ -35,12 +35,20 @@ async def _fly_against_sitl(task: str, tmp_path: Path) -> tuple[object, dict[str
     mission = load_mission(ROOT / "missions" / "paper" / f"{task}.yaml")
     cfg = load_pair_config(DEFAULT_LIVE_CONFIG)
     mocap = cfg.links.mocap
-    mocap = dataclasses.replace(mocap, natnet=dataclasses.replace(
-        mocap.natnet, server_address="127.0.0.1", command_port=NATNET, data_port=NATNET + 1))
+    mocap = dataclasses.replace(
+        mocap,
+        natnet=dataclasses.replace(mocap.natnet, server_address="127.0.0.1", command_port=NATNET, data_port=NATNET + 1),
+    )
     setup = resolve_setup(cfg, load_controller("adaptive"), mission)
-    sitl_opts = SitlServiceOptions(setup=setup, lockstep=True, natnet_ports=(NATNET, NATNET + 1),
-                                   api_base_port=API_BIND, api_remote_base_port=API_REMOTE,
-                                   gcs_base_port=GCS_BIND, gcs_remote_port=GCS_REMOTE)
+    sitl_opts = SitlServiceOptions(
+        setup=setup,
+        lockstep=True,
+        natnet_ports=(NATNET, NATNET + 1),
+        api_base_port=API_BIND,
+        api_remote_base_port=API_REMOTE,
+        gcs_base_port=GCS_BIND,
+        gcs_remote_port=GCS_REMOTE,
+    )
     servers: list[object] = []
     sim = asyncio.create_task(serve_sitl(sitl_opts, on_ready=servers.append))
     try:
@@ -49,24 +57,29 @@ async def _fly_against_sitl(task: str, tmp_path: Path) -> tuple[object, dict[str
         options = FlyOptions(
             setup=setup,
             vehicle_urls=(f"udpin:127.0.0.1:{API_REMOTE}", f"udpin:127.0.0.1:{API_REMOTE + 1}"),
-            mocap=mocap, log_dir=tmp_path / "log", vehicle_clock=True, connect_timeout_s=15.0,
-            state_timeout_s=2.0, simulator_events=True)
+            mocap=mocap,
+            log_dir=tmp_path / "log",
+            vehicle_clock=True,
+            connect_timeout_s=15.0,
+            state_timeout_s=2.0,
+            simulator_events=True,
+        )
         report = await asyncio.wait_for(fly(options), timeout=400.0)
         server = servers[0]
-        armed = [v.armed for v in server.vehicles]  # type: ignore[attr-defined]
-        mass = server.backend.world.payload_mass_kg  # type: ignore[attr-defined]
+        armed = [v.armed for v in server.vehicles]  # type: ignore[attr-defined]  # test-only access
+        mass = server.backend.world.payload_mass_kg  # type: ignore[attr-defined]  # test-only access
     finally:
         sim.cancel()
         with contextlib.suppress(asyncio.CancelledError):
             await sim
-    assert report.outcome != "aborted", (report.reason, report.checks)  # type: ignore[attr-defined]
+    assert report.outcome != "aborted", (report.reason, report.checks)  # type: ignore[attr-defined]  # test-only access
     series = {k: np.asarray(v) for k, v in read_timeseries(tmp_path / "log").items()}
     return report, series, [armed, mass, mission]
 
 
 def _evaluation_rms(series: dict[str, np.ndarray], mission: object) -> float:
     mt = series["mission_t_s"]
-    window = (mt >= mission.evaluation_start_s) & (mt <= mission.evaluation_end_s)  # type: ignore[attr-defined]
+    window = (mt >= mission.evaluation_start_s) & (mt <= mission.evaluation_end_s)  # type: ignore[attr-defined]  # test-only access
     assert window.sum() > 100
     err = series["payload_error_norm_m"][window]
     assert np.all(np.isfinite(err))

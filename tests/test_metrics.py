@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -33,3 +34,70 @@ def test_recovery_time_needs_the_error_to_stay_down() -> None:
     err[(t >= 12.5) & (t < 12.8)] = 0.3  # a relapse restarts the hold
     assert recovery_time_s(t, err, 10.0, baseline=0.02, hold_s=1.0) == pytest.approx(2.8, abs=0.11)
     assert math.isinf(recovery_time_s(t, np.full_like(t, 0.5), 10.0, baseline=0.02))
+
+
+# -- the series-based summary shared by `sim` and `log` ------------------------------------------
+
+SHORT_MISSION = """\
+name: short-masses
+segments:
+  - type: hold
+    duration_s: 14.0
+    position_m: [0.0, 0.0, 0.6]
+evaluation:
+  start_s: 1.0
+events:
+  - {type: add_mass, t_s: 5.0, offset_m: 0.5, mass_kg: 0.1}
+  - {type: add_mass, t_s: 10.0, offset_m: -0.5, mass_kg: 0.12}
+"""
+
+
+@pytest.fixture(scope="module")
+def short_flight(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Any]:
+    from groundstation.setup import load_setup
+    from groundstation.sim.runner import run_simulation
+
+    path = tmp_path_factory.mktemp("mission") / "short.yaml"
+    path.write_text(SHORT_MISSION, encoding="utf-8")
+    setup = load_setup(path, controller="adaptive")
+    return setup, run_simulation(setup, seed=1)
+
+
+def test_shared_functions_give_the_simulator_s_metrics_exactly(short_flight: tuple[Any, Any]) -> None:
+    """What runner._metrics computes from its series, the shared functions compute bit for bit
+    (so `groundstation log` and `sim --json` report the same figures)."""
+    from groundstation.sim.metrics import mass_event_recovery, named_params, tracking_metrics
+
+    setup, result = short_flight
+    mission = setup.require_mission()
+    m, series = result.metrics, result.series
+    shared = tracking_metrics(series, (mission.evaluation_start_s, mission.evaluation_end_s))
+    assert shared == {k: m[k] for k in shared}
+    assert list(shared) == [k for k in m if k in shared]  # the order of --json
+    recoveries = mass_event_recovery(series["mission_t_s"], series["payload_error_norm_m"], mission.events)
+    assert len(recoveries) == 2 and recoveries == m["mass_event_recovery"]
+    names = tuple(k for k in m["params_final"][0])
+    final = [named_params(names, [series[f"theta{i}_{n}_1"][-1] for n in names]) for i in range(2)]
+    assert final == m["params_final"]
+
+
+def test_tracking_metrics_leave_unmeasured_cycles_out() -> None:
+    from groundstation.sim.metrics import tracking_metrics
+
+    t = np.arange(0.0, 10.0, 0.5)
+    err = np.full_like(t, 0.1)
+    err[3] = math.nan  # the payload out of sight of the motion capture
+    zeros = np.zeros_like(t)
+    s = {
+        "mission_t_s": t,
+        "payload_error_norm_m": err,
+        "payload_yaw_rad": zeros,
+        "payload_des_yaw_rad": zeros,
+        "payload_pitch_rad": zeros,
+        "payload_des_pitch_rad": zeros,
+    }
+    m = tracking_metrics(s, (1.0, 9.0))
+    assert m["payload_error_norm_m"] == {"rms": pytest.approx(0.1), "p95": pytest.approx(0.1), "max": 0.1}
+    assert m["evaluation_covered"] == 1.0 and m["evaluation_window_s"] == [1.0, 9.0]
+    empty = tracking_metrics({}, (0.0, 5.0))
+    assert math.isnan(empty["payload_error_norm_m"]["rms"]) and empty["evaluation_covered"] == 0.0

@@ -35,7 +35,7 @@ def mission(tmp_path: Path, text: str, name: str = "m.yaml") -> Mission:
     return load_mission(p)
 
 
-def kinds(findings, severity: str = "error") -> set[str]:  # type: ignore[no-untyped-def]
+def kinds(findings, severity: str = "error") -> set[str]:  # type: ignore[no-untyped-def]  # parametrized test
     return {f.kind for f in findings if f.severity == severity}
 
 
@@ -66,13 +66,16 @@ def test_payload_driven_into_the_floor(tmp_path: Path) -> None:
 
 def test_pitched_bar_end_touches_the_floor(tmp_path: Path) -> None:
     # centre at 0.4 m is fine level, but at 40 deg pitch the low end is 0.4 - 0.725 sin 40 = -0.07 m
-    m = mission(tmp_path, """\
+    m = mission(
+        tmp_path,
+        """\
         segments:
           - type: hold
             duration_s: 4
             position_m: [0, 0, 0.4]
             pitch: {mode: ramp, to_deg: 40}
-        """)
+        """,
+    )
     assert "floor" in kinds(check_mission(m, limits()))
     assert "floor" not in kinds(check_mission(m, limits(bar_length_m=0.5)))
 
@@ -81,7 +84,10 @@ def test_ceiling_uses_cable_length_and_pitch(tmp_path: Path) -> None:
     m = mission(tmp_path, "segments:\n  - type: hold\n    duration_s: 2\n    position_m: [0, 0, 1.6]\n")
     assert "ceiling" not in kinds(check_mission(m, limits()))  # 1.6 + 0.8 = 2.4 < 3 - 0.3
     assert "ceiling" in kinds(check_mission(m, limits(cable_length_m=1.15)))  # 2.75
-    m2 = mission(tmp_path, "payload: {cable_length_m: 1.15}\nsegments:\n  - type: hold\n    duration_s: 2\n    position_m: [0, 0, 1.6]\n")
+    m2 = mission(
+        tmp_path,
+        "payload: {cable_length_m: 1.15}\nsegments:\n  - type: hold\n    duration_s: 2\n    position_m: [0, 0, 1.6]\n",
+    )
     setup = resolve_setup(load_pair_config("bebop2-pair"), load_controller("adaptive"), m2)
     assert setup.limits.cable_length_m == 1.15  # the mission's override wins, resolved once
     assert "ceiling" in kinds(check_mission(m2, setup.limits))
@@ -93,12 +99,18 @@ def test_room_bounds_include_the_vehicles(tmp_path: Path) -> None:
     f = [x for x in check_mission(m, limits()) if x.kind == "room"]
     assert f and "x from" in f[0].message
     # turned by 90 deg, the bar lies along y: x is fine
-    m = mission(tmp_path, "segments:\n  - type: hold\n    duration_s: 2\n    position_m: [2.1, 0, 1]\n    yaw: {mode: constant, value_deg: 90}\n")
+    m = mission(
+        tmp_path,
+        "segments:\n  - type: hold\n    duration_s: 2\n    position_m: [2.1, 0, 1]\n    yaw: {mode: constant, value_deg: 90}\n",
+    )
     assert "room" not in kinds(check_mission(m, limits()))
 
 
 def test_too_fast_and_too_much_tilt(tmp_path: Path) -> None:
-    m = mission(tmp_path, "segments:\n  - type: circle\n    z0_m: 1\n    period_s: 3\n    ramp_in_s: 3\n    cycles: 1\n    ramp_out_s: 3\n")
+    m = mission(
+        tmp_path,
+        "segments:\n  - type: circle\n    z0_m: 1\n    period_s: 3\n    ramp_in_s: 3\n    cycles: 1\n    ramp_out_s: 3\n",
+    )
     k = kinds(check_mission(m, limits()))
     assert {"acceleration", "tilt", "speed"} <= k  # 4 pi^2 / 9 = 4.4 m/s^2, 2.1 m/s
 
@@ -111,9 +123,15 @@ def test_tilt_warning_when_close_to_the_limit(tmp_path: Path) -> None:
 
 
 def test_pitch_and_yaw_rate_limits(tmp_path: Path) -> None:
-    m = mission(tmp_path, "segments:\n  - type: hold\n    duration_s: 3\n    position_m: [0, 0, 1.5]\n    pitch: {mode: ramp, to_deg: 65}\n")
+    m = mission(
+        tmp_path,
+        "segments:\n  - type: hold\n    duration_s: 3\n    position_m: [0, 0, 1.5]\n    pitch: {mode: ramp, to_deg: 65}\n",
+    )
     assert "pitch" in kinds(check_mission(m, limits()))
-    m = mission(tmp_path, "segments:\n  - type: hold\n    duration_s: 2\n    position_m: [0, 0, 1]\n    yaw: {mode: ramp, by_deg: 180}\n")
+    m = mission(
+        tmp_path,
+        "segments:\n  - type: hold\n    duration_s: 2\n    position_m: [0, 0, 1]\n    yaw: {mode: ramp, by_deg: 180}\n",
+    )
     assert "yaw_rate" in kinds(check_mission(m, limits()))  # peak 2.46 * 90 deg/s
 
 

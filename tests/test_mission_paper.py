@@ -28,9 +28,16 @@ SCENARIOS = sorted((ROOT / "missions" / "scenarios").glob("*.yaml"))
 PAPER = ROOT / "missions" / "paper"
 
 
+AIRFRAME_PREFIXES = {"x500-": "x500-pair", "px4-250-": "px4-250-pair"}
+"""Example missions written for another shipped pair say so in their file name."""
+
+
 def limits_for(m: Mission) -> MissionLimits:
-    """The limits a flight of ``m`` with the paper's pair is checked against (overrides applied)."""
-    return resolve_setup(load_pair_config("bebop2-pair"), load_controller("adaptive"), m).limits
+    """The limits a flight of ``m`` with its pair (the paper's, unless the file is named for
+    another shipped pair) is checked against (overrides applied)."""
+    stem = Path(m.source).stem
+    pair = next((cfg for prefix, cfg in AIRFRAME_PREFIXES.items() if stem.startswith(prefix)), "bebop2-pair")
+    return resolve_setup(load_pair_config(pair), load_controller("adaptive"), m).limits
 
 
 def test_there_are_missions() -> None:
@@ -72,7 +79,7 @@ def test_task1() -> None:
     assert 0.155 + m.scenario.extra_mass_kg == pytest.approx(0.335)
     assert m.events == ()
     # eq. (26) at full speed, in the paper's time for the same phase
-    prof = seg.path.profile  # type: ignore[attr-defined]
+    prof = seg.path.profile  # type: ignore[attr-defined]  # test-only access
     for t in np.linspace(10.0, 58.0, 25):
         phi = prof.eval(t)[0]
         r = m.trajectory.sample(t)
@@ -110,7 +117,7 @@ def test_task2_is_task1_with_a_20_percent_model_error() -> None:
         assert abs(s - 1.0) == pytest.approx(0.2)
     a, b = me.apply((0.39, 0.40, 0.25), (0.21, 0.20, 1.01))
     assert a == pytest.approx((0.312, 0.32, 0.2)) and b[2] == pytest.approx(0.808)
-    assert t2.scenario.extra_masses == t1.scenario.extra_masses  # type: ignore[union-attr]
+    assert t2.scenario.extra_masses == t1.scenario.extra_masses  # type: ignore[union-attr]  # known to be set here
 
 
 def test_task3_circle_with_drag_plates() -> None:
@@ -155,7 +162,7 @@ def test_task5_masses_and_position_hold() -> None:
     m = load_mission(PAPER / "task5.yaml")
     assert m.payload is not None and m.payload.cable_length_m == 1.15
     assert m.events == (AddMass(30.0, 0.725, 0.18), AddMass(60.0, -0.725, 0.24))
-    assert 0.155 + sum(e.mass_kg for e in m.events) == pytest.approx(0.575)  # type: ignore[union-attr]
+    assert 0.155 + sum(e.mass_kg for e in m.events) == pytest.approx(0.575)  # type: ignore[union-attr]  # known to be set here
     lem = m.trajectory.segments[0]
     assert lem.kind == "lemniscate28" and dict(lem.info)["period_s"] == 30.0
     for t in np.linspace(0, m.duration_s, 40):

@@ -110,7 +110,7 @@ def test_waypoints(pass_through: bool) -> None:
     ]
     seg = tr.waypoints(pts, previous=START, pass_through=pass_through, max_speed_m_s=0.6, max_acc_m_s2=0.5)
     times = list(grid(seg, 301))
-    knots = seg.path.knots  # type: ignore[attr-defined]
+    knots = seg.path.knots  # type: ignore[attr-defined]  # test-only access
     times += [k + d for k in knots[1:-1] for d in (-2 * H, 2 * H)]  # next to the joins (snap is C0 there)
     assert_derivatives(seg, times)
     for k, p in zip(knots[1:], pts):
@@ -127,7 +127,7 @@ def test_waypoints(pass_through: bool) -> None:
 def test_waypoint_legs_are_c4_at_the_joins() -> None:
     pts = [tr.Waypoint((1.0, 0.0, 1.0), 2.0), tr.Waypoint((1.0, 1.0, 1.0), 2.5), tr.Waypoint((3.0, 1.0, 2.0), 3.0)]
     seg = tr.waypoints(pts, previous=START, pass_through=True)
-    for k in seg.path.knots[1:-1]:  # type: ignore[attr-defined]
+    for k in seg.path.knots[1:-1]:  # type: ignore[attr-defined]  # test-only access
         a, b = seg.sample(k - 1e-9), seg.sample(k + 1e-9)
         for name in ("pos_m", "vel_m_s", "acc_m_s2", "jerk_m_s3", "snap_m_s4"):
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-5)
@@ -141,7 +141,7 @@ def test_lissajous_general() -> None:
 
 
 @pytest.mark.parametrize("factory", [tr.lemniscate, tr.lemniscate28, tr.circle])
-def test_paper_curves_with_ramps(factory) -> None:  # type: ignore[no-untyped-def]
+def test_paper_curves_with_ramps(factory) -> None:  # type: ignore[no-untyped-def]  # parametrized test
     kw = dict(rx_m=1.0, ry_m=1.0, z0_m=0.55)
     if factory is not tr.circle:
         kw["rz_m"] = 0.35
@@ -225,9 +225,9 @@ def test_radial_through_the_centre_is_rejected() -> None:
     cycles=st.floats(0.2, 2.0),
     t_frac=st.floats(0.01, 0.99),
 )
-def test_random_lissajous_derivatives(amp, harm, phase, period, ramp_in, ramp_out, cycles, t_frac) -> None:  # type: ignore[no-untyped-def]
+def test_random_lissajous_derivatives(amp, harm, phase, period, ramp_in, ramp_out, cycles, t_frac) -> None:  # type: ignore[no-untyped-def]  # parametrized test
     axes = tuple(Axis(a, k, p, "sin", 0.0) for a, k, p in zip(amp, harm, phase))
-    seg = tr.lissajous(axes, period, cycles=cycles, ramp_in_s=ramp_in, ramp_out_s=ramp_out)  # type: ignore[arg-type]
+    seg = tr.lissajous(axes, period, cycles=cycles, ramp_in_s=ramp_in, ramp_out_s=ramp_out)  # type: ignore[arg-type]  # a wrong type on purpose
     assert_derivatives(seg, [t_frac * seg.duration_s], tol=1e-5)
 
 
@@ -235,7 +235,7 @@ def test_random_lissajous_derivatives(amp, harm, phase, period, ramp_in, ramp_ou
 
 
 @pytest.mark.parametrize("factory", [tr.lemniscate, tr.lemniscate28, tr.circle])
-def test_ramps_start_and_end_at_rest(factory) -> None:  # type: ignore[no-untyped-def]
+def test_ramps_start_and_end_at_rest(factory) -> None:  # type: ignore[no-untyped-def]  # parametrized test
     seg = factory(10.0, z0_m=0.6, cycles=1, ramp_in_s=5.0, ramp_out_s=5.0)
     for t in (0.0, seg.duration_s):
         r = seg.sample(t)
@@ -274,9 +274,9 @@ def test_full_speed_s_alternative_to_cycles() -> None:
 # ----------------------------------------------------------------------------------- paper formulas
 
 
-def _full_speed(seg: tr.Segment, ramp_in: float, T: float, n: int = 40):  # type: ignore[no-untyped-def]
+def _full_speed(seg: tr.Segment, ramp_in: float, T: float, n: int = 40):  # type: ignore[no-untyped-def]  # parametrized test
     """(t_paper, sample) over the full-speed part; t_paper is the paper's t for the same phase."""
-    prof = seg.path.profile  # type: ignore[attr-defined]
+    prof = seg.path.profile  # type: ignore[attr-defined]  # test-only access
     for tt in np.linspace(ramp_in, ramp_in + prof.full_speed_s, n):
         phi = prof.eval(tt)[0]
         yield phi * T / (2 * math.pi), seg.sample(tt)
@@ -412,7 +412,7 @@ def test_references_are_independent_arrays() -> None:
 def test_segments_are_immutable() -> None:
     seg = tr.hold(1.0, position_m=(0.0, 0.0, 1.0))
     with pytest.raises(AttributeError):
-        seg.kind = "x"  # type: ignore[misc]
+        seg.kind = "x"  # type: ignore[misc]  # test double
 
 
 @pytest.mark.parametrize(
@@ -432,12 +432,12 @@ def test_segments_are_immutable() -> None:
         (lambda: tr.hold(1.0, position_m=(0, 1)), "position_m: must have 3 entries"),
         (lambda: tr.circle(5.0, z0_m=1.0, ramp_out_s=float("nan")), "ramp_out_s: must be a finite number"),
         (lambda: tr.circle(5.0, z0_m=1.0, cycles=1.0, full_speed_s=2.0), "cycles: give either"),
-        (lambda: tr.lissajous((Axis(), Axis()), 5.0), "axes: give three axes"),  # type: ignore[arg-type]
+        (lambda: tr.lissajous((Axis(), Axis()), 5.0), "axes: give three axes"),  # type: ignore[arg-type]  # a wrong type on purpose
         (lambda: tr.waypoints([tr.Waypoint((1, 0, 1), -1.0)], previous=START), r"points\[0\]\.duration_s: must be > 0"),
         (lambda: tr.PhaseProfile(period_s=5.0, full_speed_s=-1.0), "full_speed_s: must be >= 0"),
     ],
 )
-def test_invalid_arguments(call, message: str) -> None:  # type: ignore[no-untyped-def]
+def test_invalid_arguments(call, message: str) -> None:  # type: ignore[no-untyped-def]  # parametrized test
     with pytest.raises(ValueError, match=message):
         call()
 

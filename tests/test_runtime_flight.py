@@ -27,13 +27,13 @@ from pymavlink.dialects.v20 import common as mavlink2
 from rich.console import Console
 
 from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair_config
-from groundstation.core.controller import FormationController
-from groundstation.core.types import VehicleCommand, VehicleState
+from groundstation.core.types import VehicleState
+from groundstation.cycle import CycleSnapshot
 from groundstation.dashboard import render
 from groundstation.log.flightlog import read_timeseries
 from groundstation.mission import load_mission
 from groundstation.runtime import flight as flight_module
-from groundstation.runtime.flight import CycleSnapshot, FlightReport, FlyOptions, VehicleSnapshot, fly
+from groundstation.runtime.flight import FlightReport, FlyOptions, fly
 from groundstation.runtime.sources import OdometrySource
 from groundstation.setup import resolve_setup
 from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
@@ -65,15 +65,23 @@ def _mission(tmp_path: Path, text: str = TINY_MISSION, name: str = "tiny.yaml"):
 
 def _mocap():
     mocap = CFG.links.mocap
-    return dataclasses.replace(mocap, natnet=dataclasses.replace(
-        mocap.natnet, server_address="127.0.0.1", command_port=NATNET, data_port=NATNET + 1))
+    return dataclasses.replace(
+        mocap,
+        natnet=dataclasses.replace(mocap.natnet, server_address="127.0.0.1", command_port=NATNET, data_port=NATNET + 1),
+    )
 
 
 def _options(mission, tmp_path: Path | None, *, config=None, **kw: Any) -> FlyOptions:
     setup = resolve_setup(config or CFG, CONTROLLER, mission, simulated=False)
-    base: dict[str, Any] = dict(setup=setup, vehicle_urls=URLS,
-                                log_dir=None if tmp_path is None else tmp_path / "log", vehicle_clock=True,
-                                connect_timeout_s=8.0, state_timeout_s=0.5, landing_timeout_s=20.0)
+    base: dict[str, Any] = dict(
+        setup=setup,
+        vehicle_urls=URLS,
+        log_dir=None if tmp_path is None else tmp_path / "log",
+        vehicle_clock=True,
+        connect_timeout_s=8.0,
+        state_timeout_s=0.5,
+        landing_timeout_s=20.0,
+    )
     base.update(kw)
     return FlyOptions(**base)
 
@@ -93,8 +101,14 @@ class SimWatch:
         def on_tick(srv: Any) -> None:
             ticker(srv)
             snap = srv.backend.world.snapshot()
-            self.ticks.append((snap.t_s, [v.nav_mode for v in srv.vehicles], [v.armed for v in srv.vehicles],
-                               [float(snap.vehicles[i].pos_m[2]) for i in range(2)]))
+            self.ticks.append(
+                (
+                    snap.t_s,
+                    [v.nav_mode for v in srv.vehicles],
+                    [v.armed for v in srv.vehicles],
+                    [float(snap.vehicles[i].pos_m[2]) for i in range(2)],
+                )
+            )
 
         server.on_tick = on_tick
         for i, vehicle in enumerate(server.vehicles):
@@ -129,11 +143,19 @@ class SimWatch:
 
 
 @contextlib.asynccontextmanager
-async def running_sitl(*, mission: Any = None, lockstep: bool = True, natnet: bool = True,
-                       config: Any = CFG) -> AsyncIterator[SimWatch]:
-    opts = SitlServiceOptions(setup=resolve_setup(config, CONTROLLER, mission), lockstep=lockstep, natnet=natnet,
-                              natnet_ports=(NATNET, NATNET + 1), api_base_port=API_BIND,
-                              api_remote_base_port=API_REMOTE, gcs_base_port=GCS_BIND, gcs_remote_port=GCS_REMOTE)
+async def running_sitl(
+    *, mission: Any = None, lockstep: bool = True, natnet: bool = True, config: Any = CFG
+) -> AsyncIterator[SimWatch]:
+    opts = SitlServiceOptions(
+        setup=resolve_setup(config, CONTROLLER, mission),
+        lockstep=lockstep,
+        natnet=natnet,
+        natnet_ports=(NATNET, NATNET + 1),
+        api_base_port=API_BIND,
+        api_remote_base_port=API_REMOTE,
+        gcs_base_port=GCS_BIND,
+        gcs_remote_port=GCS_REMOTE,
+    )
     servers: list[Any] = []
     sim = asyncio.create_task(serve_sitl(opts, on_ready=servers.append))
     try:
@@ -194,8 +216,9 @@ def test_one_vehicle_unreachable_names_only_it_and_what_is_heard(tmp_path: Path)
 
     async def main() -> tuple[FlightReport, SimWatch]:
         async with running_sitl(lockstep=False, natnet=False) as sim:
-            report = await fly(_options(mission, tmp_path, vehicle_urls=(URLS[0], URLS[0]), connect_timeout_s=1.5,
-                                        vehicle_clock=False))
+            report = await fly(
+                _options(mission, tmp_path, vehicle_urls=(URLS[0], URLS[0]), connect_timeout_s=1.5, vehicle_clock=False)
+            )
             return report, sim
 
     report, sim = _run(main(), 20.0)
@@ -273,8 +296,11 @@ def test_dry_run_against_real_time_simulator_checks_and_never_arms(tmp_path: Pat
 
     async def main() -> tuple[FlightReport, SimWatch]:
         async with running_sitl(lockstep=False) as sim:
-            report = await fly(_options(mission, tmp_path, dry_run=True, vehicle_clock=False,
-                                        mocap=_mocap() if source == "mocap" else None))
+            report = await fly(
+                _options(
+                    mission, tmp_path, dry_run=True, vehicle_clock=False, mocap=_mocap() if source == "mocap" else None
+                )
+            )
             await asyncio.sleep(0.3)
             return report, sim
 
@@ -284,8 +310,12 @@ def test_dry_run_against_real_time_simulator_checks_and_never_arms(tmp_path: Pat
     assert len(report.checks) >= 10
     assert all(c.ok for c in report.checks), report.checks
     joined = "\n".join(str(c) for c in report.checks)
-    for what in ("uav1 (sysid 1): PX4 autopilot", "uav2 (sysid 2): disarmed", "1.45 m apart",
-                 "motion capture fresh" if source == "mocap" else "vehicle odometry fresh"):
+    for what in (
+        "uav1 (sysid 1): PX4 autopilot",
+        "uav2 (sysid 2): disarmed",
+        "1.45 m apart",
+        "motion capture fresh" if source == "mocap" else "vehicle odometry fresh",
+    ):
         assert what in joined, joined
     assert sim.ever_armed == [False, False]
     assert all(not sp for sp in sim.setpoints)
@@ -328,7 +358,8 @@ class QgcLike(asyncio.DatagramProtocol):
 @contextlib.asynccontextmanager
 async def qgc_like() -> AsyncIterator[QgcLike]:
     transport, protocol = await asyncio.get_running_loop().create_datagram_endpoint(
-        QgcLike, local_addr=("127.0.0.1", GCS_REMOTE))
+        QgcLike, local_addr=("127.0.0.1", GCS_REMOTE)
+    )
     try:
         yield protocol
     finally:
@@ -357,14 +388,16 @@ def test_failsafe_when_a_pilot_switches_one_vehicle_to_hold(tmp_path: Path) -> N
 
     async def main() -> tuple[FlightReport, SimWatch, QgcLike]:
         async with running_sitl(mission=mission) as sim, qgc_like() as qgc:
+
             def on_cycle(s: CycleSnapshot) -> None:
                 snapshots.append(s)
                 if s.cycles == 300 and not trigger:  # 3 s into the take-off
                     trigger["t"] = sim.server.backend.t_s
                     qgc.request_hold(1)
 
-            report = await fly(_options(mission, tmp_path, mocap=_mocap()), on_message=messages.append,
-                               on_cycle=on_cycle)
+            report = await fly(
+                _options(mission, tmp_path, mocap=_mocap()), on_message=messages.append, on_cycle=on_cycle
+            )
             await sim.wait_disarmed_on_ground(8.0)  # PX4's auto-disarm after AUTO.LAND (COM_DISARM_LAND 2 s)
             return report, sim, qgc
 
@@ -400,14 +433,16 @@ def test_failsafe_when_motion_capture_stops(tmp_path: Path) -> None:
 
     async def main() -> tuple[FlightReport, SimWatch]:
         async with running_sitl(mission=mission) as sim:
+
             def on_cycle(s: CycleSnapshot) -> None:
                 if s.cycles == 400 and not trigger:
                     trigger["t"] = sim.server.backend.t_s
                     trigger["wall"] = time.monotonic()
                     sim.ticker.natnet = None  # Motive stops streaming (the simulator keeps flying)
 
-            report = await fly(_options(mission, tmp_path, mocap=_mocap()), on_message=messages.append,
-                               on_cycle=on_cycle)
+            report = await fly(
+                _options(mission, tmp_path, mocap=_mocap()), on_message=messages.append, on_cycle=on_cycle
+            )
             trigger["detected_wall"] = time.monotonic()
             await sim.wait_disarmed_on_ground(8.0)
             return report, sim
@@ -449,8 +484,9 @@ class _NanOnce(OdometrySource):
 
 
 @pytest.mark.parametrize("field", ["pos_m", "vel_m_s"])
-def test_nan_from_the_state_source_never_reaches_the_wire(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                          field: str) -> None:
+def test_nan_from_the_state_source_never_reaches_the_wire(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, field: str
+) -> None:
     mission = _mission(tmp_path)
     nan_source = type("NanSource", (_NanOnce,), {"field": field, "calls": 0, "after_t": None, "bad_t": None})
     monkeypatch.setattr(flight_module, "OdometrySource", nan_source)
@@ -459,8 +495,9 @@ def test_nan_from_the_state_source_never_reaches_the_wire(tmp_path: Path, monkey
 
     async def main() -> tuple[FlightReport, SimWatch]:
         async with running_sitl(mission=mission, natnet=False) as sim:
-            report = await fly(_options(mission, tmp_path), on_message=messages.append,
-                               on_cycle=lambda s: cycles.append(s.cycles))
+            report = await fly(
+                _options(mission, tmp_path), on_message=messages.append, on_cycle=lambda s: cycles.append(s.cycles)
+            )
             await sim.wait_disarmed_on_ground(8.0)
             return report, sim
 
@@ -550,13 +587,15 @@ def test_downlink_lost_on_mocap_still_lands_that_vehicle(tmp_path: Path) -> None
 
     async def main() -> tuple[FlightReport, SimWatch]:
         async with running_sitl(mission=mission) as sim:
+
             def on_cycle(s: CycleSnapshot) -> None:
                 if s.cycles == 400 and not trigger:
                     trigger["t"] = sim.server.backend.t_s
                     sim.server.links[1][Link.API].send = lambda msg: None  # nothing reaches us from uav2
 
-            report = await fly(_options(mission, tmp_path, mocap=_mocap()), on_message=messages.append,
-                               on_cycle=on_cycle)
+            report = await fly(
+                _options(mission, tmp_path, mocap=_mocap()), on_message=messages.append, on_cycle=on_cycle
+            )
             await sim.wait_disarmed_on_ground(8.0)
             return report, sim
 
@@ -566,7 +605,7 @@ def test_downlink_lost_on_mocap_still_lands_that_vehicle(tmp_path: Path) -> None
     _assert_both_landed(sim, trigger["t"])
 
 
-# -- 8. dashboard ----------------------------------------------------------------------------
+# -- 8. control cycle schedule (the dashboard: tests/test_dashboard.py) -------------------
 
 
 def _render_text(snapshot: CycleSnapshot | None, messages: list[str], width: int = 120) -> str:
@@ -575,66 +614,17 @@ def _render_text(snapshot: CycleSnapshot | None, messages: list[str], width: int
     return console.export_text()
 
 
-def _snapshot(*, nan: bool = False) -> CycleSnapshot:
-    x = math.nan if nan else None
-    names = ("theta_1", "theta_2", "hover_thrust")
-    return CycleSnapshot(
-        t_s=12.5, mission_t_s=x if nan else 3.25, phase="mission",
-        q_tilde=np.full(6, math.nan) if nan else np.array([0.012, -0.034, 0.05, 0.02, -0.01, 0.003]),
-        payload_error_m=math.nan if nan else 0.0421,
-        vehicles=(VehicleSnapshot("uav1", "OFFBOARD", True, math.nan if nan else 0.2,
-                                  np.array([math.nan, 0.0, 0.6]) if nan else np.array([-0.72, 0.01, 1.4]),
-                                  VehicleCommand(12.5, math.nan if nan else 0.01, 0.02, 0.0, thrust=0.52)),
-                  VehicleSnapshot("uav2", None if nan else "AUTO.LAND", False, math.inf, np.array([0.73, 0.0, 1.4]),
-                                  VehicleCommand(12.5, 0.0, 0.0, 0.0, climb_rate_m_s=math.nan if nan else -0.2))),
-        theta_names=names,
-        theta=(np.array([0.39, math.nan if nan else 0.40, 0.5]), np.array([0.38, 0.41, 0.52])),
-        cycles=1250, loop_rate_hz=math.nan if nan else 99.8)
-
-
-def test_dashboard_renders_a_snapshot() -> None:
-    text = _render_text(_snapshot(), ["uav1: link up", "both armed"])
-    for what in ("phase mission", "formation error", "theta_1", "theta_2", "hover_thrust", "OFFBOARD",
-                 "AUTO.LAND", "uav1", "uav2", "0.042", "+0.012", "-0.034", "both armed", "1250 cycles"):
-        assert what in text, (what, text)
-
-
-def test_dashboard_fits_an_80_column_terminal() -> None:
-    """The adaptive controller's ten parameters, on the usual 80-column terminal: every name and
-    value whole (rich would otherwise cut them to "0.4…" / "hov…")."""
-    names = FormationController(CONTROLLER, CFG.vehicle_models, CFG.payload).theta_names
-    assert len(names) >= 10
-    theta = (np.linspace(0.1, 1.0, len(names)), np.linspace(-1.0, -0.1, len(names)))
-    snap = dataclasses.replace(_snapshot(), theta_names=names, theta=theta)
-    text = _render_text(snap, ["both armed"], width=80)
-    assert "…" not in text, text
-    assert max(len(line) for line in text.splitlines()) <= 80
-    for name in names:
-        assert f" {name} " in text, (name, text)
-    for value in ("0.100", "1.000", "-1.000", "-0.100", "OFFBOARD", "AUTO.LAND"):
-        assert value in text, (value, text)
-
-
-def test_dashboard_renders_waiting_state() -> None:
-    text = _render_text(None, ["uav1: link up"])
-    assert "waiting" in text and "uav1: link up" in text
-    assert _render_text(None, []).strip()
-
-
-def test_dashboard_survives_nan_inf_and_missing_values() -> None:
-    text = _render_text(_snapshot(nan=True), [])
-    for what in ("phase mission", "formation error", "theta_1", "OFFBOARD", "uav2", "payload not tracked"):
-        assert what in text, (what, text)
-    assert "nan" not in text.lower() and "inf" not in text.lower(), text  # non-finite values shown as "-"
-
-
-@pytest.mark.parametrize("vehicle_clock, frame_dt, period, expected", [
-    (False, 1 / 120, 1 / 100, 100),   # live: 120 Hz mocap into a 100 Hz loop gives 100 cycles/s
-    (False, 1 / 30, 1 / 100, 30),     # slower measurements: one cycle per measurement
-    (True, 0.030, 1 / 30, 34),        # lockstep: every simulator step of 30 ms (period rounded to ticks)
-])
-def test_cycle_schedule_on_the_measurement_clock(vehicle_clock: bool, frame_dt: float, period: float,
-                                                 expected: int) -> None:
+@pytest.mark.parametrize(
+    "vehicle_clock, frame_dt, period, expected",
+    [
+        (False, 1 / 120, 1 / 100, 100),  # live: 120 Hz mocap into a 100 Hz loop gives 100 cycles/s
+        (False, 1 / 30, 1 / 100, 30),  # slower measurements: one cycle per measurement
+        (True, 0.030, 1 / 30, 34),  # lockstep: every simulator step of 30 ms (period rounded to ticks)
+    ],
+)
+def test_cycle_schedule_on_the_measurement_clock(
+    vehicle_clock: bool, frame_dt: float, period: float, expected: int
+) -> None:
     from groundstation.cycle import CycleSchedule
 
     schedule = CycleSchedule(period, every_measurement=vehicle_clock)

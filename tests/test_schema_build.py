@@ -111,8 +111,17 @@ kind: b
 """,
     )
     assert cfg == Config(
-        rate_hz=30.0, count=3, enabled=True, name="2024", mode=Mode.SLOW, gains=(1.0, 2.5, 0.003),
-        offset_m=(0.1, -0.2, 0.3), inner=Inner(2.0), inners=(Inner(1.5, "a"), Inner(2.5)), limit=None, kind="b",
+        rate_hz=30.0,
+        count=3,
+        enabled=True,
+        name="2024",
+        mode=Mode.SLOW,
+        gains=(1.0, 2.5, 0.003),
+        offset_m=(0.1, -0.2, 0.3),
+        inner=Inner(2.0),
+        inners=(Inner(1.5, "a"), Inner(2.5)),
+        limit=None,
+        kind="b",
     )
     assert isinstance(cfg.rate_hz, float) and isinstance(cfg.gains[0], float)
 

@@ -41,7 +41,9 @@ def test_a_geometry_change_in_one_place_reaches_every_consumer(tmp_path: Path) -
     """Cable 1.3 m and bar 1.8 m in the config's payload: the simulator, the controller, the flight
     plan and the checks all see them (the simulator used to keep its own 0.8 m)."""
     text = SHIPPED.read_text(encoding="utf-8")
-    text = text.replace("cable_length_m: 0.8 ", "cable_length_m: 1.3 ", 1).replace("bar_length_m: 1.45 ", "bar_length_m: 1.8 ", 1)
+    text = text.replace("cable_length_m: 0.8 ", "cable_length_m: 1.3 ", 1).replace(
+        "bar_length_m: 1.45 ", "bar_length_m: 1.8 ", 1
+    )
     cfg = _write(tmp_path, "pair.yaml", text)
     setup = load_setup(_write(tmp_path, "m.yaml", MISSION), config=cfg)
 
@@ -63,21 +65,34 @@ def test_a_mission_override_is_applied_once_for_everyone(tmp_path: Path) -> None
     assert setup.geometry.cable_length_m == 1.15
     assert setup.truth.world.cables.length_m == 1.15
     assert setup.limits.cable_length_m == 1.15
-    assert setup.flight_plan().sample(0.0).lift_offset_m == pytest.approx(-1.15 - setup.pair.flight_plan.bar_rest_height_m)
+    assert setup.flight_plan().sample(0.0).lift_offset_m == pytest.approx(
+        -1.15 - setup.pair.flight_plan.bar_rest_height_m
+    )
     # The vehicles' model and limits come from the config: the simulated vehicles share them.
     for truth, model in zip(setup.truth.world.vehicles, setup.vehicle_models):
         assert truth.mass_kg == model.mass_kg and truth.max_tilt_deg == model.max_tilt_deg
         assert truth.autopilot.value == model.autopilot.value
 
 
-@pytest.mark.parametrize("old, new, where", [
-    ("bar: {radius_m: 0.006}", "bar: {radius_m: 0.006, length_m: 1.3}", "simulation.physics.bar.length_m"),
-    ("cables: {stiffness_n_m: 2000.0,", "cables: {length_m: 1.3, stiffness_n_m: 2000.0,", "simulation.physics.cables.length_m"),
-    ("      - attitude_natural_frequency_rad_s: 9.0", "      - mass_kg: 0.6\n        attitude_natural_frequency_rad_s: 9.0",
-     "simulation.physics.vehicles[1].mass_kg"),
-])
-def test_a_config_stating_one_quantity_twice_is_refused_with_file_and_line(tmp_path: Path, old: str, new: str,
-                                                                            where: str) -> None:
+@pytest.mark.parametrize(
+    "old, new, where",
+    [
+        ("bar: {radius_m: 0.006}", "bar: {radius_m: 0.006, length_m: 1.3}", "simulation.physics.bar.length_m"),
+        (
+            "cables: {stiffness_n_m: 2000.0,",
+            "cables: {length_m: 1.3, stiffness_n_m: 2000.0,",
+            "simulation.physics.cables.length_m",
+        ),
+        (
+            "      - attitude_natural_frequency_rad_s: 9.0",
+            "      - mass_kg: 0.6\n        attitude_natural_frequency_rad_s: 9.0",
+            "simulation.physics.vehicles[1].mass_kg",
+        ),
+    ],
+)
+def test_a_config_stating_one_quantity_twice_is_refused_with_file_and_line(
+    tmp_path: Path, old: str, new: str, where: str
+) -> None:
     cfg = _config_with(tmp_path, old, new)
     text = cfg.read_text(encoding="utf-8")
     line = 1 + text[: text.index(new)].count("\n")  # where the restated key was written

@@ -3,10 +3,15 @@
 Column names end with their unit (see :mod:`groundstation.log.flightlog`). The simulator logs the
 true payload and vehicle states; the live ground station logs what it measured (motion capture
 or odometry), and NaN where nothing was measured (e.g. no payload body in the mocap).
+
+What a replay (:mod:`groundstation.log.replay`) needs is written with every digit (``exact``
+columns): the plan clock ``t_s``, the commands sent (``cmd{i}_roll_rad`` ... ``cmd{i}_thrust_1``)
+and the two vehicle states the control core stepped on (``meas{i}_*``, :func:`measured_columns`).
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -14,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from groundstation.core.controller import ControlTelemetry
-from groundstation.core.types import VehicleCommand
+from groundstation.core.types import VehicleCommand, VehicleState
 from groundstation.log.flightlog import Column
-from groundstation.mission.flightplan import PHASE_CODES, PlanSample
+from groundstation.mission.flightplan import PHASE_CODES, FlightPlan, PlanSample
 
 _NAN3 = (math.nan, math.nan, math.nan)
 
@@ -38,13 +43,16 @@ def control_columns(theta_names: tuple[str, ...], *, truth: bool) -> list[Column
     """Columns of one control cycle; ``truth`` says whether states are simulated truth or measured."""
     what = "true" if truth else "measured"
     cols = [
-        Column("t_s", "s", "plan clock (0 = start of take-off)"),
+        Column("t_s", "s", "plan clock (0 = start of take-off)", exact=True),
         Column("mission_t_s", "s", "mission clock (0 = first segment)"),
         Column("phase_1", "1", "flight phase code: " + ", ".join(f"{c}={p.value}" for p, c in PHASE_CODES.items())),
     ]
     for axis in "xyz":
         cols.append(Column(f"payload_des_{axis}_m", "m", f"desired payload position {axis} (world ENU)"))
-    cols += [Column("payload_des_yaw_rad", "rad", "desired payload yaw"), Column("payload_des_pitch_rad", "rad", "desired payload pitch")]
+    cols += [
+        Column("payload_des_yaw_rad", "rad", "desired payload yaw"),
+        Column("payload_des_pitch_rad", "rad", "desired payload pitch"),
+    ]
     for axis in "xyz":
         cols.append(Column(f"payload_{axis}_m", "m", f"{what} payload centre {axis} (world ENU)"))
     cols += [
@@ -64,27 +72,67 @@ def control_columns(theta_names: tuple[str, ...], *, truth: bool) -> list[Column
             cols.append(Column(f"{prefix}_{name}_{unit}", unit, f"{desc} {name} (eq. (1))"))
     for i in range(2):
         cols += [
-            Column(f"cmd{i}_roll_rad", "rad", f"vehicle {i} commanded roll"),
-            Column(f"cmd{i}_pitch_rad", "rad", f"vehicle {i} commanded pitch"),
-            Column(f"cmd{i}_yaw_rad", "rad", f"vehicle {i} commanded yaw"),
-            Column(f"cmd{i}_climb_rate_m_s", "m/s", f"vehicle {i} commanded climb rate (NaN for thrust autopilots)"),
-            Column(f"cmd{i}_thrust_1", "1", f"vehicle {i} commanded collective thrust (NaN for climb-rate autopilots)"),
+            Column(f"cmd{i}_roll_rad", "rad", f"vehicle {i} commanded roll", exact=True),
+            Column(f"cmd{i}_pitch_rad", "rad", f"vehicle {i} commanded pitch", exact=True),
+            Column(f"cmd{i}_yaw_rad", "rad", f"vehicle {i} commanded yaw", exact=True),
+            Column(
+                f"cmd{i}_climb_rate_m_s",
+                "m/s",
+                f"vehicle {i} commanded climb rate (NaN for thrust autopilots)",
+                exact=True,
+            ),
+            Column(
+                f"cmd{i}_thrust_1",
+                "1",
+                f"vehicle {i} commanded collective thrust (NaN for climb-rate autopilots)",
+                exact=True,
+            ),
             Column(f"cmd{i}_u_theta_1", "1", f"vehicle {i} normalized pitch command u_theta"),
             Column(f"cmd{i}_u_phi_1", "1", f"vehicle {i} normalized roll command u_phi"),
             Column(f"cmd{i}_u_z_1", "1", f"vehicle {i} normalized vertical command u_z"),
         ]
         for name in theta_names:
             cols.append(Column(f"theta{i}_{name}_1", "1", f"vehicle {i} adapted parameter {name}"))
-    return cols
+    return cols + measured_columns()
+
+
+_MEASURED = (
+    ("t_s", "s", "time of validity (measurement clock)"),
+    *((f"{a}_m", "m", f"position {a} (world ENU)") for a in "xyz"),
+    *((f"v{a}_m_s", "m/s", f"velocity {a} (world ENU)") for a in "xyz"),
+    ("yaw_rad", "rad", "heading (ENU)"),
+    *((f"q{c}_1", "1", f"attitude quaternion {c} (body FLU -> world ENU; NaN: not measured)") for c in "wxyz"),
+)
+MEASURED_FIELDS = tuple(name for name, _, _ in _MEASURED)
+"""Suffixes of the ``meas{i}_`` columns: one :class:`VehicleState`, in this order."""
+
+
+def measured_columns() -> list[Column]:
+    """The vehicle states the control core stepped on, every digit (the inputs of a replay)."""
+    return [
+        Column(f"meas{i}_{name}", unit, f"vehicle {i} state the controller stepped on: {what}", exact=True)
+        for i in range(2)
+        for name, unit, what in _MEASURED
+    ]
 
 
 def _nan(x: float | None) -> float:
     return math.nan if x is None else float(x)
 
 
-def control_row(ps: PlanSample, tel: ControlTelemetry, cmds: tuple[VehicleCommand, VehicleCommand],
-                vehicles: tuple[BodyRecord, BodyRecord], payload: BodyRecord | None) -> list[float]:
-    """The values of :func:`control_columns` for one cycle (``payload`` None: not measured)."""
+def control_row(
+    ps: PlanSample,
+    tel: ControlTelemetry,
+    cmds: tuple[VehicleCommand, VehicleCommand],
+    vehicles: tuple[BodyRecord, BodyRecord],
+    payload: BodyRecord | None,
+    *,
+    measured: tuple[VehicleState, VehicleState] | None = None,
+) -> list[float]:
+    """The values of :func:`control_columns` for one cycle (``payload`` None: not measured).
+
+    ``measured``: the vehicle states the control core stepped on this cycle (what a replay needs).
+    """
     ref = ps.reference
     centre: Vector3
     if payload is None:
@@ -93,8 +141,18 @@ def control_row(ps: PlanSample, tel: ControlTelemetry, cmds: tuple[VehicleComman
         centre = payload.pos_m
         yaw, pitch = payload.euler_rad[2], payload.euler_rad[1]
         err = float(np.linalg.norm(np.asarray(ref.pos_m) - np.asarray(centre)))
-    row = [ps.t_s, ps.mission_t_s, float(PHASE_CODES[ps.phase]), *ref.pos_m, ref.yaw_rad, ref.pitch_rad,
-           *centre, yaw, pitch, err]
+    row = [
+        ps.t_s,
+        ps.mission_t_s,
+        float(PHASE_CODES[ps.phase]),
+        *ref.pos_m,
+        ref.yaw_rad,
+        ref.pitch_rad,
+        *centre,
+        yaw,
+        pitch,
+        err,
+    ]
     for v in vehicles:
         row += [*v.pos_m, *v.vel_m_s, *v.euler_rad]
     row += [*tel.q, *tel.q_des]
@@ -102,4 +160,48 @@ def control_row(ps: PlanSample, tel: ControlTelemetry, cmds: tuple[VehicleComman
         c = cmds[i]
         row += [c.roll_rad, c.pitch_rad, c.yaw_rad, _nan(c.climb_rate_m_s), _nan(c.thrust), *c.u_normalized]
         row += list(tel.theta[i])
+    for state in measured if measured is not None else (None, None):
+        row += _state_values(state)
     return row
+
+
+def _state_values(state: VehicleState | None) -> list[float]:
+    """One vehicle's :data:`MEASURED_FIELDS` (all NaN: not given)."""
+    if state is None:
+        return [math.nan] * len(MEASURED_FIELDS)
+    q = state.quat_wxyz if state.quat_wxyz is not None else (math.nan,) * 4
+    return [
+        float(state.t_s),
+        *(float(v) for v in state.pos_m),
+        *(float(v) for v in state.vel_m_s),
+        float(state.yaw_rad),
+        *(float(v) for v in q),
+    ]
+
+
+def measured_state(values: Sequence[float]) -> VehicleState:
+    """The :class:`VehicleState` of one vehicle's :data:`MEASURED_FIELDS` values, as logged."""
+    t, x, y, z, vx, vy, vz, yaw, qw, qx, qy, qz = (float(v) for v in values)
+    quat = None if all(math.isnan(v) for v in (qw, qx, qy, qz)) else np.array([qw, qx, qy, qz])
+    return VehicleState(t, np.array([x, y, z]), np.array([vx, vy, vz]), yaw, quat)
+
+
+def plan_record(plan: FlightPlan) -> str:
+    """``plan.json`` of a flight log: what the flight plan was built from beyond the mission and the
+    config (where the bar lay before take-off, measured in a live flight), every float exact."""
+    bar = plan.floor_start
+    return (
+        json.dumps(
+            {
+                "bar_start": {
+                    "position_m": [float(v) for v in bar.position_m],
+                    "yaw_rad": float(bar.yaw_rad),
+                    "pitch_rad": float(bar.pitch_rad),
+                },
+                "mission_start_s": float(plan.mission_start_s),
+                "duration_s": float(plan.duration_s),
+            },
+            indent=1,
+        )
+        + "\n"
+    )

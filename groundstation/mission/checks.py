@@ -102,8 +102,9 @@ class MissionLimits(RoomLimits):
     cable_length_m: float = positive()
 
     @classmethod
-    def for_geometry(cls, room: RoomLimits, *, max_tilt_deg: float, bar_length_m: float,
-                     cable_length_m: float) -> MissionLimits:
+    def for_geometry(
+        cls, room: RoomLimits, *, max_tilt_deg: float, bar_length_m: float, cable_length_m: float
+    ) -> MissionLimits:
         """``room`` with the tilt limit and the geometry of one flight."""
         values = {f.name: getattr(room, f.name) for f in dataclasses.fields(RoomLimits)}
         return cls(**values, max_tilt_deg=max_tilt_deg, bar_length_m=bar_length_m, cable_length_m=cable_length_m)
@@ -170,26 +171,51 @@ def simulation_only_items(mission: Mission) -> list[SimulationOnlyItem]:
     scenario_ids = {id(e) for e in sc.events} if sc is not None else set()
     for ev in mission.events:
         src = sc.source if id(ev) in scenario_ids and sc is not None else mission.source
-        items.append(SimulationOnlyItem(
-            "event", f"{type(ev).yaml_type}: {ev.describe()}", src, lines.get(id(ev)), True, ev.t_s))
+        items.append(
+            SimulationOnlyItem("event", f"{type(ev).yaml_type}: {ev.describe()}", src, lines.get(id(ev)), True, ev.t_s)
+        )
     if sc is not None:
         for m in sc.extra_masses:
-            items.append(SimulationOnlyItem(
-                "extra_mass", f"{m.mass_kg * 1000:.0f} g at {m.offset_m:+.3f} m on the bar from the start", sc.source, None, False))
+            items.append(
+                SimulationOnlyItem(
+                    "extra_mass",
+                    f"{m.mass_kg * 1000:.0f} g at {m.offset_m:+.3f} m on the bar from the start",
+                    sc.source,
+                    None,
+                    False,
+                )
+            )
         if sc.wind is not None:
             v = ", ".join(f"{c:g}" for c in sc.wind.velocity_m_s)
-            items.append(SimulationOnlyItem("wind", f"wind ({v}) m/s, gusts {sc.wind.gust_std_m_s:g} m/s", sc.source, None, False))
+            items.append(
+                SimulationOnlyItem(
+                    "wind", f"wind ({v}) m/s, gusts {sc.wind.gust_std_m_s:g} m/s", sc.source, None, False
+                )
+            )
         if sc.drag_plates is not None:
             p = sc.drag_plates
-            items.append(SimulationOnlyItem(
-                "drag_plates", f"plates {p.area_m2:g} m^2, Cd {p.drag_coefficient:g}, {p.mass_kg * 1000:.0f} g on each vehicle",
-                sc.source, None, False))
+            items.append(
+                SimulationOnlyItem(
+                    "drag_plates",
+                    f"plates {p.area_m2:g} m^2, Cd {p.drag_coefficient:g}, {p.mass_kg * 1000:.0f} g on each vehicle",
+                    sc.source,
+                    None,
+                    False,
+                )
+            )
         if sc.truth is not None:
             items.append(SimulationOnlyItem("truth", sc.truth.describe(), sc.source, None, False))
         if sc.model_error is not None:
             me = sc.model_error
-            items.append(SimulationOnlyItem(
-                "model_error", f"identified model scaled: a x {list(me.a_scale)}, b x {list(me.b_scale)}", sc.source, None, False))
+            items.append(
+                SimulationOnlyItem(
+                    "model_error",
+                    f"identified model scaled: a x {list(me.a_scale)}, b x {list(me.b_scale)}",
+                    sc.source,
+                    None,
+                    False,
+                )
+            )
     return items
 
 
@@ -236,7 +262,9 @@ def max_acceleration(
     return best
 
 
-def _bar_vectors(yaw: float, pitch: float, yr: float, pr: float, ya: float, pa: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _bar_vectors(
+    yaw: float, pitch: float, yr: float, pr: float, ya: float, pa: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ca, sa, cb, sb = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
     u = np.array([cb * ca, cb * sa, sb])
     u_a = np.array([-cb * sa, cb * ca, 0.0])
@@ -271,7 +299,9 @@ class TrajectoryStats:
     max_xy_m: tuple[tuple[float, float], float]
 
 
-def trajectory_stats(trajectory: Trajectory, bar_length_m: float, cable_length_m: float, dt_s: float = 0.02) -> TrajectoryStats:
+def trajectory_stats(
+    trajectory: Trajectory, bar_length_m: float, cable_length_m: float, dt_s: float = 0.02
+) -> TrajectoryStats:
     """Sample ``trajectory`` and collect the worst values the checks compare with limits."""
     half = 0.5 * bar_length_m
     lift = np.array([0.0, 0.0, cable_length_m])
@@ -287,7 +317,9 @@ def trajectory_stats(trajectory: Trajectory, bar_length_m: float, cable_length_m
     for t in _times(trajectory.duration_s, dt_s, _boundaries(trajectory)):
         t = float(t)
         r: PayloadReference = trajectory.sample(t)
-        u, du, ddu = _bar_vectors(r.yaw_rad, r.pitch_rad, r.yaw_rate_rad_s, r.pitch_rate_rad_s, r.yaw_acc_rad_s2, r.pitch_acc_rad_s2)
+        u, du, ddu = _bar_vectors(
+            r.yaw_rad, r.pitch_rad, r.yaw_rate_rad_s, r.pitch_rate_rad_s, r.yaw_acc_rad_s2, r.pitch_acc_rad_s2
+        )
         acc = r.acc_m_s2
         upd("pacc", float(np.linalg.norm(acc)), t)
         upd("pacc_h", math.hypot(acc[0], acc[1]), t)
@@ -356,10 +388,16 @@ def check_mission(mission: Mission, limits: MissionLimits, *, real_flight: bool 
         err("acceleration", t, f"{who} acceleration {v:.2f} m/s^2 exceeds the limit {lim.max_acc_m_s2:g} m/s^2")
     tilt, t_tilt = st.max_tilt_deg
     if tilt > lim.max_tilt_deg:
-        err("tilt", t_tilt, f"the accelerations need a tilt of {tilt:.1f} deg, above the limit {lim.max_tilt_deg:g} deg")
+        err(
+            "tilt", t_tilt, f"the accelerations need a tilt of {tilt:.1f} deg, above the limit {lim.max_tilt_deg:g} deg"
+        )
     elif tilt > lim.tilt_warning_fraction * lim.max_tilt_deg:
-        warn("tilt", t_tilt, f"the accelerations need a tilt of {tilt:.1f} deg: little margin left for feedback "
-             f"(limit {lim.max_tilt_deg:g} deg)")
+        warn(
+            "tilt",
+            t_tilt,
+            f"the accelerations need a tilt of {tilt:.1f} deg: little margin left for feedback "
+            f"(limit {lim.max_tilt_deg:g} deg)",
+        )
     ps, t_ps = st.max_payload_speed_m_s
     vs, t_vs = st.max_vehicle_speed_m_s
     if max(ps, vs) > lim.max_speed_m_s:
@@ -374,11 +412,19 @@ def check_mission(mission: Mission, limits: MissionLimits, *, real_flight: bool 
     bottom, t_b = st.min_bar_bottom_z_m
     if bottom - lim.floor_z_m < lim.min_clearance_m:
         where = "below the floor" if bottom < lim.floor_z_m else "too close to the floor"
-        err("floor", t_b, f"the bar's lowest point is at z={bottom:.2f} m, {where} (needs {lim.min_clearance_m:g} m of clearance)")
+        err(
+            "floor",
+            t_b,
+            f"the bar's lowest point is at z={bottom:.2f} m, {where} (needs {lim.min_clearance_m:g} m of clearance)",
+        )
     vz, t_vz = st.max_vehicle_z_m
     if vz > lim.ceiling_z_m - lim.wall_margin_m:
-        err("ceiling", t_vz, f"a vehicle reaches z={vz:.2f} m (payload + cable {cable:g} m + bar tilt); the ceiling is at "
-            f"{lim.ceiling_z_m:g} m with a {lim.wall_margin_m:g} m margin")
+        err(
+            "ceiling",
+            t_vz,
+            f"a vehicle reaches z={vz:.2f} m (payload + cable {cable:g} m + bar tilt); the ceiling is at "
+            f"{lim.ceiling_z_m:g} m with a {lim.wall_margin_m:g} m margin",
+        )
     (xmin, ymin), t_min = st.min_xy_m
     (xmax, ymax), t_max = st.max_xy_m
     m = lim.wall_margin_m
@@ -409,26 +455,57 @@ def _check_joins(traj: Trajectory, lim: MissionLimits, warn: Callable[[str, floa
     first = traj.sample(0.0)
     last = traj.sample(traj.duration_s)
     pairs: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, str]] = [
-        (0.0, np.zeros(3), first.vel_m_s, np.zeros(3), first.acc_m_s2, "at the start (the flight plan holds still before)"),
+        (
+            0.0,
+            np.zeros(3),
+            first.vel_m_s,
+            np.zeros(3),
+            first.acc_m_s2,
+            "at the start (the flight plan holds still before)",
+        ),
     ]
     if segments is not None:
         for i in range(1, len(segments)):
             a = segments[i - 1].sample(segments[i - 1].duration_s)
             b = segments[i].sample(0.0)
-            pairs.append((starts[i], a.vel_m_s, b.vel_m_s, a.acc_m_s2, b.acc_m_s2, f"between {segments[i - 1].label} and {segments[i].label}"))
-    pairs.append((traj.duration_s, last.vel_m_s, np.zeros(3), last.acc_m_s2, np.zeros(3), "at the end (the flight plan holds still after)"))
+            pairs.append(
+                (
+                    starts[i],
+                    a.vel_m_s,
+                    b.vel_m_s,
+                    a.acc_m_s2,
+                    b.acc_m_s2,
+                    f"between {segments[i - 1].label} and {segments[i].label}",
+                )
+            )
+    pairs.append(
+        (
+            traj.duration_s,
+            last.vel_m_s,
+            np.zeros(3),
+            last.acc_m_s2,
+            np.zeros(3),
+            "at the end (the flight plan holds still after)",
+        )
+    )
     for t, v0, v1, a0, a1, where in pairs:
         dv = float(np.linalg.norm(v1 - v0))
         da = float(np.linalg.norm(a1 - a0))
         if dv > lim.max_velocity_jump_m_s:
-            warn("velocity_jump", t, f"desired velocity jumps by {dv:.2f} m/s {where}; a ramp or transition avoids the kick")
+            warn(
+                "velocity_jump",
+                t,
+                f"desired velocity jumps by {dv:.2f} m/s {where}; a ramp or transition avoids the kick",
+            )
         elif da > lim.max_acceleration_jump_m_s2:
             warn("acceleration_jump", t, f"desired acceleration jumps by {da:.2f} m/s^2 {where}")
 
 
 def _check_events(mission: Mission, bar_length_m: float, err: Callable[[str, float | None, str], None]) -> None:
     half = 0.5 * bar_length_m
-    masses: list[tuple[float, float | None]] = [(ev.offset_m, ev.t_s) for ev in mission.events if isinstance(ev, AddMass)]
+    masses: list[tuple[float, float | None]] = [
+        (ev.offset_m, ev.t_s) for ev in mission.events if isinstance(ev, AddMass)
+    ]
     if mission.scenario is not None:
         masses += [(m.offset_m, None) for m in mission.scenario.extra_masses]
     for offset, t in masses:

@@ -221,7 +221,9 @@ class PayloadTruth:
         return dataclasses.replace(geometry, **given)
 
     def describe(self) -> str:
-        given = [f"{f.name} {getattr(self, f.name):g}" for f in dataclasses.fields(self) if getattr(self, f.name) is not None]
+        given = [
+            f"{f.name} {getattr(self, f.name):g}" for f in dataclasses.fields(self) if getattr(self, f.name) is not None
+        ]
         return "simulated payload: " + ", ".join(given) if given else "simulated payload as configured"
 
 
@@ -258,8 +260,7 @@ class Scenario:
 
     @property
     def is_empty(self) -> bool:
-        return not (self.extra_masses or self.wind or self.drag_plates or self.model_error or self.truth
-                    or self.events)
+        return not (self.extra_masses or self.wind or self.drag_plates or self.model_error or self.truth or self.events)
 
     @property
     def extra_mass_kg(self) -> float:

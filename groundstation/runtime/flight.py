@@ -12,6 +12,11 @@ The flight sequence for the pair (px4-mavlink.md):
    configured rate, at least at that rate with the latest measurement as keep-alive);
 5. on touchdown, disarm both.
 
+The operator's keys (``space`` pause/resume, ``l`` land, ``q`` end the mission, ``k`` kill; see
+:mod:`groundstation.runtime.keys`) arrive through an :class:`OperatorInbox`: pause, resume, land
+and quit change the flight plan at the next cycle (:meth:`ControlCycle.request`; the ground
+station keeps flying both vehicles, also down to the floor); kill disarms both at once, in the air.
+
 Anything unexpected in flight (a link lost, a vehicle leaving OFFBOARD, stale measurements, a
 non-finite input, Ctrl-C) lands both vehicles with AUTO.LAND. The flight log is written as the
 flight goes and closed whatever happens.
@@ -21,11 +26,12 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import math
 import time
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -36,150 +42,58 @@ from groundstation.config import PairConfig, plain_data
 from groundstation.core.controller import FormationController
 from groundstation.core.quaternion import euler_from_quat
 from groundstation.core.types import NonFiniteInputError, VehicleCommand, VehicleState
-from groundstation.cycle import ControlCycle, CycleResult, CycleSchedule
+from groundstation.cycle import (
+    ControlCycle,
+    CycleResult,
+    CycleSchedule,
+    CycleSnapshot,
+    OperatorInbox,
+    VehicleSnapshot,
+    cycle_snapshot,
+)
 from groundstation.link.connection import MavConnection
 from groundstation.link.errors import CommandError, LinkError, SetpointError, VehicleTimeout
 from groundstation.link.px4 import LandedState
 from groundstation.link.vehicle import VehicleLink, VehicleLinkConfig, VehicleTimeBase
 from groundstation.log.flightlog import FlightLog
-from groundstation.log.records import BodyRecord, control_columns, control_row
-from groundstation.mission import Pose, check_mission
-from groundstation.mission.flightplan import FlightPlan, Phase
+from groundstation.log.records import BodyRecord, control_columns, control_row, plan_record
+from groundstation.mission import Pose
+from groundstation.mission.flightplan import ActionOutcome, FlightPlan, OperatorAction, Phase
 from groundstation.mocap.types import MocapSource
+from groundstation.runtime.loopstats import LoopStats
+from groundstation.runtime.options import FlightAborted, FlightReport, FlyOptions, SinkFactory
+from groundstation.runtime.preflight import PreflightCheck, preflight_checks
 from groundstation.runtime.sources import MocapStateSource, OdometrySource, StateSource
-from groundstation.setup import FlightSetup
 
-MAV_AUTOPILOT_PX4 = 12
-BAR_LENGTH_TOLERANCE_M = 0.35
-"""Pre-flight: the vehicles' distance may differ this much from the bar length [m]."""
-MAX_START_HEIGHT_M = 0.3
-"""Pre-flight: both vehicles must be below this height (on the floor) [m]."""
-
-
-class FlightAborted(Exception):
-    """The flight could not start (connection, pre-flight check, OFFBOARD or arming refused)."""
-
-
-@dataclass(frozen=True)
-class FlyOptions:
-    """Everything a live flight depends on.
-
-    Attributes:
-        setup: what to fly, with which vehicles, geometry and gains (resolved once,
-            :func:`groundstation.setup.resolve_setup`).
-        vehicle_urls: MAVLink connection string of each vehicle (may be the same for both).
-        mocap: motion-capture input (None: the vehicles' own odometry).
-        log_dir: flight log directory (None: no log).
-        dry_run: connect and check, do not arm.
-        vehicle_clock: use the vehicles' (and the mocap server's) own clock as the control clock
-            (lockstep simulation, where simulated time is the clock); default: their stamps mapped
-            onto the ground station's monotonic clock.
-        connect_timeout_s: wait this long for both heartbeats and states.
-        state_timeout_s: in flight, measurements older than this (wall clock) trigger a landing.
-        idle_stream_s: idle setpoints streamed before OFFBOARD is requested.
-        landing_timeout_s: how long the vehicles may take to touch down after the plan ends.
-        simulator_events: the mission's simulation events are applied by the simulator
-            (``groundstation sitl --mission``): accept them; never for real vehicles.
-    """
-
-    setup: FlightSetup
-    vehicle_urls: tuple[str, str] = ("udpin:0.0.0.0:14540", "udpin:0.0.0.0:14541")
-    mocap: Any = None
-    log_dir: Path | None = None
-    dry_run: bool = False
-    vehicle_clock: bool = False
-    connect_timeout_s: float = 10.0
-    state_timeout_s: float = 0.5
-    idle_stream_s: float = 1.0
-    landing_timeout_s: float = 30.0
-    simulator_events: bool = False
-
-
-@dataclass(frozen=True)
-class VehicleSnapshot:
-    """One vehicle as the dashboard shows it after a control cycle.
-
-    Attributes:
-        name: the config's name of the vehicle.
-        mode: the PX4 mode it reports (None before its first heartbeat).
-        armed: whether it reports armed (None: unknown).
-        link_age_s: time since its last heartbeat [s].
-        pos_m: measured position [m; world ENU].
-        command: the setpoint just sent.
-    """
-
-    name: str
-    mode: str | None
-    armed: bool | None
-    link_age_s: float
-    pos_m: np.ndarray
-    command: VehicleCommand
-
-
-@dataclass(frozen=True)
-class CycleSnapshot:
-    """What the dashboard shows after a control cycle (plain values, copied).
-
-    Attributes:
-        t_s, mission_t_s: plan and mission clocks [s].
-        phase: flight phase name.
-        q_tilde: formation error (eq. (3)'s ``q_des - q``) [m, rad].
-        payload_error_m: |desired - measured payload position| [m] (NaN when not measured).
-        vehicles: both vehicles.
-        theta_names, theta: the adapted parameters of each vehicle.
-        cycles: control cycles run so far.
-        loop_rate_hz: recent rate of the control loop [Hz].
-    """
-
-    t_s: float
-    mission_t_s: float
-    phase: str
-    q_tilde: np.ndarray
-    payload_error_m: float
-    vehicles: tuple[VehicleSnapshot, VehicleSnapshot]
-    theta_names: tuple[str, ...]
-    theta: tuple[np.ndarray, np.ndarray]
-    cycles: int
-    loop_rate_hz: float
-
-
-@dataclass(frozen=True)
-class PreflightCheck:
-    """One pre-flight check: whether it passed and what it looked at, for the operator."""
-
-    ok: bool
-    text: str
-
-    def __str__(self) -> str:
-        return ("ok: " if self.ok else "FAIL: ") + self.text
-
-
-@dataclass
-class FlightReport:
-    """How a live flight ended.
-
-    Attributes:
-        outcome: ``checked`` (dry run passed), ``landed``, ``failsafe`` (landed by AUTO.LAND after a
-            problem) or ``aborted`` (never took off).
-        reason: why it was not a plain landing.
-        checks: the pre-flight checks, passed or not.
-        cycles: control cycles run.
-        log_dir: the flight log, if any.
-    """
-
-    outcome: str
-    reason: str | None = None
-    checks: list[PreflightCheck] = field(default_factory=list)
-    cycles: int = 0
-    log_dir: Path | None = None
+__all__ = [  # with what options.py, preflight.py and cycle.py define, as before they were split off
+    "CycleSnapshot",
+    "FlightAborted",
+    "FlightReport",
+    "FlyOptions",
+    "LiveFlight",
+    "PreflightCheck",
+    "SinkFactory",
+    "VehicleSnapshot",
+    "fly",
+]
 
 
 class LiveFlight:
     """One live flight of the pair; see the module docstring. Use :func:`fly`."""
 
-    def __init__(self, options: FlyOptions, *, on_message: Callable[[str], None] | None = None,
-                 on_cycle: Callable[[CycleSnapshot], None] | None = None) -> None:
+    def __init__(
+        self,
+        options: FlyOptions,
+        *,
+        on_message: Callable[[str], None] | None = None,
+        on_cycle: Callable[[CycleSnapshot], None] | None = None,
+        inbox: OperatorInbox | None = None,
+        sink_factories: Sequence[SinkFactory] = (),
+    ) -> None:
         self.options = options
+        self.sink_factories = tuple(sink_factories)
+        self.inbox = inbox if inbox is not None else OperatorInbox()
+        self.killed = False
         self.setup = options.setup
         self.mission = options.setup.require_mission()
         self.cfg: PairConfig = options.setup.pair  # resolved: the mission's geometry, the flight's models
@@ -198,6 +112,11 @@ class LiveFlight:
         self._last_commands: tuple[VehicleCommand, VehicleCommand] | None = None
         self._loop_times: deque[float] = deque(maxlen=50)  # wall times of the last sends (rate, keep-alive)
         self._log_opened = time.monotonic()
+        self.stats = LoopStats(
+            self._schedule.period_s, latency_from="wake-up" if options.vehicle_clock else "measurement"
+        )
+        self._pending: list[OperatorAction] = []
+        self._operator_log: list[dict[str, Any]] = []
 
     # -- messages ----------------------------------------------------------------------------
 
@@ -205,7 +124,11 @@ class LiveFlight:
         """Tell the operator, and log it at the plan time (negative before take-off: wall seconds)."""
         self.on_message(text)
         if self.log is not None:
-            if self.cycle is not None and self.cycle.clock_origin_s is not None and math.isfinite(self._schedule.last_t_s):
+            if (
+                self.cycle is not None
+                and self.cycle.clock_origin_s is not None
+                and math.isfinite(self._schedule.last_t_s)
+            ):
                 t = self.cycle.plan_time_s(self._schedule.last_t_s)
             else:
                 t = time.monotonic() - self._log_opened
@@ -227,8 +150,9 @@ class LiveFlight:
                 try:
                     by_url[url] = await MavConnection.open(url)
                 except (LinkError, OSError, ValueError) as exc:
-                    who = ", ".join(f"{v.name} (sysid {v.sysid})" for v, u in zip(self.cfg.vehicles, opts.vehicle_urls)
-                                    if u == url)
+                    who = ", ".join(
+                        f"{v.name} (sysid {v.sysid})" for v, u in zip(self.cfg.vehicles, opts.vehicle_urls) if u == url
+                    )
                     raise FlightAborted(f"{who}: cannot open link {url}: {exc}") from exc
                 # Known at once, so that close() also closes the links opened before one that fails.
                 self.connections.append(by_url[url])
@@ -236,14 +160,24 @@ class LiveFlight:
         links = []
         for i, vc in enumerate(self.cfg.vehicles):
             lc = VehicleLinkConfig(system_id=vc.sysid, name=vc.name, time_base=time_base)
-            links.append(VehicleLink(by_url[opts.vehicle_urls[i]], lc, on_statustext=self._statustext_handler(vc.name),
-                                     on_connection_change=self._link_change_handler(vc.name)))
+            links.append(
+                VehicleLink(
+                    by_url[opts.vehicle_urls[i]],
+                    lc,
+                    on_statustext=self._statustext_handler(vc.name),
+                    on_connection_change=self._link_change_handler(vc.name),
+                )
+            )
         self.links = (links[0], links[1])
-        results = await asyncio.gather(*(link.wait_connected(opts.connect_timeout_s) for link in self.links),
-                                       return_exceptions=True)
-        problems = [f"{self.cfg.vehicles[i].name} (sysid {self.cfg.vehicles[i].sysid}) on {opts.vehicle_urls[i]}: "
-                    f"no heartbeat within {opts.connect_timeout_s:g} s{_heard_hint(self.links[i])}"
-                    for i, r in enumerate(results) if isinstance(r, BaseException)]
+        results = await asyncio.gather(
+            *(link.wait_connected(opts.connect_timeout_s) for link in self.links), return_exceptions=True
+        )
+        problems = [
+            f"{self.cfg.vehicles[i].name} (sysid {self.cfg.vehicles[i].sysid}) on {opts.vehicle_urls[i]}: "
+            f"no heartbeat within {opts.connect_timeout_s:g} s{_heard_hint(self.links[i])}"
+            for i, r in enumerate(results)
+            if isinstance(r, BaseException)
+        ]
         if problems:
             raise FlightAborted("; ".join(problems))
         self.say("both vehicles connected")
@@ -260,45 +194,16 @@ class LiveFlight:
         while any(s is None for s in self.source.states()):
             if time.monotonic() > deadline:
                 missing = [self.cfg.vehicles[i].name for i, s in enumerate(self.source.states()) if s is None]
-                raise FlightAborted(f"no state from {self.source.description} for {', '.join(missing)} "
-                                    f"within {opts.connect_timeout_s:g} s")
+                raise FlightAborted(
+                    f"no state from {self.source.description} for {', '.join(missing)} "
+                    f"within {opts.connect_timeout_s:g} s"
+                )
             await asyncio.sleep(0.05)
 
     def preflight(self) -> list[PreflightCheck]:
-        """Run the pre-flight checks."""
+        """Run the pre-flight checks (:func:`groundstation.runtime.preflight.preflight_checks`)."""
         assert self.links is not None and self.source is not None
-        lines: list[PreflightCheck] = []
-
-        def check(ok: bool, text: str) -> None:
-            lines.append(PreflightCheck(bool(ok), text))
-
-        mission, cfg = self.mission, self.cfg
-        real = not self.options.simulator_events
-        errors = [f for f in check_mission(mission, self.setup.limits, real_flight=real) if f.severity == "error"]
-        check(not errors, "mission " + (f"{mission.name} passes its checks" if not errors
-                                        else "; ".join(f.message for f in errors)))
-        ids = [v.sysid for v in cfg.vehicles]
-        check(len(set(ids)) == 2, f"distinct system ids {ids}")
-        for link in self.links:
-            check(link.connected, f"{link.who}: link alive (heartbeat {link.heartbeat_age_s:.1f} s ago)")
-            check(link.autopilot == MAV_AUTOPILOT_PX4, f"{link.who}: PX4 autopilot (MAV_AUTOPILOT {link.autopilot})")
-            check(link.armed is False, f"{link.who}: disarmed")
-            check(link.landed_state in (None, LandedState.ON_GROUND), f"{link.who}: landed state "
-                  f"{link.landed_state.name if link.landed_state is not None else 'unknown'}")
-        age = self.source.age_s()
-        check(age < 0.5, f"{self.source.description} fresh ({age * 1000:.0f} ms old)")
-        states = self.source.states()
-        if all(s is not None for s in states):
-            p0, p1 = (np.asarray(s.pos_m) for s in states if s is not None)
-            finite = bool(np.all(np.isfinite(p0)) and np.all(np.isfinite(p1)))
-            check(finite, "states finite")
-            if finite:
-                for i, p in enumerate((p0, p1)):
-                    check(p[2] < MAX_START_HEIGHT_M, f"{cfg.vehicles[i].name} on the floor (z = {p[2]:.2f} m)")
-                d = float(np.linalg.norm((p1 - p0)[:2]))
-                check(abs(d - cfg.payload.bar_length_m) < BAR_LENGTH_TOLERANCE_M,
-                      f"vehicles {d:.2f} m apart for a {cfg.payload.bar_length_m:.2f} m bar (place them at the bar ends)")
-        return lines
+        return preflight_checks(self.setup, self.links, self.source, real_flight=not self.options.simulator_events)
 
     def _bar_start(self) -> Pose:
         assert self.source is not None
@@ -369,6 +274,8 @@ class LiveFlight:
         assert self.links is not None and self.source is not None
         opts = self.options
         self.plan = self.setup.flight_plan(bar_start=self._bar_start())
+        if self.log is not None:
+            self.log.write_file("plan.json", plan_record(self.plan))
         self.cycle = cycle = ControlCycle(self.controller, self.plan)  # the plan clock starts at the first measurement
         schedule = self._schedule
         period = schedule.period_s
@@ -379,6 +286,16 @@ class LiveFlight:
             with contextlib.suppress(asyncio.TimeoutError):
                 await asyncio.wait_for(source.updated.wait(), timeout=period)
             source.updated.clear()
+            woke = time.monotonic()
+            self._pending += self.inbox.drain()
+            if OperatorAction.KILL in self._pending:
+                self._operator(
+                    cycle.request(OperatorAction.KILL, self._schedule.last_t_s)
+                    if math.isfinite(self._schedule.last_t_s)
+                    else None
+                )
+                self.killed = True
+                return "operator kill"
             problem = self._problem()
             if problem is not None:
                 return problem
@@ -390,13 +307,21 @@ class LiveFlight:
                 if self._last_commands is not None and time.monotonic() - self._loop_times[-1] > keep_alive_s:
                     self._send(self._last_commands)  # proof of life while measurements are late
                     self._loop_times.append(time.monotonic())
+                    self.stats.keep_alive()
                 continue
             states = (s0, s1)
+            for action in self._pending:
+                self._operator(cycle.request(action, t_meas))
+            self._pending.clear()
             try:
                 result = cycle.step(states)
                 self._send(result.output.commands)
             except (NonFiniteInputError, SetpointError) as exc:
                 return f"control: {exc}"
+            sent = time.monotonic()
+            # Measurements on the ground station's clock: from the newest one to the send; a lockstep
+            # simulator's clock is not the wall clock: from the loop's wake-up.
+            self.stats.cycle(sent, sent - woke if opts.vehicle_clock else sent - max(s0.t_s, s1.t_s))
             schedule.done(t_meas)
             self._last_commands = result.output.commands
             self._loop_times.append(time.monotonic())
@@ -429,23 +354,82 @@ class LiveFlight:
         payload = self.source.payload() if self.source is not None else None
         if self.log is not None:
             vehicles = (_body_record(states[0]), _body_record(states[1]))
-            self.log.append(control_row(ps, out.telemetry, out.commands, vehicles, payload))
+            self.log.append(control_row(ps, out.telemetry, out.commands, vehicles, payload, measured=states))
         if self.on_cycle is not None and self.links is not None:
             times = list(self._loop_times)
             rate = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
-            err = (float(np.linalg.norm(np.asarray(ps.reference.pos_m) - np.asarray(payload.pos_m)))
-                   if payload is not None else math.nan)
             links = self.links
             snapshots = tuple(
-                VehicleSnapshot(self.cfg.vehicles[i].name, links[i].mode, links[i].armed, links[i].heartbeat_age_s,
-                                np.array(states[i].pos_m), out.commands[i]) for i in range(2))
-            self.on_cycle(CycleSnapshot(
-                t_s=ps.t_s, mission_t_s=ps.mission_t_s, phase=ps.phase.value,
-                q_tilde=np.array(out.telemetry.q_tilde if out.telemetry.q_tilde is not None else np.full(6, np.nan)),
-                payload_error_m=err, vehicles=(snapshots[0], snapshots[1]),
-                theta_names=self.controller.theta_names,
-                theta=(np.array(out.telemetry.theta[0]), np.array(out.telemetry.theta[1])),
-                cycles=self.cycles, loop_rate_hz=rate))
+                VehicleSnapshot(
+                    self.cfg.vehicles[i].name,
+                    links[i].mode,
+                    links[i].armed,
+                    links[i].heartbeat_age_s,
+                    np.array(states[i].pos_m),
+                    out.commands[i],
+                )
+                for i in range(2)
+            )
+            self.on_cycle(
+                cycle_snapshot(
+                    result,
+                    (snapshots[0], snapshots[1]),
+                    theta_names=self.controller.theta_names,
+                    payload_pos_m=payload.pos_m if payload is not None else None,
+                    cycles=self.cycles,
+                    loop_rate_hz=rate,
+                    paused=self.cycle.paused if self.cycle is not None else False,
+                    latency_ms=self.stats.recent_max_ms,
+                    late_cycles=self.stats.late,
+                )
+            )
+
+    def request(self, action: OperatorAction) -> None:
+        """An operator's action (from any task or thread): pause, resume, land and quit at the next
+        control cycle, kill at once."""
+        self.inbox.put(action)
+
+    def _operator(self, outcome: ActionOutcome | None) -> None:
+        """Tell and log what an operator's action did (None: a kill before the first cycle)."""
+        if outcome is None:
+            self.say("operator: kill: motors off on both vehicles")
+            return
+        self.say(f"operator: {outcome.text}")
+        self._operator_log.append(
+            {
+                "cycle": self.cycles,
+                "t_s": outcome.t_s,
+                "requested": outcome.requested.value,
+                "action": outcome.action.value,
+                "accepted": outcome.accepted,
+            }
+        )
+        if self.log is not None:
+            self.log.write_file("operator.json", json.dumps(self._operator_log, indent=1) + "\n")
+
+    def log_loop_summary(self) -> None:
+        """The loop's statistics as log events (``loop: ...``), at the end of a flight."""
+        if self.stats.cycles == 0 or self.log is None:
+            return
+        for line in self.stats.summary().events():
+            self.say(line)
+
+    async def kill(self, attempts: int = 3) -> bool:
+        """The operator's kill: force-disarm both (motors stop, in the air too); no more setpoints.
+        True once both confirmed it."""
+        assert self.links is not None
+        self.say("KILL: disarming both vehicles now (motors off)")
+        pending = list(self.links)
+        problems: list[str] = []
+        for _ in range(attempts):
+            results = await asyncio.gather(*(link.disarm(force=True) for link in pending), return_exceptions=True)
+            problems = [f"{link.who}: {r}" for link, r in zip(pending, results) if isinstance(r, BaseException)]
+            pending = [link for link, r in zip(pending, results) if isinstance(r, BaseException)]
+            if not pending:
+                self.say("both disarmed (killed)")
+                return True
+        self.say(f"KILL not confirmed: {'; '.join(problems)}")
+        return False
 
     async def failsafe(self, reason: str) -> None:
         """Land both vehicles (AUTO.LAND), stop streaming, wait for them to be down."""
@@ -453,12 +437,15 @@ class LiveFlight:
         self.say(f"FAILSAFE: {reason} -> landing both vehicles")
         # Every vehicle, also one whose link is "lost": that only means we no longer hear it (a dead
         # downlink); it may still hear us, and AUTO.LAND beats its offboard-loss action (Hold by default).
-        await asyncio.gather(*(link.set_mode("AUTO.LAND", confirm=False) for link in self.links),
-                             return_exceptions=True)
+        await asyncio.gather(
+            *(link.set_mode("AUTO.LAND", confirm=False) for link in self.links), return_exceptions=True
+        )
         deadline = time.monotonic() + self.options.landing_timeout_s
         while time.monotonic() < deadline:
-            if all(link.landed_state == LandedState.ON_GROUND or link.armed is False or not link.connected
-                   for link in self.links):
+            if all(
+                link.landed_state == LandedState.ON_GROUND or link.armed is False or not link.connected
+                for link in self.links
+            ):
                 break
             await asyncio.sleep(0.1)
 
@@ -485,7 +472,9 @@ class LiveFlight:
     def _send_idle_to(self, link: VehicleLink) -> None:
         assert self.links is not None
         i = self.links.index(link)
-        link.send_attitude_setpoint(self._idle_commands(self._schedule.last_t_s)[i], self.cfg.vehicles[i].model.autopilot)
+        link.send_attitude_setpoint(
+            self._idle_commands(self._schedule.last_t_s)[i], self.cfg.vehicles[i].model.autopilot
+        )
 
     async def close(self) -> None:
         if self.source is not None:
@@ -501,7 +490,12 @@ class LiveFlight:
     def open_log(self) -> None:
         if self.options.log_dir is None:
             return
-        self.log = FlightLog(self.options.log_dir, control_columns(self.controller.theta_names, truth=False))
+        columns = control_columns(self.controller.theta_names, truth=False)
+        try:
+            sinks = [make(columns) for make in self.sink_factories]
+        except OSError as exc:
+            raise FlightAborted(str(exc)) from exc
+        self.log = FlightLog(self.options.log_dir, columns, geometry=self.setup.geometry, sinks=sinks)
         self._log_opened = time.monotonic() + self.options.idle_stream_s
         with contextlib.suppress(OSError):
             self.log.write_file("mission.yaml", Path(self.mission.source).read_text(encoding="utf-8"))
@@ -521,8 +515,9 @@ def _body_record(s: VehicleState) -> BodyRecord:
     return BodyRecord(s.pos_m, s.vel_m_s, euler)
 
 
-async def _open_mocap(mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: PairConfig, *,
-                      server_clock: bool) -> MocapStateSource:
+async def _open_mocap(
+    mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: PairConfig, *, server_clock: bool
+) -> MocapStateSource:
     from groundstation.mocap import LibMocapSource, MocapConnectError, MocapTimestamps, NatNetSource
 
     system = getattr(mocap, "system", "natnet")
@@ -533,19 +528,29 @@ async def _open_mocap(mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: P
             source = await NatNetSource.connect(natnet, mocap.frame, mocap.bodies)
         else:
             if server_clock:
-                raise FlightAborted(f"motion capture: --vehicle-clock needs the mocap server's timestamps, which "
-                                    f"{system} through motioncapture does not give (use natnet with the simulator)")
+                raise FlightAborted(
+                    f"motion capture: --vehicle-clock needs the mocap server's timestamps, which "
+                    f"{system} through motioncapture does not give (use natnet with the simulator)"
+                )
             source = await LibMocapSource.connect(mocap.libmocap(), mocap.frame, mocap.bodies)
     except MocapConnectError as exc:
         raise FlightAborted(f"motion capture: {exc}") from exc
     return MocapStateSource(source, links, estimator=cfg.estimator, forward_rate_hz=mocap.forward_rate_hz)
 
 
-async def fly(options: FlyOptions, *, on_message: Callable[[str], None] | None = None,
-              on_cycle: Callable[[CycleSnapshot], None] | None = None) -> FlightReport:
+async def fly(
+    options: FlyOptions,
+    *,
+    on_message: Callable[[str], None] | None = None,
+    on_cycle: Callable[[CycleSnapshot], None] | None = None,
+    inbox: OperatorInbox | None = None,
+    sink_factories: Sequence[SinkFactory] = (),
+) -> FlightReport:
     """Run one live flight (or a dry run) and report how it ended. Never leaves a vehicle armed
-    in the air without commands: every path after arming ends in a landing or a failsafe landing."""
-    flight = LiveFlight(options, on_message=on_message, on_cycle=on_cycle)
+    in the air without commands: every path after arming ends in a landing, a failsafe landing,
+    or the operator's kill. ``inbox``: the operator's actions (the dashboard's keys);
+    ``sink_factories``: further sinks of the flight log (``fly --foxglove``)."""
+    flight = LiveFlight(options, on_message=on_message, on_cycle=on_cycle, inbox=inbox, sink_factories=sink_factories)
     report = FlightReport("aborted", log_dir=options.log_dir)
     armed = False
     try:
@@ -563,7 +568,11 @@ async def fly(options: FlyOptions, *, on_message: Callable[[str], None] | None =
         armed = True
         reason = await flight.run()
         report.cycles = flight.cycles
-        if reason is None:
+        if flight.killed:
+            confirmed = await flight.kill()
+            report.outcome = "killed"
+            report.reason = "operator kill: both disarmed" if confirmed else "operator kill: a vehicle did not confirm"
+        elif reason is None:
             if await flight.disarm():
                 report.outcome = "landed"
             else:
@@ -591,4 +600,5 @@ async def fly(options: FlyOptions, *, on_message: Callable[[str], None] | None =
         raise
     finally:
         report.cycles = flight.cycles
+        flight.log_loop_summary()
         await flight.close()

@@ -16,9 +16,9 @@ log = logging.getLogger("groundstation.mocap")
 @dataclass
 class ForwardStats:
     sent: dict[str, int] = field(default_factory=dict)
-    skipped_rate: int = 0      # frames within the rate limit
-    missing: int = 0           # body not tracked in a frame
-    refused: int = 0           # non-finite pose (SetpointError)
+    skipped_rate: int = 0  # frames within the rate limit
+    missing: int = 0  # body not tracked in a frame
+    refused: int = 0  # non-finite pose (SetpointError)
 
 
 class MocapForwarder:

@@ -51,9 +51,7 @@ class OdometrySource:
         self.links = links
         self.description = "vehicle odometry"
         self.updated = asyncio.Event()
-        self._unsubscribe = [
-            link.connection.subscribe(link.config.system_id, self._on_message) for link in links
-        ]
+        self._unsubscribe = [link.connection.subscribe(link.config.system_id, self._on_message) for link in links]
 
     def _on_message(self, msg: Any, t_rx_s: float) -> None:  # msg: a pymavlink message
         if msg.get_type() in _STATE_MESSAGES:
@@ -77,9 +75,15 @@ class MocapStateSource:
     """Motion capture of both vehicles (and the payload, if tracked); velocities estimated from
     the positions; each vehicle's pose forwarded to it as external vision at ``forward_rate_hz``."""
 
-    def __init__(self, source: MocapSource, links: tuple[VehicleLink, VehicleLink], *,
-                 estimator: VelocityEstimatorParams, forward_rate_hz: float | None = 30.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        source: MocapSource,
+        links: tuple[VehicleLink, VehicleLink],
+        *,
+        estimator: VelocityEstimatorParams,
+        forward_rate_hz: float | None = 30.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.source = source
         self.description = "motion capture"
         self.updated = asyncio.Event()
@@ -88,8 +92,11 @@ class MocapStateSource:
         self._payload: BodyRecord | None = None
         self._rx = [-math.inf, -math.inf]
         self.bad_frames = 0
-        self.forwarder = (MocapForwarder({VEHICLE_BODIES[i]: links[i] for i in range(2)}, rate_hz=forward_rate_hz)
-                          if forward_rate_hz else None)
+        self.forwarder = (
+            MocapForwarder({VEHICLE_BODIES[i]: links[i] for i in range(2)}, rate_hz=forward_rate_hz)
+            if forward_rate_hz
+            else None
+        )
         self._task = asyncio.get_running_loop().create_task(self._run(), name="mocap states")
 
     async def _run(self) -> None:

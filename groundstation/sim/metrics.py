@@ -2,18 +2,33 @@
 
 The paper measures the error of the payload's centre of mass (Section VII); "good tracking" is a
 position error norm of about 0.26 m and orientation errors of about 10 deg.
+
+The series-based part of a flight's summary lives here, shared by ``groundstation sim`` (the
+arrays in memory) and ``groundstation log`` (the arrays read back from a flight log), so that both
+report the same figures: :func:`tracking_metrics` (error statistics over the evaluation window),
+:func:`mass_event_recovery` and :func:`named_params`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+
+from groundstation.mission.events import AddMass
 
 GOOD_TRACKING_ERROR_NORM_M = 0.26
 """The paper's "good tracking": 15 cm per axis, norm 15*sqrt(3) cm (Section VII)."""
 GOOD_TRACKING_ORIENTATION_DEG = 10.0
+RECOVERY_FLOOR_M = 0.02
+"""Recovery after a mass event: back below the pre-event p95 error (:data:`RECOVERY_BASELINE_S`
+before), or this [m] if that is smaller (so an accurate controller is not failed for a sub-2-cm
+residual)."""
+RECOVERY_BASELINE_S = 10.0
+"""How long before a mass event the baseline error is taken over [s]."""
 
 
 @dataclass(frozen=True)
@@ -31,9 +46,11 @@ class ErrorStats:
 def error_stats(errors: np.ndarray) -> ErrorStats:
     """RMS, 95th percentile and maximum of the absolute values of ``errors``.
 
-    An empty window gives NaN for each figure (never a made-up zero).
+    NaN values (not measured, e.g. the payload out of sight of the motion capture) are left out;
+    an empty window, or one with nothing measured, gives NaN for each figure (never a made-up zero).
     """
     e = np.abs(np.asarray(errors, dtype=float).ravel())
+    e = e[~np.isnan(e)]
     if e.size == 0:
         return ErrorStats(math.nan, math.nan, math.nan)
     return ErrorStats(
@@ -70,3 +87,67 @@ def recovery_time_s(
         else:
             ok_since = None
     return math.inf
+
+
+def tracking_metrics(series: Mapping[str, np.ndarray], window_s: tuple[float, float]) -> dict[str, Any]:
+    """Error statistics of a flight over the evaluation window ``window_s`` (mission clock [s]).
+
+    ``series`` needs ``mission_t_s``, ``payload_error_norm_m``, ``payload_yaw_rad``,
+    ``payload_des_yaw_rad``, ``payload_pitch_rad`` and ``payload_des_pitch_rad`` (one value per
+    control cycle; a missing ``mission_t_s`` counts as no cycle). Returns, in this order, the keys
+    ``evaluation_window_s``, ``evaluation_covered`` (fraction of the window flown, 3 decimals),
+    ``payload_error_norm_m`` [m], ``payload_yaw_error_deg`` and ``payload_pitch_error_deg`` [deg],
+    each ``{rms, p95, max}``.
+    """
+    start_s, end_s = window_s
+    mt = np.asarray(series.get("mission_t_s", np.zeros(0)), dtype=float)
+    window = (mt >= start_s) & (mt <= end_s)
+    if mt.size:
+        err = series["payload_error_norm_m"][window]
+        yaw_err = np.degrees(wrapped_difference(series["payload_yaw_rad"], series["payload_des_yaw_rad"]))[window]
+        pitch_err = np.degrees(series["payload_pitch_rad"] - series["payload_des_pitch_rad"])[window]
+    else:
+        err = yaw_err = pitch_err = np.zeros(0)
+    eval_duration = end_s - start_s
+    flown_eval_s = float(mt[window][-1] - mt[window][0]) if np.any(window) else 0.0
+    return {
+        "evaluation_window_s": [start_s, end_s],
+        "evaluation_covered": round(flown_eval_s / eval_duration, 3) if eval_duration > 0 else 0.0,
+        "payload_error_norm_m": error_stats(err).as_dict(),
+        "payload_yaw_error_deg": error_stats(yaw_err).as_dict(),
+        "payload_pitch_error_deg": error_stats(pitch_err).as_dict(),
+    }
+
+
+def mass_event_recovery(
+    mission_t_s: np.ndarray, error_norm_m: np.ndarray, events: Iterable[object]
+) -> list[dict[str, Any]]:
+    """Recovery after each added mass (the :class:`AddMass` among ``events``; mission clock [s]).
+
+    For each mass with cycles in the :data:`RECOVERY_BASELINE_S` before it: ``t_s``, ``mass_kg``,
+    ``baseline_p95_m`` (the p95 error before it, at least :data:`RECOVERY_FLOOR_M`; 4 decimals) and
+    ``recovery_s`` (:func:`recovery_time_s` to that baseline, 2 decimals; None: never recovered).
+    """
+    t = np.asarray(mission_t_s, dtype=float)
+    err = np.asarray(error_norm_m, dtype=float)
+    recoveries: list[dict[str, Any]] = []
+    for ev in events:
+        if isinstance(ev, AddMass) and t.size:
+            before = (t >= ev.t_s - RECOVERY_BASELINE_S) & (t < ev.t_s)
+            if np.any(before):
+                baseline = max(error_stats(err[before]).p95, RECOVERY_FLOOR_M)
+                rec = recovery_time_s(t, err, ev.t_s, baseline)
+                recoveries.append(
+                    {
+                        "t_s": ev.t_s,
+                        "mass_kg": ev.mass_kg,
+                        "baseline_p95_m": round(baseline, 4),
+                        "recovery_s": None if math.isinf(rec) else round(rec, 2),
+                    }
+                )
+    return recoveries
+
+
+def named_params(names: Sequence[str], values: Sequence[float] | np.ndarray) -> dict[str, float]:
+    """Adapted parameters by name, 6 decimals (``params_initial`` / ``params_final``)."""
+    return {n: round(float(x), 6) for n, x in zip(names, values)}

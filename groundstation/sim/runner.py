@@ -14,13 +14,24 @@ One loop on integer physics ticks (no float time accumulates):
 
 The metrics compare the payload's true pose (its geometric centre, where the controller's eq. (2)
 puts it) with the desired pose over the mission's evaluation window.
+
+Hooks, all optional (without them a flight is the same bit for bit): ``operator`` gives the
+operator's actions due at each control tick (:class:`ScriptedActions` for tests, the keys'
+:class:`~groundstation.cycle.OperatorInbox` for ``sim --realtime``), ``pace`` is called at each
+control tick with the simulated time (:class:`RealTimePacer` sleeps until the wall clock catches
+up), ``on_cycle`` receives the dashboard's :class:`~groundstation.cycle.CycleSnapshot`.
+While the operator pauses, the mission's simulation events wait (they follow the mission clock);
+after an operator's land or quit the remaining ones are dropped; a kill stops the motors.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import threading
 import time
-from collections.abc import Callable
+from collections import deque
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,23 +41,88 @@ import yaml
 
 from groundstation.config import plain_data
 from groundstation.core.controller import ControlOutput, FormationController
-from groundstation.core.types import VehicleCommand
-from groundstation.cycle import ControlCycle, MocapStateTracker
-from groundstation.log.flightlog import Column, FlightLog
-from groundstation.log.records import BodyRecord, control_columns, control_row
-from groundstation.mission import AddMass, max_acceleration
-from groundstation.mission.flightplan import PlanSample
+from groundstation.core.types import VehicleCommand, VehicleState
+from groundstation.cycle import (
+    ControlCycle,
+    CycleResult,
+    CycleSnapshot,
+    MocapStateTracker,
+    VehicleSnapshot,
+    cycle_snapshot,
+)
+from groundstation.log.flightlog import Column, FlightLog, LogSink
+from groundstation.log.records import BodyRecord, control_columns, control_row, plan_record
+from groundstation.mission import max_acceleration
+from groundstation.mission.flightplan import ActionOutcome, OperatorAction, PlanSample
 from groundstation.setup import FlightSetup
 from groundstation.sim import metrics as M
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 
 LANDED_EXTRA_S = 1.0
 """Simulated time after the motors stop before the run ends [s]."""
-RECOVERY_FLOOR_M = 0.02
-"""Recovery after a mass event: back below the pre-event p95 error (10 s before), or this [m]
-if that is smaller (so an accurate controller is not failed for a sub-2-cm residual)."""
 TOUCHDOWN_TIMEOUT_S = 15.0
 """How long after the plan ends the vehicles may take to touch down before the run gives up [s]."""
+KILLED_EXTRA_S = 3.0
+"""Simulated time after an operator's kill before the run ends [s] (the vehicles fall)."""
+
+OperatorHook = Callable[[float], Iterable[OperatorAction]]
+"""The operator's actions due at simulated time ``t_s`` [s] (called once per control tick)."""
+
+
+class ScriptedActions:
+    """Operator actions at given simulated times: ``ScriptedActions([(12.0, OperatorAction.PAUSE), ...])``.
+    Each is requested at the first control cycle at or after its time, in order."""
+
+    def __init__(self, actions: Sequence[tuple[float, OperatorAction]]) -> None:
+        self.actions = sorted(((float(t), OperatorAction(a)) for t, a in actions), key=lambda x: x[0])
+        self._next = 0
+
+    def __call__(self, t_s: float) -> list[OperatorAction]:
+        due = []
+        while self._next < len(self.actions) and self.actions[self._next][0] <= t_s:
+            due.append(self.actions[self._next][1])
+            self._next += 1
+        return due
+
+
+class SimulationInterrupted(Exception):
+    """A paced simulation was stopped from outside (Ctrl-C of ``sim --realtime``)."""
+
+
+class RealTimePacer:
+    """Paces a simulation to the wall clock: at simulated time ``t_s`` it sleeps until ``t_s``
+    of wall time has passed since its first call (a slow machine lags, never skips). ``stop``
+    set: raises :class:`SimulationInterrupted`."""
+
+    def __init__(
+        self,
+        *,
+        speed: float = 1.0,
+        stop: threading.Event | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        if not speed > 0.0:
+            raise ValueError(f"speed: must be > 0, got {speed!r}")
+        self.speed = speed
+        self.stop = stop
+        self.clock = clock
+        self.sleep = sleep
+        self.lag_s = 0.0
+        """How far the simulation was behind the wall clock at the last call [s]."""
+        self._origin: tuple[float, float] | None = None
+
+    def __call__(self, t_s: float) -> None:
+        if self.stop is not None and self.stop.is_set():
+            raise SimulationInterrupted("stopped")
+        now = self.clock()
+        if self._origin is None:
+            self._origin = (now, t_s)
+        wall0, sim0 = self._origin
+        ahead = (t_s - sim0) / self.speed - (now - wall0)
+        self.lag_s = max(-ahead, 0.0)
+        if ahead > 0.0:
+            self.sleep(ahead)
 
 
 @dataclass
@@ -92,26 +168,41 @@ def run_simulation(
     seed: int = 0,
     log_dir: str | Path | None = None,
     progress: Callable[[float, float], None] | None = None,
+    operator: OperatorHook | None = None,
+    pace: Callable[[float], None] | None = None,
+    on_cycle: Callable[[CycleSnapshot], None] | None = None,
+    on_message: Callable[[str], None] | None = None,
+    sink_factories: Sequence[Callable[[Sequence[Column]], LogSink]] = (),
 ) -> SimulationResult:
     """Fly ``setup``'s mission in simulation and return its metrics (and write a log if asked).
 
     ``seed`` seeds every random source (noise, gusts, jitter): the same setup and seed give the
-    same flight, bit for bit.
+    same flight, bit for bit. ``operator``, ``pace``, ``on_cycle``: see the module docstring;
+    ``on_message``: what the operator is told (operator actions, phases); ``sink_factories``:
+    further sinks of the flight log, made from its columns (``sim --realtime --foxglove``).
     """
     wall_start = time.perf_counter()
     mission = setup.require_mission()
     truth = setup.truth
     plan = setup.flight_plan()
     start = plan.start_pose
-    world = World(truth.world, seed=seed, bar_centre_m=(start.position_m[0], start.position_m[1], 0.0),
-                  bar_yaw_rad=start.yaw_rad)
+    world = World(
+        truth.world, seed=seed, bar_centre_m=(start.position_m[0], start.position_m[1], 0.0), bar_yaw_rad=start.yaw_rad
+    )
     if mission.scenario is not None:
         mission.scenario.apply_start(world)
     rate = truth.world.physics_rate_hz
-    mocap = MocapModel(truth.mocap.rate_hz, truth.mocap.latency_s, truth.mocap.pos_noise_m, truth.mocap.att_noise_rad,
-                       seed=seed + 1, physics_rate_hz=rate)
+    mocap = MocapModel(
+        truth.mocap.rate_hz,
+        truth.mocap.latency_s,
+        truth.mocap.pos_noise_m,
+        truth.mocap.att_noise_rad,
+        seed=seed + 1,
+        physics_rate_hz=rate,
+    )
     delay: DelayLine[tuple[VehicleCommand, VehicleCommand] | None] = DelayLine(
-        truth.command_latency_s, truth.command_jitter_s, seed=seed + 2)
+        truth.command_latency_s, truth.command_jitter_s, seed=seed + 2
+    )
     controller = FormationController(setup.controller, setup.vehicle_models, setup.geometry)
     cycle = ControlCycle(controller, plan, clock_origin_s=0.0)  # simulated time starts with the plan
     tracker = MocapStateTracker(setup.pair.estimator)
@@ -129,24 +220,77 @@ def run_simulation(
         Column("tension1_n", "N", "cable 1 tension"),
         Column("payload_mass_kg", "kg", "bar plus added masses"),
     ]
-    log = FlightLog(log_dir, columns) if log_dir is not None else None
+    log = (
+        FlightLog(log_dir, columns, geometry=setup.geometry, sinks=[make(columns) for make in sink_factories])
+        if log_dir is not None
+        else None
+    )
     recorder = _Recorder(columns, log)
     if log is not None:
         _write_inputs(log, setup)
+        log.write_file("plan.json", plan_record(plan))
     last_telemetry = None
     last_commands: tuple[VehicleCommand, VehicleCommand] | None = None
     crash_logged = False
+    killed_tick: int | None = None
+    events_held_tick: int | None = None  # paused: the mission's events wait
+    operator_log: list[dict[str, Any]] = []
+    wall_times: deque[float] = deque(maxlen=50)
+    say = on_message or (lambda text: None)
+
+    def operate(tick: int, t_meas: float) -> None:
+        """The operator's actions due now, at the measurement time of this control cycle."""
+        nonlocal end_tick, killed_tick, events_held_tick, event_ticks
+        assert operator is not None
+        for action in operator(tick / rate):
+            outcome: ActionOutcome = cycle.request(action, t_meas)
+            text = f"operator: {outcome.text}"
+            say(text)
+            operator_log.append(
+                {
+                    "cycle": cycle.cycles,
+                    "t_s": outcome.t_s,
+                    "requested": outcome.requested.value,
+                    "action": outcome.action.value,
+                    "accepted": outcome.accepted,
+                }
+            )
+            if log is not None:
+                log.event(tick / rate, text)
+                log.write_file("operator.json", json.dumps(operator_log, indent=1) + "\n")
+            if not outcome.accepted:
+                continue
+            if outcome.action is OperatorAction.KILL:
+                killed_tick = tick
+            elif outcome.action is OperatorAction.PAUSE:
+                events_held_tick = tick
+            elif outcome.action is OperatorAction.RESUME and events_held_tick is not None:
+                held = tick - events_held_tick
+                event_ticks = event_ticks[:next_event] + [(k + held, ev) for k, ev in event_ticks[next_event:]]
+                events_held_tick = None
+            elif outcome.action in (OperatorAction.LAND, OperatorAction.QUIT):
+                dropped = len(event_ticks) - next_event
+                event_ticks = event_ticks[:next_event]
+                events_held_tick = None
+                if dropped and log is not None:
+                    log.event(tick / rate, f"operator ended the mission: {dropped} simulation events not applied")
+            end_s = cycle.operated.end_s()
+            end_tick = int(math.ceil((end_s + TOUCHDOWN_TIMEOUT_S) * rate)) if math.isfinite(end_s) else 2**62
 
     def apply_due(t_s: float) -> None:
         for cmds in delay.pop_due(t_s):
             for i in range(2):
                 c = None if cmds is None else cmds[i]  # None: motors off (disarmed)
-                world.set_setpoint(i, None if c is None else AttitudeSetpoint(
-                    c.roll_rad, c.pitch_rad, c.yaw_rad, c.climb_rate_m_s, c.thrust))
+                world.set_setpoint(
+                    i,
+                    None
+                    if c is None
+                    else AttitudeSetpoint(c.roll_rad, c.pitch_rad, c.yaw_rad, c.climb_rate_m_s, c.thrust),
+                )
 
     def apply_events(tick: int) -> None:
         nonlocal next_event
-        while next_event < len(event_ticks) and event_ticks[next_event][0] <= tick:
+        while events_held_tick is None and next_event < len(event_ticks) and event_ticks[next_event][0] <= tick:
             ev = event_ticks[next_event][1]
             ev.apply(world)
             if log is not None:
@@ -162,7 +306,17 @@ def run_simulation(
             t = tick / rate
             apply_due(t)
             tracker.update((f.t_capture_s, f.bodies) for f in mocap.pop_available(t))
-            if motors_off_tick is not None:
+            if pace is not None:
+                pace(t)
+            if killed_tick is not None:
+                if last_commands is not None:
+                    delay.push(t, None)  # the operator's kill: motors off, wherever the vehicles are
+                    last_commands = None
+                    if log is not None:
+                        log.event(t, "kill: motors stopped")
+                if tick >= killed_tick + int(KILLED_EXTRA_S * rate):
+                    break
+            elif motors_off_tick is not None:
                 if last_commands is not None:
                     delay.push(t, None)  # stop the motors (disarm)
                     last_commands = None
@@ -173,16 +327,25 @@ def run_simulation(
             elif tracker.ready:
                 s0, s1 = tracker.states()
                 assert s0 is not None and s1 is not None  # ready
+                if operator is not None:
+                    operate(tick, min(s0.t_s, s1.t_s))
+                    if killed_tick is not None:
+                        continue  # no more setpoints: the next pass stops the motors
                 result = cycle.step((s0, s1))
                 out = result.output
-                if result.phase_changed and log is not None:
-                    log.event(t, f"phase: {result.plan.phase.value}")
+                if result.phase_changed:
+                    if log is not None:
+                        log.event(t, f"phase: {result.plan.phase.value}")
+                    say(f"phase: {result.plan.phase.value}")
                 if last_telemetry is None:
                     theta_initial = [np.asarray(th, dtype=float) for th in out.telemetry.theta]
                 last_telemetry = out.telemetry
                 last_commands = out.commands
                 delay.push(t, out.commands)
-                recorder.append(_truth_row(snapshot, result.plan, out))
+                recorder.append(_truth_row(snapshot, result.plan, out, (s0, s1)))
+                if on_cycle is not None:
+                    wall_times.append(time.monotonic())
+                    on_cycle(_snapshot(setup, result, snapshot, (s0, s1), cycle, wall_times))
                 if result.touched_down:
                     motors_off_tick = tick
             if progress is not None and tick % (control_ticks * 30) == 0:
@@ -194,7 +357,7 @@ def run_simulation(
                 due = delay.next_due_s()
                 if due is not None:
                     stop = min(stop, max(tick + 1, int(math.ceil(due * rate - 1e-9))))
-                if next_event < len(event_ticks):
+                if next_event < len(event_ticks) and events_held_tick is None:
                     stop = min(stop, max(tick + 1, event_ticks[next_event][0]))
                 world.step(stop - tick)
                 tick = stop
@@ -209,10 +372,25 @@ def run_simulation(
             crash_logged = True
         series = recorder.arrays()
         theta_final = [np.asarray(th, dtype=float) for th in last_telemetry.theta] if last_telemetry else theta_initial
-        result_metrics = _metrics(setup, seed, series, crash, theta_initial or [np.zeros(0), np.zeros(0)], theta_final,
-                                  controller, world, time.perf_counter() - wall_start)
-        result_metrics["landed"] = crash is None and motors_off_tick is not None
-        if crash is None and motors_off_tick is None and log is not None:
+        result_metrics = _metrics(
+            setup,
+            seed,
+            series,
+            crash,
+            theta_initial or [np.zeros(0), np.zeros(0)],
+            theta_final,
+            controller,
+            world,
+            time.perf_counter() - wall_start,
+        )
+        result_metrics["landed"] = crash is None and motors_off_tick is not None and killed_tick is None
+        if operator_log:
+            result_metrics["operator_actions"] = [
+                f"{a['t_s']:.2f} s {a['action']}" + ("" if a["accepted"] else " (refused)") for a in operator_log
+            ]
+        if killed_tick is not None:
+            result_metrics["killed"] = True
+        if crash is None and motors_off_tick is None and killed_tick is None and log is not None:
             log.event(world.t_s, f"no touchdown within {TOUCHDOWN_TIMEOUT_S:.0f} s after the plan ended")
         if log is not None:
             log.write_metrics(result_metrics)
@@ -224,12 +402,41 @@ def run_simulation(
             log.close()
 
 
-def _truth_row(snapshot: WorldSnapshot, ps: PlanSample, out: ControlOutput) -> list[float]:
+def _snapshot(
+    setup: FlightSetup,
+    result: CycleResult,
+    world: WorldSnapshot,
+    states: tuple[VehicleState, VehicleState],
+    cycle: ControlCycle,
+    wall_times: deque[float],
+) -> CycleSnapshot:
+    """The dashboard's view of one simulated cycle (``wall_times``: wall clock of the recent cycles)."""
+    cmds = result.output.commands
+    vehicles = tuple(
+        VehicleSnapshot(setup.pair.vehicles[i].name, "sim", True, 0.0, np.array(states[i].pos_m), cmds[i])
+        for i in range(2)
+    )
+    span = wall_times[-1] - wall_times[0] if len(wall_times) > 1 else 0.0
+    rate = (len(wall_times) - 1) / span if span > 0.0 else 0.0
+    return cycle_snapshot(
+        result,
+        (vehicles[0], vehicles[1]),
+        theta_names=cycle.controller.theta_names,
+        payload_pos_m=world.bar.centre_m,
+        cycles=cycle.cycles,
+        loop_rate_hz=rate,
+        paused=cycle.paused,
+    )
+
+
+def _truth_row(
+    snapshot: WorldSnapshot, ps: PlanSample, out: ControlOutput, measured: tuple[VehicleState, VehicleState]
+) -> list[float]:
     bar = snapshot.bar
     v0, v1 = (BodyRecord(v.pos_m, v.vel_m_s, v.euler_rad) for v in snapshot.vehicles)
     vehicles = (v0, v1)
     payload = BodyRecord(bar.centre_m, bar.vel_m_s, (0.0, bar.pitch_rad, bar.yaw_rad))
-    row = control_row(ps, out.telemetry, out.commands, vehicles, payload)
+    row = control_row(ps, out.telemetry, out.commands, vehicles, payload, measured=measured)
     return row + [*snapshot.cable_tension_n, snapshot.payload_mass_kg]
 
 
@@ -242,19 +449,21 @@ def _write_inputs(log: FlightLog, setup: FlightSetup) -> None:
     log.write_file("controller.yaml", yaml.safe_dump(plain_data(setup.controller), sort_keys=False))
 
 
-def _metrics(setup: FlightSetup, seed: int, series: dict[str, np.ndarray], crash: Any, theta_initial: list[np.ndarray],
-             theta_final: list[np.ndarray], controller: FormationController, world: World, wall_s: float) -> dict[str, Any]:
+def _metrics(
+    setup: FlightSetup,
+    seed: int,
+    series: dict[str, np.ndarray],
+    crash: Any,
+    theta_initial: list[np.ndarray],
+    theta_final: list[np.ndarray],
+    controller: FormationController,
+    world: World,
+    wall_s: float,
+) -> dict[str, Any]:
     mission = setup.require_mission()
-    mt = series.get("mission_t_s", np.zeros(0))
-    window = (mt >= mission.evaluation_start_s) & (mt <= mission.evaluation_end_s)
-    err = series["payload_error_norm_m"][window] if mt.size else np.zeros(0)
-    yaw_err = np.degrees(M.wrapped_difference(series["payload_yaw_rad"], series["payload_des_yaw_rad"]))[window] if mt.size else np.zeros(0)
-    pitch_err = np.degrees(series["payload_pitch_rad"] - series["payload_des_pitch_rad"])[window] if mt.size else np.zeros(0)
     names = controller.theta_names
     vehicles_mass = sum(v.mass_kg for v in setup.truth.world.vehicles)
     physics_hz = setup.truth.world.physics_rate_hz
-    eval_duration = mission.evaluation_end_s - mission.evaluation_start_s
-    flown_eval_s = float(mt[window][-1] - mt[window][0]) if np.any(window) else 0.0
     result: dict[str, Any] = {
         "mission": mission.name,
         "mission_file": mission.source,
@@ -265,31 +474,16 @@ def _metrics(setup: FlightSetup, seed: int, series: dict[str, np.ndarray], crash
         "real_time_factor": round(world.t_s / wall_s, 1) if wall_s > 0 else None,
         "crashed": crash is not None,
         "crash_reason": None if crash is None else f"{crash.kind} at t = {crash.t_s:.2f} s: {crash.reason}",
-        "evaluation_window_s": [mission.evaluation_start_s, mission.evaluation_end_s],
-        "evaluation_covered": round(flown_eval_s / eval_duration, 3) if eval_duration > 0 else 0.0,
-        "payload_error_norm_m": M.error_stats(err).as_dict(),
-        "payload_yaw_error_deg": M.error_stats(yaw_err).as_dict(),
-        "payload_pitch_error_deg": M.error_stats(pitch_err).as_dict(),
+        **M.tracking_metrics(series, (mission.evaluation_start_s, mission.evaluation_end_s)),
         "max_payload_accel_des_mps2": round(float(max_acceleration(mission.trajectory)), 3),
         "weight_ratio": round(world.payload_mass_kg / vehicles_mass, 3),
         "control_rate_hz": round(physics_hz / max(1, int(round(physics_hz / setup.control_rate_hz))), 3),
-        "params_initial": [_named(names, th) for th in theta_initial],
-        "params_final": [_named(names, th) for th in theta_final],
+        "params_initial": [M.named_params(names, th) for th in theta_initial],
+        "params_final": [M.named_params(names, th) for th in theta_final],
     }
-    recoveries = []
-    t_mission = mt
-    for ev in mission.events:
-        if isinstance(ev, AddMass) and t_mission.size:
-            before = (t_mission >= ev.t_s - 10.0) & (t_mission < ev.t_s)
-            if np.any(before):
-                baseline = max(M.error_stats(series["payload_error_norm_m"][before]).p95, RECOVERY_FLOOR_M)
-                rec = M.recovery_time_s(t_mission, series["payload_error_norm_m"], ev.t_s, baseline)
-                recoveries.append({"t_s": ev.t_s, "mass_kg": ev.mass_kg, "baseline_p95_m": round(baseline, 4),
-                                   "recovery_s": None if math.isinf(rec) else round(rec, 2)})
+    recoveries = M.mass_event_recovery(
+        series.get("mission_t_s", np.zeros(0)), series["payload_error_norm_m"], mission.events
+    )
     if recoveries:
         result["mass_event_recovery"] = recoveries
     return result
-
-
-def _named(names: tuple[str, ...], values: np.ndarray) -> dict[str, float]:
-    return {n: round(float(x), 6) for n, x in zip(names, values)}

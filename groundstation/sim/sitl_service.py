@@ -90,13 +90,23 @@ def sitl_options(opts: SitlServiceOptions) -> SitlOptions:
     model = setup.vehicle_models[0]
     kind = SetpointInput.THRUST if model.autopilot.value == "thrust" else SetpointInput.CLIMB_RATE
     return SitlOptions(
-        host=opts.host, remote_host="127.0.0.1",
-        api_bind_base_port=opts.api_base_port, api_remote_base_port=opts.api_remote_base_port,
-        gcs_bind_base_port=opts.gcs_base_port, gcs_remote_port=opts.gcs_remote_port,
-        speed=opts.speed, lockstep=opts.lockstep, lockstep_period_s=1.0 / setup.control_rate_hz,
-        no_payload=opts.no_payload, world_params=setup.truth.world, bar_centre_m=centre,
-        bar_yaw_rad=yaw, seed=opts.seed, setpoint_input=kind,
-        climb_rate_max_m_s=model.max_climb_rate_m_s, duration_s=opts.duration_s,
+        host=opts.host,
+        remote_host="127.0.0.1",
+        api_bind_base_port=opts.api_base_port,
+        api_remote_base_port=opts.api_remote_base_port,
+        gcs_bind_base_port=opts.gcs_base_port,
+        gcs_remote_port=opts.gcs_remote_port,
+        speed=opts.speed,
+        lockstep=opts.lockstep,
+        lockstep_period_s=1.0 / setup.control_rate_hz,
+        no_payload=opts.no_payload,
+        world_params=setup.truth.world,
+        bar_centre_m=centre,
+        bar_yaw_rad=yaw,
+        seed=opts.seed,
+        setpoint_input=kind,
+        climb_rate_max_m_s=model.max_climb_rate_m_s,
+        duration_s=opts.duration_s,
     )
 
 
@@ -130,8 +140,11 @@ class _Ticker:
             log.info("t = %.2f s: %s", world.t_s, ev.describe())
         if self.t_armed is None and all(v.armed for v in server.vehicles):
             self.t_armed = world.t_s
-        while self.mission_events and self.t_armed is not None and \
-                self.mission_events[0].t_s + self.mission_start_s + self.t_armed <= world.t_s:
+        while (
+            self.mission_events
+            and self.t_armed is not None
+            and self.mission_events[0].t_s + self.mission_start_s + self.t_armed <= world.t_s
+        ):
             ev = self.mission_events.pop(0)
             ev.apply(world)
             log.info("t = %.2f s (mission t = %.2f s): %s", world.t_s, ev.t_s, ev.describe())
@@ -154,11 +167,17 @@ async def serve_sitl(opts: SitlServiceOptions, *, on_ready: Callable[[SitlServer
         # so the latency is left out there (the ground station's cycle still adds one period).
         # In real time the server resamples the latest pose at the config's mocap rate; in
         # lockstep it sends one frame per simulator tick.
-        natnet = NatNetServer(opts.host, opts.natnet_ports[0], opts.natnet_ports[1],
-                              rate_hz=None if opts.lockstep else mocap.rate_hz,
-                              latency_s=0.0 if opts.lockstep else mocap.latency_s, pos_noise_m=mocap.pos_noise_m,
-                              att_noise_rad=mocap.att_noise_rad, seed=opts.seed + 1,
-                              body_names={v: k for k, v in NATNET_BODY_IDS.items()})
+        natnet = NatNetServer(
+            opts.host,
+            opts.natnet_ports[0],
+            opts.natnet_ports[1],
+            rate_hz=None if opts.lockstep else mocap.rate_hz,
+            latency_s=0.0 if opts.lockstep else mocap.latency_s,
+            pos_noise_m=mocap.pos_noise_m,
+            att_noise_rad=mocap.att_noise_rad,
+            seed=opts.seed + 1,
+            body_names={v: k for k, v in NATNET_BODY_IDS.items()},
+        )
         await natnet.start()
     server = SitlServer(sitl_options(opts), on_tick=_Ticker(opts, natnet))
     try:

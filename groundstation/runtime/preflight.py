@@ -1,0 +1,74 @@
+"""Pre-flight checks of a live flight: the mission, both links, the state source, where the
+vehicles stand (``groundstation fly`` runs them before arming; ``--dry-run`` stops after them)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from groundstation.link.px4 import LandedState
+from groundstation.link.vehicle import VehicleLink
+from groundstation.mission import check_mission
+from groundstation.runtime.sources import StateSource
+from groundstation.setup import FlightSetup
+
+MAV_AUTOPILOT_PX4 = 12
+BAR_LENGTH_TOLERANCE_M = 0.35
+"""Pre-flight: the vehicles' distance may differ this much from the bar length [m]."""
+MAX_START_HEIGHT_M = 0.3
+"""Pre-flight: both vehicles must be below this height (on the floor) [m]."""
+
+
+@dataclass(frozen=True)
+class PreflightCheck:
+    """One pre-flight check: whether it passed and what it looked at, for the operator."""
+
+    ok: bool
+    text: str
+
+    def __str__(self) -> str:
+        return ("ok: " if self.ok else "FAIL: ") + self.text
+
+
+def preflight_checks(
+    setup: FlightSetup, links: tuple[VehicleLink, VehicleLink], source: StateSource, *, real_flight: bool
+) -> list[PreflightCheck]:
+    """Every check, passed or not (``real_flight``: the mission's simulation events are errors)."""
+    lines: list[PreflightCheck] = []
+
+    def check(ok: bool, text: str) -> None:
+        lines.append(PreflightCheck(bool(ok), text))
+
+    mission, cfg = setup.require_mission(), setup.pair
+    errors = [f for f in check_mission(mission, setup.limits, real_flight=real_flight) if f.severity == "error"]
+    check(
+        not errors,
+        "mission " + (f"{mission.name} passes its checks" if not errors else "; ".join(f.message for f in errors)),
+    )
+    ids = [v.sysid for v in cfg.vehicles]
+    check(len(set(ids)) == 2, f"distinct system ids {ids}")
+    for link in links:
+        check(link.connected, f"{link.who}: link alive (heartbeat {link.heartbeat_age_s:.1f} s ago)")
+        check(link.autopilot == MAV_AUTOPILOT_PX4, f"{link.who}: PX4 autopilot (MAV_AUTOPILOT {link.autopilot})")
+        check(link.armed is False, f"{link.who}: disarmed")
+        check(
+            link.landed_state in (None, LandedState.ON_GROUND),
+            f"{link.who}: landed state {link.landed_state.name if link.landed_state is not None else 'unknown'}",
+        )
+    age = source.age_s()
+    check(age < 0.5, f"{source.description} fresh ({age * 1000:.0f} ms old)")
+    states = source.states()
+    if all(s is not None for s in states):
+        p0, p1 = (np.asarray(s.pos_m) for s in states if s is not None)
+        finite = bool(np.all(np.isfinite(p0)) and np.all(np.isfinite(p1)))
+        check(finite, "states finite")
+        if finite:
+            for i, p in enumerate((p0, p1)):
+                check(p[2] < MAX_START_HEIGHT_M, f"{cfg.vehicles[i].name} on the floor (z = {p[2]:.2f} m)")
+            d = float(np.linalg.norm((p1 - p0)[:2]))
+            check(
+                abs(d - cfg.payload.bar_length_m) < BAR_LENGTH_TOLERANCE_M,
+                f"vehicles {d:.2f} m apart for a {cfg.payload.bar_length_m:.2f} m bar (place them at the bar ends)",
+            )
+    return lines

@@ -29,7 +29,12 @@ def test_pyproject_lists_every_package_and_the_data_packages() -> None:
     so a new subpackage must be listed too, or a normal install would lack it."""
     setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]
     listed = set(setuptools["packages"])
-    assert listed == _source_packages() | {"groundstation.configs", "groundstation.missions"}
+    data = {"groundstation.configs", "groundstation.missions"} | {
+        f"groundstation.missions.{d.name}" for d in (ROOT / "missions").iterdir() if d.is_dir() and d.name != "__pycache__"
+    }
+    assert listed == _source_packages() | data
+    for package in data - {"groundstation.configs"}:
+        assert setuptools["package-data"][package] == ["*.yaml"], package
     assert setuptools["package-dir"] == {"groundstation.configs": "configs", "groundstation.missions": "missions"}
 
 

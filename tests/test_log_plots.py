@@ -9,9 +9,6 @@ API 28780+i -> 28740+i, GCS 28790+i -> 28750, NatNet 28710/28711.
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
-import dataclasses
 import json
 import math
 from pathlib import Path
@@ -19,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from loopback import Ports, fly_options, lockstep_sitl, natnet_mocap, run_bounded
 from typer.testing import CliRunner
 
 from groundstation.cli import app
@@ -26,14 +24,12 @@ from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair
 from groundstation.log import plots
 from groundstation.log.reader import FlightLogData, read_log
 from groundstation.mission import load_mission
-from groundstation.runtime.flight import FlyOptions, fly
+from groundstation.runtime.flight import fly
 from groundstation.setup import load_setup, resolve_setup
 from groundstation.sim.metrics import wrapped_difference
 from groundstation.sim.runner import run_simulation
-from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 
-API_BIND, API_REMOTE, GCS_BIND, GCS_REMOTE, NATNET = 28780, 28740, 28790, 28750, 28710
-URLS = (f"udpin:127.0.0.1:{API_REMOTE}", f"udpin:127.0.0.1:{API_REMOTE + 1}")
+PORTS = Ports(api_bind=28780, api_remote=28740, gcs_bind=28790, gcs_remote=28750, natnet=28710)
 runner = CliRunner()
 
 SIM_MISSION = """\
@@ -74,14 +70,6 @@ def sim_logs(tmp_path_factory: pytest.TempPathFactory) -> tuple[FlightLogData, F
     return logs[0], logs[1]
 
 
-def _mocap(cfg: Any) -> Any:
-    mocap = cfg.links.mocap
-    return dataclasses.replace(
-        mocap,
-        natnet=dataclasses.replace(mocap.natnet, server_address="127.0.0.1", command_port=NATNET, data_port=NATNET + 1),
-    )
-
-
 @pytest.fixture(scope="module")
 def live_log(tmp_path_factory: pytest.TempPathFactory) -> FlightLogData:
     """The tiny mission flown live (PX4-class pair, motion capture over NatNet) against the lockstep simulator."""
@@ -90,47 +78,13 @@ def live_log(tmp_path_factory: pytest.TempPathFactory) -> FlightLogData:
     mission = load_mission(d / "tiny.yaml")
     cfg = load_pair_config(DEFAULT_LIVE_CONFIG)
     controller = load_controller("adaptive")
+    setup = resolve_setup(cfg, controller, mission, simulated=False)
 
     async def main() -> Any:
-        opts = SitlServiceOptions(
-            setup=resolve_setup(cfg, controller, mission),
-            lockstep=True,
-            natnet=True,
-            natnet_ports=(NATNET, NATNET + 1),
-            api_base_port=API_BIND,
-            api_remote_base_port=API_REMOTE,
-            gcs_base_port=GCS_BIND,
-            gcs_remote_port=GCS_REMOTE,
-        )
-        servers: list[Any] = []
-        sim = asyncio.create_task(serve_sitl(opts, on_ready=servers.append))
-        try:
-            while not servers:
-                if sim.done():
-                    sim.result()
-                await asyncio.sleep(0.01)
-            setup = resolve_setup(cfg, controller, mission, simulated=False)
-            return await fly(
-                FlyOptions(
-                    setup=setup,
-                    vehicle_urls=URLS,
-                    mocap=_mocap(cfg),
-                    log_dir=d / "live-tiny",
-                    vehicle_clock=True,
-                    connect_timeout_s=8.0,
-                    state_timeout_s=0.5,
-                    landing_timeout_s=20.0,
-                )
-            )
-        finally:
-            sim.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await sim
+        async with lockstep_sitl(resolve_setup(cfg, controller, mission), PORTS):
+            return await fly(fly_options(setup, PORTS, d / "live-tiny", mocap=natnet_mocap(setup, PORTS)))
 
-    async def bounded() -> Any:
-        return await asyncio.wait_for(main(), 90.0)
-
-    report = asyncio.run(bounded())
+    report = run_bounded(main(), 90.0)
     assert report.outcome == "landed", report.reason
     return read_log(d / "live-tiny")
 

@@ -11,7 +11,6 @@ Ports (distinct from the other loopback tests): API 24580+i -> 24540+i, GCS 2459
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import math
 import os
@@ -21,21 +20,20 @@ from typing import Any
 
 import numpy as np
 import pytest
+from loopback import Ports, fly_options, lockstep_sitl, run_bounded
 
 from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair_config
 from groundstation.cycle import CycleSnapshot, OperatorInbox
 from groundstation.log.flightlog import read_timeseries
 from groundstation.mission import load_mission
 from groundstation.mission.flightplan import PHASE_CODES, Phase
-from groundstation.runtime.flight import FlightReport, FlyOptions, fly
+from groundstation.runtime.flight import FlightReport, fly
 from groundstation.runtime.keys import KeyReader
 from groundstation.setup import resolve_setup
-from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 
 pytestmark = pytest.mark.mavlink
 
-API_BIND, API_REMOTE, GCS_BIND, GCS_REMOTE = 24580, 24540, 24590, 24550
-URLS = (f"udpin:127.0.0.1:{API_REMOTE}", f"udpin:127.0.0.1:{API_REMOTE + 1}")
+PORTS = Ports(api_bind=24580, api_remote=24540, gcs_bind=24590, gcs_remote=24550)
 CFG = load_pair_config(DEFAULT_LIVE_CONFIG)
 CONTROLLER = load_controller("adaptive")
 
@@ -77,28 +75,9 @@ class Truth:
 
 
 @contextlib.asynccontextmanager
-async def lockstep_sitl(mission: Any) -> AsyncIterator[Truth]:
-    opts = SitlServiceOptions(
-        setup=resolve_setup(CFG, CONTROLLER, mission),
-        lockstep=True,
-        natnet=False,
-        api_base_port=API_BIND,
-        api_remote_base_port=API_REMOTE,
-        gcs_base_port=GCS_BIND,
-        gcs_remote_port=GCS_REMOTE,
-    )
-    servers: list[Any] = []
-    sim = asyncio.create_task(serve_sitl(opts, on_ready=servers.append))
-    try:
-        while not servers:
-            if sim.done():
-                sim.result()
-            await asyncio.sleep(0.01)
-        yield Truth(servers[0])
-    finally:
-        sim.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await sim
+async def watched_sitl(mission: Any) -> AsyncIterator[Truth]:
+    async with lockstep_sitl(resolve_setup(CFG, CONTROLLER, mission), PORTS, natnet=False) as server:
+        yield Truth(server)
 
 
 def _fly_with_keys(tmp_path: Path, press: Any) -> tuple[FlightReport, Truth, list[str]]:
@@ -107,15 +86,7 @@ def _fly_with_keys(tmp_path: Path, press: Any) -> tuple[FlightReport, Truth, lis
     path.write_text(MOVE, encoding="utf-8")
     mission = load_mission(path)
     setup = resolve_setup(CFG, CONTROLLER, mission, simulated=False)
-    options = FlyOptions(
-        setup=setup,
-        vehicle_urls=URLS,
-        log_dir=tmp_path / "log",
-        vehicle_clock=True,
-        connect_timeout_s=8.0,
-        state_timeout_s=0.5,
-        landing_timeout_s=20.0,
-    )
+    options = fly_options(setup, PORTS, tmp_path / "log")
     messages: list[str] = []
     inbox = OperatorInbox()
     r, w = os.pipe()
@@ -126,16 +97,13 @@ def _fly_with_keys(tmp_path: Path, press: Any) -> tuple[FlightReport, Truth, lis
             os.write(w, keys)
 
     async def main() -> tuple[FlightReport, Truth]:
-        async with lockstep_sitl(mission) as truth:
+        async with watched_sitl(mission) as truth:
             with KeyReader(inbox.put, messages.append, fd=r):
                 report = await fly(options, on_message=messages.append, on_cycle=on_cycle, inbox=inbox)
             return report, truth
 
-    async def bounded() -> tuple[FlightReport, Truth]:
-        return await asyncio.wait_for(main(), 120.0)
-
     try:
-        report, truth = asyncio.run(bounded())
+        report, truth = run_bounded(main(), 120.0)
     finally:
         os.close(r)
         os.close(w)

@@ -8,15 +8,11 @@ NatNet 27610/27611. The flight is bounded with ``asyncio.wait_for``.
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
-import dataclasses
-from collections.abc import AsyncIterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
+from loopback import Ports, fly_options, lockstep_sitl, natnet_mocap, run_bounded
 from typer.testing import CliRunner
 
 from groundstation import cli
@@ -24,14 +20,12 @@ from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair
 from groundstation.log.flightlog import read_timeseries
 from groundstation.log.replay import load_flight, replay_flight
 from groundstation.mission import load_mission
-from groundstation.runtime.flight import FlightReport, FlyOptions, fly
+from groundstation.runtime.flight import FlightReport, fly
 from groundstation.setup import resolve_setup
-from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 
 pytestmark = pytest.mark.mavlink
 
-API_BIND, API_REMOTE, GCS_BIND, GCS_REMOTE, NATNET = 27680, 27640, 27690, 27650, 27610
-URLS = (f"udpin:127.0.0.1:{API_REMOTE}", f"udpin:127.0.0.1:{API_REMOTE + 1}")
+PORTS = Ports(api_bind=27680, api_remote=27640, gcs_bind=27690, gcs_remote=27650, natnet=27610)
 CFG = load_pair_config(DEFAULT_LIVE_CONFIG)
 CONTROLLER = load_controller("adaptive")
 
@@ -44,64 +38,19 @@ segments:
 """
 
 
-def _mocap() -> Any:
-    mocap = CFG.links.mocap
-    return dataclasses.replace(
-        mocap,
-        natnet=dataclasses.replace(mocap.natnet, server_address="127.0.0.1", command_port=NATNET, data_port=NATNET + 1),
-    )
-
-
-@contextlib.asynccontextmanager
-async def _running_sitl(mission: Any) -> AsyncIterator[Any]:
-    opts = SitlServiceOptions(
-        setup=resolve_setup(CFG, CONTROLLER, mission),
-        lockstep=True,
-        natnet=True,
-        natnet_ports=(NATNET, NATNET + 1),
-        api_base_port=API_BIND,
-        api_remote_base_port=API_REMOTE,
-        gcs_base_port=GCS_BIND,
-        gcs_remote_port=GCS_REMOTE,
-    )
-    servers: list[Any] = []
-    sim = asyncio.create_task(serve_sitl(opts, on_ready=servers.append))
-    try:
-        while not servers:
-            if sim.done():
-                sim.result()  # e.g. a port in use: raise it here
-            await asyncio.sleep(0.01)
-        yield servers[0]
-    finally:
-        sim.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await sim
-
-
 @pytest.fixture(scope="module")
 def live_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = tmp_path_factory.mktemp("live")
     (d / "tiny.yaml").write_text(TINY_MISSION, encoding="utf-8")
     mission = load_mission(d / "tiny.yaml")
-    options = FlyOptions(
-        setup=resolve_setup(CFG, CONTROLLER, mission, simulated=False),
-        vehicle_urls=URLS,
-        mocap=_mocap(),
-        log_dir=d / "log",
-        vehicle_clock=True,
-        connect_timeout_s=8.0,
-        state_timeout_s=0.5,
-        landing_timeout_s=20.0,
-    )
+    setup = resolve_setup(CFG, CONTROLLER, mission, simulated=False)
+    options = fly_options(setup, PORTS, d / "log", mocap=natnet_mocap(setup, PORTS))
 
     async def main() -> FlightReport:
-        async with _running_sitl(mission):
+        async with lockstep_sitl(resolve_setup(CFG, CONTROLLER, mission), PORTS):
             return await fly(options)
 
-    async def bounded() -> FlightReport:
-        return await asyncio.wait_for(main(), 120.0)
-
-    report = asyncio.run(bounded())
+    report = run_bounded(main(), 120.0)
     assert report.outcome == "landed", (report.reason, report.checks)
     return d / "log"
 

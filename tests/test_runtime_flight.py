@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from loopback import Ports, fly_options, lockstep_sitl, natnet_mocap, run_bounded
 from pymavlink.dialects.v20 import common as mavlink2
 from rich.console import Console
 
@@ -36,14 +37,20 @@ from groundstation.runtime import flight as flight_module
 from groundstation.runtime.flight import FlightReport, FlyOptions, fly
 from groundstation.runtime.sources import OdometrySource
 from groundstation.setup import resolve_setup
-from groundstation.sim.sitl_service import SitlServiceOptions, serve_sitl
 from sitl.px4.interfaces import Link
 from sitl.px4.modes import FlightMode
 
 pytestmark = pytest.mark.mavlink
 
-API_BIND, API_REMOTE, GCS_BIND, GCS_REMOTE, NATNET = 22580, 22540, 22590, 22550, 22510
-URLS = (f"udpin:127.0.0.1:{API_REMOTE}", f"udpin:127.0.0.1:{API_REMOTE + 1}")
+PORTS = Ports(api_bind=22580, api_remote=22540, gcs_bind=22590, gcs_remote=22550, natnet=22510)
+API_BIND, API_REMOTE, GCS_BIND, GCS_REMOTE, NATNET = (
+    PORTS.api_bind,
+    PORTS.api_remote,
+    PORTS.gcs_bind,
+    PORTS.gcs_remote,
+    PORTS.natnet,
+)
+URLS = PORTS.urls
 CFG = load_pair_config(DEFAULT_LIVE_CONFIG)
 CONTROLLER = load_controller("adaptive")
 MAV_CMD_DO_SET_MODE = 176
@@ -63,27 +70,13 @@ def _mission(tmp_path: Path, text: str = TINY_MISSION, name: str = "tiny.yaml"):
     return load_mission(path)
 
 
-def _mocap():
-    mocap = CFG.links.mocap
-    return dataclasses.replace(
-        mocap,
-        natnet=dataclasses.replace(mocap.natnet, server_address="127.0.0.1", command_port=NATNET, data_port=NATNET + 1),
-    )
+def _mocap() -> Any:
+    return natnet_mocap(resolve_setup(CFG, CONTROLLER), PORTS)
 
 
-def _options(mission, tmp_path: Path | None, *, config=None, **kw: Any) -> FlyOptions:
+def _options(mission: Any, tmp_path: Path | None, *, config: Any = None, **kw: Any) -> FlyOptions:
     setup = resolve_setup(config or CFG, CONTROLLER, mission, simulated=False)
-    base: dict[str, Any] = dict(
-        setup=setup,
-        vehicle_urls=URLS,
-        log_dir=None if tmp_path is None else tmp_path / "log",
-        vehicle_clock=True,
-        connect_timeout_s=8.0,
-        state_timeout_s=0.5,
-        landing_timeout_s=20.0,
-    )
-    base.update(kw)
-    return FlyOptions(**base)
+    return fly_options(setup, PORTS, None if tmp_path is None else tmp_path / "log", **kw)
 
 
 class SimWatch:
@@ -146,35 +139,13 @@ class SimWatch:
 async def running_sitl(
     *, mission: Any = None, lockstep: bool = True, natnet: bool = True, config: Any = CFG
 ) -> AsyncIterator[SimWatch]:
-    opts = SitlServiceOptions(
-        setup=resolve_setup(config, CONTROLLER, mission),
-        lockstep=lockstep,
-        natnet=natnet,
-        natnet_ports=(NATNET, NATNET + 1),
-        api_base_port=API_BIND,
-        api_remote_base_port=API_REMOTE,
-        gcs_base_port=GCS_BIND,
-        gcs_remote_port=GCS_REMOTE,
-    )
-    servers: list[Any] = []
-    sim = asyncio.create_task(serve_sitl(opts, on_ready=servers.append))
-    try:
-        while not servers:
-            if sim.done():
-                sim.result()  # e.g. a port in use: raise it here
-            await asyncio.sleep(0.01)
-        yield SimWatch(servers[0])
-    finally:
-        sim.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await sim
+    async with lockstep_sitl(
+        resolve_setup(config, CONTROLLER, mission), PORTS, lockstep=lockstep, natnet=natnet
+    ) as server:
+        yield SimWatch(server)
 
 
-def _run(coro: Any, timeout_s: float) -> Any:
-    async def bounded() -> Any:
-        return await asyncio.wait_for(coro, timeout_s)
-
-    return asyncio.run(bounded())
+_run = run_bounded
 
 
 def _assert_port_free(port: int) -> None:

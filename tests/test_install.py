@@ -30,7 +30,9 @@ def test_pyproject_lists_every_package_and_the_data_packages() -> None:
     setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]
     listed = set(setuptools["packages"])
     data = {"groundstation.configs", "groundstation.missions"} | {
-        f"groundstation.missions.{d.name}" for d in (ROOT / "missions").iterdir() if d.is_dir() and d.name != "__pycache__"
+        f"groundstation.missions.{d.name}"
+        for d in (ROOT / "missions").iterdir()
+        if d.is_dir() and d.name != "__pycache__"
     }
     assert listed == _source_packages() | data
     for package in data - {"groundstation.configs"}:

@@ -1,0 +1,369 @@
+"""Generalization benchmark (issue 7 item 6): random feasible missions, every preset, several pairs.
+
+    python bench/generalize.py --set heldout --n 12 --jobs 2 --json /tmp/generalize.json
+    python bench/generalize.py --set tune --n 40 --config bebop2-pair px4-pair x500-pair
+    python bench/generalize.py --set heldout --seed 1007 --n 1 --dump /tmp/missions   # one case again
+
+Each case is drawn by :func:`groundstation.mission.generate.generate_case` from its seed and scaled
+to the pair config (a mission file's text, checked with ``check_mission`` against the setup's
+limits, plus the case's mocap latency and noise), then flown with every preset by
+``groundstation.sim.runner.run_simulation(setup, seed=seed)``, exactly as ``groundstation sim``
+flies it.
+
+Two seed sets, never mixed: TUNING seeds 0-999 (``--set tune``, default first seed 0), for
+improving the controller, and HELD-OUT seeds 1000-1999 (``--set heldout``, default first seed
+1000), for reporting. ``--seed S`` moves the first seed inside the set; the output says which set
+ran.
+
+Printed (and written to ``--json``): per config and preset the crash count (and refused setups),
+payload error norm RMS and max percentiles over the missions (p50, p95, max; over the flights
+that did not crash), bar yaw and pitch RMS percentiles; the issue's targets for the default
+preset; and which generator features go with the largest errors: for each feature the geometric
+mean of the payload RMS (each normalized by its config's median for that preset) with the feature
+over without it (numeric features: above over below their median), and the crash counts.
+Runs the cases in at most ``--jobs`` processes (default 2: the machine is shared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SETS = {"tune": (0, 1000), "heldout": (1000, 2000)}
+"""Seed ranges [first, end) of the tuning and held-out sets."""
+DEFAULT_CONFIGS = ("bebop2-pair", "px4-pair")
+PRESETS = ("paper", "adaptive", "pid")
+TARGETS = {
+    "crashes": 0,
+    "rms_p50_m": 0.03,
+    "rms_p95_m": 0.06,
+    "yaw_rms_p95_deg": 3.0,
+    "pid_p95_ratio": 2.0,
+}
+"""Issue 7's targets for the default controller (held-out set, each pair config)."""
+
+
+# ----------------------------------------------------------------------------------------------
+# one case (runs in a worker process)
+
+
+def fly_case(config: str, seed: int, presets: Sequence[str]) -> dict[str, Any]:
+    """Generate the case of ``seed`` for ``config`` and fly it with each preset; plain data."""
+    from groundstation.config import load_controller, load_pair_config
+    from groundstation.errors import InputError
+    from groundstation.mission.generate import generate_case
+    from groundstation.setup import resolve_setup
+    from groundstation.sim.runner import run_simulation
+
+    t0 = time.perf_counter()
+    case = generate_case(seed, load_pair_config(config))
+    gen_s = time.perf_counter() - t0
+    flights = []
+    for preset in presets:
+        row: dict[str, Any] = {"preset": preset}
+        try:
+            setup = resolve_setup(case.pair, load_controller(preset), case.mission)
+        except (InputError, ValueError) as exc:
+            flights.append(row | {"refused": str(exc)})
+            continue
+        t1 = time.perf_counter()
+        try:
+            m = run_simulation(setup, seed=seed).metrics
+        except Exception as exc:  # a traceback here is a finding of the benchmark: record it, go on
+            flights.append(row | {"error": f"{type(exc).__name__}: {exc}"})
+            continue
+        row |= {
+            "crashed": bool(m["crashed"]),
+            "crash_reason": m["crash_reason"],
+            "covered": m["evaluation_covered"],
+            "rms": m["payload_error_norm_m"]["rms"],
+            "p95": m["payload_error_norm_m"]["p95"],
+            "max": m["payload_error_norm_m"]["max"],
+            "yaw_rms": m["payload_yaw_error_deg"]["rms"],
+            "yaw_max": m["payload_yaw_error_deg"]["max"],
+            "pitch_rms": m["payload_pitch_error_deg"]["rms"],
+            "pitch_max": m["payload_pitch_error_deg"]["max"],
+            "wall_s": round(time.perf_counter() - t1, 2),
+        }
+        flights.append(row)
+    return {
+        "config": config,
+        "seed": seed,
+        "mission": case.yaml_text,
+        "mocap": {
+            "latency_s": case.pair.simulation.mocap.latency_s,
+            "pos_noise_m": case.pair.simulation.mocap.pos_noise_m,
+            "att_noise_rad": case.pair.simulation.mocap.att_noise_rad,
+        },
+        "features": dict(case.features),
+        "attempts": case.attempts,
+        "rejections": list(case.rejections),
+        "warnings": list(case.warnings),
+        "duration_s": case.mission.duration_s,
+        "generate_s": round(gen_s, 2),
+        "flights": flights,
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# statistics
+
+
+def _ok(f: dict[str, Any]) -> bool:
+    """Flown to the end (not refused, no error, no crash)."""
+    return "rms" in f and not f["crashed"]
+
+
+def _pct(values: list[float]) -> dict[str, float]:
+    if not values:
+        return {"p50": math.nan, "p95": math.nan, "max": math.nan}
+    a = np.asarray(values, dtype=float)
+    return {"p50": float(np.percentile(a, 50)), "p95": float(np.percentile(a, 95)), "max": float(np.max(a))}
+
+
+def summarize(cases: list[dict[str, Any]], configs: Sequence[str], presets: Sequence[str]) -> dict[str, Any]:
+    """Per config and preset: counts and percentiles over the missions."""
+    out: dict[str, Any] = {}
+    for config in configs:
+        for preset in presets:
+            flights = [f for c in cases if c["config"] == config for f in c["flights"] if f["preset"] == preset]
+            ok = [f for f in flights if _ok(f)]
+            out[f"{config}/{preset}"] = {
+                "config": config,
+                "preset": preset,
+                "n": len(flights),
+                "crashes": sum(1 for f in flights if f.get("crashed")),
+                "refused": sum(1 for f in flights if "refused" in f),
+                "errors": sum(1 for f in flights if "error" in f),
+                "crash_reasons": [f["crash_reason"] for f in flights if f.get("crashed")],
+                "rms_m": _pct([f["rms"] for f in ok]),
+                "max_m": _pct([f["max"] for f in ok]),
+                "yaw_rms_deg": _pct([f["yaw_rms"] for f in ok]),
+                "pitch_rms_deg": _pct([f["pitch_rms"] for f in ok]),
+            }
+    return out
+
+
+def feature_effects(cases: list[dict[str, Any]], preset: str) -> list[dict[str, Any]]:
+    """For each feature: RMS with / without it (normalized per config), and crashes; worst first."""
+    rows = []
+    for c in cases:
+        f = next((f for f in c["flights"] if f["preset"] == preset), None)
+        if f is not None:
+            rows.append((c["config"], c["features"], f))
+    medians = {}
+    for config in {r[0] for r in rows}:
+        vals = [f["rms"] for cfg, _, f in rows if cfg == config and _ok(f)]
+        medians[config] = float(np.median(vals)) if vals else math.nan
+    names = sorted({k for _, feats, _ in rows for k in feats} - {"attempts"})
+    effects = []
+    for name in names:
+        values = np.array([feats.get(name, 0.0) for _, feats, _ in rows], dtype=float)
+        binary = set(np.unique(values)) <= {0.0, 1.0}
+        cut = 0.5 if binary else float(np.median(values))
+        has = values > cut
+        if has.all() or not has.any():
+            continue
+
+        def stats(mask: np.ndarray) -> tuple[float, int, int]:
+            sel = [rows[i] for i in np.flatnonzero(mask)]
+            norm = [f["rms"] / medians[cfg] for cfg, _, f in sel if _ok(f) and medians[cfg] > 0]
+            crashes = sum(1 for _, _, f in sel if not _ok(f))
+            return (float(np.exp(np.mean(np.log(norm)))) if norm else math.nan), crashes, len(sel)
+
+        w, w_crash, w_n = stats(has)
+        wo, wo_crash, wo_n = stats(~has)
+        effects.append(
+            {
+                "feature": name if binary else f"{name} > {cut:.3g}",
+                "ratio": w / wo if wo > 0 else math.nan,
+                "with_n": w_n,
+                "with_crashes": w_crash,
+                "without_n": wo_n,
+                "without_crashes": wo_crash,
+            }
+        )
+    effects.sort(key=lambda e: -float(e["ratio"]) if math.isfinite(float(e["ratio"])) else 0.0)
+    return effects
+
+
+def check_targets(summary: dict[str, Any], configs: Sequence[str], default: str) -> dict[str, Any]:
+    """The issue's targets for the default preset, per config: value, target, met."""
+    out: dict[str, Any] = {}
+    for config in configs:
+        s = summary.get(f"{config}/{default}")
+        pid = summary.get(f"{config}/pid")
+        if s is None:
+            continue
+        failures = s["crashes"] + s["refused"] + s["errors"]
+        rows = {
+            "crashes": (failures, TARGETS["crashes"], failures <= TARGETS["crashes"]),
+            "rms_p50_m": (s["rms_m"]["p50"], TARGETS["rms_p50_m"], s["rms_m"]["p50"] <= TARGETS["rms_p50_m"]),
+            "rms_p95_m": (s["rms_m"]["p95"], TARGETS["rms_p95_m"], s["rms_m"]["p95"] <= TARGETS["rms_p95_m"]),
+            "yaw_rms_p95_deg": (
+                s["yaw_rms_deg"]["p95"],
+                TARGETS["yaw_rms_p95_deg"],
+                s["yaw_rms_deg"]["p95"] <= TARGETS["yaw_rms_p95_deg"],
+            ),
+        }
+        if pid is not None and default != "pid":
+            ratio = pid["rms_m"]["p95"] / s["rms_m"]["p95"] if s["rms_m"]["p95"] > 0 else math.nan
+            rows["pid_p95_ratio"] = (ratio, TARGETS["pid_p95_ratio"], ratio >= TARGETS["pid_p95_ratio"])
+        out[config] = {k: {"value": v, "target": t, "met": bool(m)} for k, (v, t, m) in rows.items()}
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# printing
+
+
+def _f(x: float, nd: int = 3) -> str:
+    return "nan" if not math.isfinite(x) else f"{x:.{nd}f}"
+
+
+def print_report(report: dict[str, Any], top: int = 8) -> None:
+    print(
+        f"\nGeneralization benchmark: {report['set'].upper()} set, seeds {report['seeds'][0]}-{report['seeds'][-1]} "
+        f"(n = {len(report['seeds'])} per config), {report['date']}"
+    )
+    print(f"command: {report['command']}\n")
+    head = (
+        f"{'config':<13} {'preset':<9} {'n':>3} {'crash':>5} {'ref':>3} "
+        f"{'rms p50':>8} {'rms p95':>8} {'rms max':>8} {'max p50':>8} {'max p95':>8} {'max max':>8} "
+        f"{'yaw p50':>8} {'yaw p95':>8} {'pit p50':>8} {'pit p95':>8}"
+    )
+    print(head + "\n" + "-" * len(head))
+    for s in report["summary"].values():
+        r, mx, y, p = s["rms_m"], s["max_m"], s["yaw_rms_deg"], s["pitch_rms_deg"]
+        print(
+            f"{s['config']:<13} {s['preset']:<9} {s['n']:>3} {s['crashes']:>5} {s['refused'] + s['errors']:>3} "
+            f"{_f(r['p50']):>8} {_f(r['p95']):>8} {_f(r['max']):>8} {_f(mx['p50']):>8} {_f(mx['p95']):>8} "
+            f"{_f(mx['max']):>8} {_f(y['p50'], 2):>8} {_f(y['p95'], 2):>8} {_f(p['p50'], 2):>8} {_f(p['p95'], 2):>8}"
+        )
+    print(
+        "\n(payload error norm [m]: RMS and max per mission, percentiles over missions that did not crash; yaw/pitch RMS [deg])"
+    )
+    for s in report["summary"].values():
+        for reason in s["crash_reasons"]:
+            print(f"  crash {s['config']}/{s['preset']}: {reason}")
+    print(f"\nTargets for the default preset ({report['default_preset']}):")
+    for config, rows in report["targets"].items():
+        items = ", ".join(
+            f"{k} {_f(v['value'], 3)} ({'<=' if k != 'pid_p95_ratio' else '>='} {v['target']:g}) "
+            f"{'met' if v['met'] else 'NOT met'}"
+            for k, v in rows.items()
+        )
+        print(f"  {config}: {items}")
+    for preset, effects in report["features"].items():
+        print(f"\nFeatures with the largest errors, {preset} (RMS with/without, normalized per config; crashes):")
+        for e in effects[:top]:
+            print(
+                f"  {e['feature']:<32} x{_f(e['ratio'], 2):>5}   crashes {e['with_crashes']}/{e['with_n']} with, "
+                f"{e['without_crashes']}/{e['without_n']} without"
+            )
+
+
+# ----------------------------------------------------------------------------------------------
+# main
+
+
+def _plain(obj: Any) -> Any:
+    """``obj`` with NaN and infinities as None (strict JSON)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--set", choices=sorted(SETS), default="tune", help="tuning or held-out seeds (default tune)")
+    ap.add_argument("--n", type=int, default=12, help="missions per config (default 12)")
+    ap.add_argument("--seed", type=int, default=None, help="first seed (default: the set's first)")
+    ap.add_argument("--config", nargs="+", default=list(DEFAULT_CONFIGS), help="pair configs (names or paths)")
+    ap.add_argument("--presets", nargs="+", default=list(PRESETS), help="controller presets (default all)")
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--json", type=Path, default=None, help="write the full report here")
+    ap.add_argument("--dump", type=Path, default=None, help="write each generated mission file into this directory")
+    args = ap.parse_args(argv)
+
+    lo, hi = SETS[args.set]
+    first = lo if args.seed is None else args.seed
+    if args.n < 1 or not lo <= first or first + args.n > hi:
+        print(
+            f"error: the {args.set} set is seeds {lo}-{hi - 1}; --seed {first} --n {args.n} leaves it", file=sys.stderr
+        )
+        return 2
+    seeds = list(range(first, first + args.n))
+    from groundstation.config import load_controller_presets, load_pair_config
+    from groundstation.errors import InputError
+
+    try:
+        for config in args.config:
+            load_pair_config(config)
+        known, default = load_controller_presets()
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    unknown = [p for p in args.presets if p not in known]
+    if unknown:
+        print(f"error: unknown preset(s) {', '.join(unknown)}; known: {', '.join(known)}", file=sys.stderr)
+        return 2
+
+    jobs = [(config, seed, tuple(args.presets)) for seed in seeds for config in args.config]
+    t0 = time.perf_counter()
+    cases: list[dict[str, Any]] = []
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as ex:
+        futures = {ex.submit(fly_case, *job): job for job in jobs}
+        for fut in as_completed(futures):
+            config, seed, _ = futures[fut]
+            cases.append(fut.result())
+            print(
+                f"  [{len(cases)}/{len(jobs)}] {config} seed {seed} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr
+            )
+    cases.sort(key=lambda c: (args.config.index(c["config"]), c["seed"]))
+
+    summary = summarize(cases, args.config, args.presets)
+    report = {
+        "set": args.set,
+        "seeds": seeds,
+        "configs": args.config,
+        "presets": args.presets,
+        "default_preset": default,
+        "date": datetime.date.today().isoformat(),
+        "command": "python bench/generalize.py " + " ".join(sys.argv[1:] if argv is None else argv),
+        "wall_s": round(time.perf_counter() - t0, 1),
+        "summary": summary,
+        "targets": check_targets(summary, args.config, default),
+        "features": {p: feature_effects(cases, p) for p in args.presets},
+        "cases": cases,
+    }
+    print_report(report)
+    print(f"\n{len(jobs)} cases x {len(args.presets)} presets in {report['wall_s']:.0f} s")
+    if args.dump is not None:
+        args.dump.mkdir(parents=True, exist_ok=True)
+        for c in cases:
+            (args.dump / f"{Path(c['config']).stem}-{c['seed']}.yaml").write_text(c["mission"], encoding="utf-8")
+    if args.json is not None:
+        args.json.write_text(json.dumps(_plain(report), indent=1) + "\n", encoding="utf-8")
+        print(f"report written to {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -17,6 +17,7 @@ from .params import (
     DragPlateParams,
     EnvironmentParams,
     QuadrotorParams,
+    RoomParams,
     WorldParams,
     px4_like,
 )
@@ -60,6 +61,7 @@ __all__ = [
     "OdometryFrame",
     "OdometryModel",
     "QuadrotorParams",
+    "RoomParams",
     "VehicleSnapshot",
     "World",
     "WorldParams",

@@ -269,6 +269,35 @@ class EnvironmentParams:
         validate_fields(self)
 
 
+@dataclass(frozen=True)
+class RoomParams:
+    """The room a simulated flight happens in: walls and a ceiling that end it when touched.
+
+    The floor is the physics' own plane z = 0 (:class:`EnvironmentParams`): vehicles and bar meet
+    it through contact, and a hard landing is a ground impact; the room adds what the floor does
+    not. A vehicle touches a wall or the ceiling when its centre comes within its
+    ``collision_radius_m`` of it (the sphere of frame and propellers that also decides vehicle
+    collisions), the bar when one of its ends comes within the bar's radius. ``World(room=None)``
+    is an open world (no walls), as the physics tests want it; ``groundstation sim`` always passes
+    the room of the flight setup's ``limits``.
+
+    Attributes:
+        x_m, y_m: (min, max) positions of the walls [m; world ENU].
+        ceiling_z_m: height of the ceiling above the floor [m; world z].
+    """
+
+    x_m: tuple[float, float] = vector((-3.0, 3.0), length=2)
+    y_m: tuple[float, float] = vector((-3.0, 3.0), length=2)
+    ceiling_z_m: float = positive(3.0)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        for name in ("x_m", "y_m"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ValueError(f"{name}: (min, max) with min < max, got {(lo, hi)!r}")
+
+
 BEBOP_VEHICLE_0 = QuadrotorParams()
 """Bebop-like vehicle 0 (the paper's vehicle 1): nominal thrust, drag, attitude bandwidth."""
 

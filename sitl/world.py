@@ -36,7 +36,9 @@ error oscillates, bounded, of order ``omega dt``); ``WorldParams`` refuses a rat
 the stiffness. Time is ``tick * dt`` with an integer tick.
 
 Crashes end the flight: the first one is recorded in :attr:`World.crash`, after which
-:meth:`World.step` does nothing (time stops too).
+:meth:`World.step` does nothing (time stops too). The kinds and their thresholds are listed in
+:mod:`sitl.crashes`; with a ``room`` the walls and the ceiling are judged too, and a judge outside
+the physics (the runner's flight plan) may end the flight with :meth:`World.declare_crash`.
 """
 
 from __future__ import annotations
@@ -45,8 +47,9 @@ import math
 
 import numpy as np
 
+from . import crashes
 from .bar import Bar
-from .params import DragPlateParams, WorldParams
+from .params import DragPlateParams, RoomParams, WorldParams
 from .quadrotor import Quadrotor
 from .rotations import quat_from_euler
 from .state import AttitudeSetpoint, BarSnapshot, CrashInfo, Energy, VehicleSnapshot, WorldSnapshot
@@ -54,9 +57,6 @@ from .validation import number_arg, vector_arg
 from .wind import Wind
 
 _DIVERGENCE_CHECK_TICKS = 64
-_MAX_POSITION_M = 1.0e4
-_MAX_SPEED_M_S = 200.0
-_MAX_BAR_RATE_RAD_S = 500.0
 
 
 class World:
@@ -67,6 +67,7 @@ class World:
         seed: seed of the gust generator (the only random source of the physics).
         bar_centre_m: (x, y, 0) centre of the bar resting on the floor [m; world ENU].
         bar_yaw_rad: yaw of the bar axis (end 0 -> end 1) [rad].
+        room: walls and ceiling that end the flight when touched (None: an open world).
     """
 
     def __init__(
@@ -76,9 +77,13 @@ class World:
         seed: int,
         bar_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
         bar_yaw_rad: float = 0.0,
+        room: RoomParams | None = None,
     ) -> None:
         if not isinstance(params, WorldParams):
             raise ValueError(f"params: must be WorldParams, got {type(params).__name__}")
+        if room is not None and not isinstance(room, RoomParams):
+            raise ValueError(f"room: must be RoomParams or None, got {type(room).__name__}")
+        self.room = room
         cx, cy, cz = vector_arg("bar_centre_m", bar_centre_m)
         if cz != 0.0:
             raise ValueError("bar_centre_m: the bar starts resting on the floor, z must be 0")
@@ -132,6 +137,20 @@ class World:
     def crash(self) -> CrashInfo | None:
         """The crash that ended the flight, or None."""
         return self._crash
+
+    def declare_crash(self, kind: str, reason: str, *, vehicle: int | None = None) -> None:
+        """End the flight now as crashed on a judgement made outside the physics (e.g. the
+        simulation runner: the payload far from its flight plan). ``kind``: one of
+        :data:`sitl.crashes.CRASH_KINDS`; ``reason``: one line (the time is appended). Does nothing
+        once crashed (the first crash stands)."""
+        if kind not in crashes.CRASH_KINDS:
+            raise ValueError(f"kind: must be one of {', '.join(crashes.CRASH_KINDS)}, got {kind!r}")
+        if not isinstance(reason, str) or not reason.strip():
+            raise ValueError(f"reason: must be a non-empty line, got {reason!r}")
+        if vehicle is not None:
+            self._vehicle(vehicle)
+        if self._crash is None:
+            self._record_crash(kind, reason, vehicle)
 
     @property
     def payload_mass_kg(self) -> float:
@@ -265,6 +284,17 @@ class World:
         cables = tuple((k, v, lk) for k, (v, lk) in enumerate(((v0, l0), (v1, l1))) if self._attached[k])
         tension = [0.0, 0.0]
         coll2 = self._collision_distance**2
+        # room and bar contact (sitl.crashes): cheap bounding tests every tick, the exact check
+        # only when one fails. arm: the farthest end from the CoM, plus the bar's radius.
+        room = self.room
+        rv0 = v0.params.collision_radius_m
+        rv1 = v1.params.collision_radius_m
+        arm = max(abs(l0), abs(l1)) + radius
+        box = crashes.room_box(room, rv0, rv1, arm)
+        x0lo, x0hi, y0lo, y0hi, z0hi, x1lo, x1hi, y1lo, y1hi, z1hi, xblo, xbhi, yblo, ybhi, zbhi = box
+        reach0 = (arm + rv0) ** 2  # a vehicle closer than this to the CoM may touch the bar
+        reach1 = (arm + rv1) ** 2
+        bar_up = True  # no end on the floor
         # wind
         wind = self._wind
         w0x, w0y, w0z = wind.velocity
@@ -354,9 +384,11 @@ class World:
 
             # --- floor under the bar ends (penalty + regularized Coulomb friction)
             if ground:
+                bar_up = True
                 for lk in (l0, l1):
                     pen = radius - (cz + lk * ez)
                     if pen > 0.0:
+                        bar_up = False
                         evx = bvx + lk * oex
                         evy = bvy + lk * oey
                         nrm = kg * pen - cg * (bvz + lk * oez)
@@ -414,14 +446,43 @@ class World:
             dy = v0.py - v1.py
             dz = v0.pz - v1.pz
             if dx * dx + dy * dy + dz * dz < coll2:
-                crash = ("vehicle_collision", "", None)
+                p0, p1 = ((v.px, v.py, v.pz) for v in (v0, v1))
+                crash = ("vehicle_collision", crashes.collision_reason(p0, p1, self._collision_distance), None)
                 break
             t0, t1 = tension
             if t0 > tmax or t1 > tmax:
-                crash = ("cable_overload", f"{max(t0, t1):.1f} N", 0 if t0 > t1 else 1)
+                k = 0 if t0 > t1 else 1
+                crash = ("cable_overload", f"cable {k} tension {max(t0, t1):.1f} N exceeded {tmax:.1f} N", k)
                 break
-            if not tick % _DIVERGENCE_CHECK_TICKS and not self._sane(cx, cy, cz, bvx, bvy, bvz, wx, wy, wz):
-                crash = ("divergence", "", None)
+            # fmt: off
+            if room is not None and not (
+                x0lo < v0.px < x0hi and y0lo < v0.py < y0hi and v0.pz < z0hi
+                and x1lo < v1.px < x1hi and y1lo < v1.py < y1hi and v1.pz < z1hi
+                and xblo < cx < xbhi and yblo < cy < ybhi and cz < zbhi
+            ):
+                # fmt: on
+                bodies = [(v.px, v.py, v.pz, r) for v, r in ((v0, rv0), (v1, rv1))]
+                out = crashes.room_exit(room, bodies, (cx, cy, cz), (ex, ey, ez), (l0, l1), radius)
+                if out is not None:
+                    crash = ("left_room", out[1], out[0])
+                    break
+            if bar_up:
+                dx = v0.px - cx
+                dy = v0.py - cy
+                dz = v0.pz - cz
+                ux = v1.px - cx
+                uy = v1.py - cy
+                uz = v1.pz - cz
+                if dx * dx + dy * dy + dz * dz < reach0 or ux * ux + uy * uy + uz * uz < reach1:
+                    bodies = [(v.px, v.py, v.pz, r) for v, r in ((v0, rv0), (v1, rv1))]
+                    out = crashes.bar_contacts(bodies, (cx, cy, cz), (ex, ey, ez), (l0, l1), radius)
+                    if out is not None:
+                        crash = ("vehicle_bar_contact", out[1], out[0])
+                        break
+            if not tick % _DIVERGENCE_CHECK_TICKS and crashes.diverged(
+                (cx, cy, cz, bvx, bvy, bvz, wx, wy, wz), [(v.px, v.py, v.pz, v.vx, v.vy, v.vz) for v in (v0, v1)]
+            ):
+                crash = ("divergence", "state diverged (non-finite or out of bounds)", None)
                 break
 
         # store back
@@ -547,36 +608,11 @@ class World:
         t = self._cable.stiffness_n_m * (d - self._cable.length_m) + self._cable.damping_n_s_m * rate
         return max(0.0, t), d
 
-    def _sane(self, *values: float) -> bool:
-        """Bar state ``values`` (centre, velocity, rate) and the vehicles' finite and in bounds."""
-        for v in self._vehicles:
-            values += (v.px, v.py, v.pz, v.vx, v.vy, v.vz)
-        if not all(math.isfinite(x) for x in values):
-            return False
-        cx, cy, cz, bvx, bvy, bvz, wx, wy, wz = values[:9]
-        if max(abs(cx), abs(cy), abs(cz)) > _MAX_POSITION_M:
-            return False
-        if bvx * bvx + bvy * bvy + bvz * bvz > _MAX_SPEED_M_S**2:
-            return False
-        if wx * wx + wy * wy + wz * wz > _MAX_BAR_RATE_RAD_S**2:
-            return False
-        for v in self._vehicles:
-            if max(abs(v.px), abs(v.py), abs(v.pz)) > _MAX_POSITION_M:
-                return False
-            if v.vx * v.vx + v.vy * v.vy + v.vz * v.vz > _MAX_SPEED_M_S**2:
-                return False
-        return True
-
-    def _record_crash(self, kind: str, detail: str, vehicle: int | None) -> None:
+    def _record_crash(self, kind: str, reason: str, vehicle: int | None) -> None:
+        """Record the crash (``reason`` empty: the vehicle's own, ``ground_impact`` or ``tilt``)."""
         t = self.t_s
-        if kind in ("ground_impact", "tilt") and vehicle is not None:
+        if not reason and vehicle is not None:
             reason = self._vehicles[vehicle].crash_reason(kind)
-        elif kind == "vehicle_collision":
-            reason = f"vehicles closer than {self._collision_distance:.2f} m (collision)"
-        elif kind == "cable_overload":
-            reason = f"cable {vehicle} tension {detail} exceeded {self._cable.max_tension_n:.1f} N"
-        else:
-            reason = "state diverged (non-finite or out of bounds)"
         self._crash = CrashInfo(kind=kind, reason=f"{reason} at t = {t:.3f} s", t_s=t, vehicle=vehicle)
 
 

@@ -12,6 +12,12 @@ One loop on integer physics ticks (no float time accumulates):
   (:class:`sitl.DelayLine`), like setpoints over Wi-Fi;
 * simulation events (masses added, wind, plates) are applied at their mission time.
 
+What ends a run as crashed (:mod:`groundstation.sim.judging`, kinds in :mod:`sitl.crashes`): the
+physics' own crashes (ground impact, tilt, vehicle-vehicle and vehicle-bar contact, cable
+overload, divergence), leaving the room of ``setup.limits`` (walls and ceiling), and the payload
+far from its plan for too long (judged at each control cycle). The crash's kind and reason are in
+the metrics (``crashed``, ``crash_reason``) and in the flight log's events.
+
 The metrics compare the payload's true pose (its geometric centre, where the controller's eq. (2)
 puts it) with the desired pose over the mission's evaluation window.
 
@@ -56,6 +62,7 @@ from groundstation.mission import max_acceleration
 from groundstation.mission.flightplan import ActionOutcome, OperatorAction, PlanSample
 from groundstation.setup import FlightSetup
 from groundstation.sim import metrics as M
+from groundstation.sim.judging import far_from_plan_judge, room_params
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 
 LANDED_EXTRA_S = 1.0
@@ -187,8 +194,13 @@ def run_simulation(
     plan = setup.flight_plan()
     start = plan.start_pose
     world = World(
-        truth.world, seed=seed, bar_centre_m=(start.position_m[0], start.position_m[1], 0.0), bar_yaw_rad=start.yaw_rad
+        truth.world,
+        seed=seed,
+        bar_centre_m=(start.position_m[0], start.position_m[1], 0.0),
+        bar_yaw_rad=start.yaw_rad,
+        room=room_params(setup.limits),
     )
+    far_from_plan = far_from_plan_judge(setup.pair.simulation)
     if mission.scenario is not None:
         mission.scenario.apply_start(world)
     rate = truth.world.physics_rate_hz
@@ -343,6 +355,9 @@ def run_simulation(
                 last_commands = out.commands
                 delay.push(t, out.commands)
                 recorder.append(_truth_row(snapshot, result.plan, out, (s0, s1)))
+                far = far_from_plan(t, result.plan, snapshot.bar)
+                if far is not None:
+                    world.declare_crash("far_from_plan", far)
                 if on_cycle is not None:
                     wall_times.append(time.monotonic())
                     on_cycle(_snapshot(setup, result, snapshot, (s0, s1), cycle, wall_times))

@@ -9,7 +9,9 @@ PX4-compatible MAVLink endpoints of :mod:`sitl.px4` and the NatNet-compatible mo
   3 (payload) on 127.0.0.1:1510/1511, in OptiTrack's y-up convention (east = mocap +x), with the
   config's mocap rate, latency and noise (in lockstep: one frame per tick, no latency);
 * the simulated world is the resolved flight setup's truth (:mod:`groundstation.setup`): the same
-  geometry, physics and models as ``groundstation sim`` flies with that config and mission;
+  geometry, physics and models as ``groundstation sim`` flies with that config and mission, in the
+  same room (the config's ``limits``: touching a wall or the ceiling is a crash, as in ``sim``;
+  the flight plan is the ground station's, so being far from it is judged by ``sim`` only);
 * without a mission, scenario items apply at start (extra masses, wind, drag plates) and its timed
   events at their time on the simulator's clock (seconds since the simulator started);
 * with a mission (``--mission``), the bar starts below the mission's first pose, the cables have
@@ -30,6 +32,7 @@ from typing import Any
 from groundstation.cycle import PAYLOAD_BODY, VEHICLE_BODIES
 from groundstation.mission import Scenario, SimEvent
 from groundstation.setup import FlightSetup
+from groundstation.sim.judging import room_params
 from sitl.natnet_server import NatNetServer
 from sitl.px4.interfaces import SetpointInput
 from sitl.px4.server import SitlOptions, SitlServer
@@ -103,6 +106,7 @@ def sitl_options(opts: SitlServiceOptions) -> SitlOptions:
         world_params=setup.truth.world,
         bar_centre_m=centre,
         bar_yaw_rad=yaw,
+        room=room_params(setup.limits),
         seed=opts.seed,
         setpoint_input=kind,
         climb_rate_max_m_s=model.max_climb_rate_m_s,

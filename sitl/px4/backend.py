@@ -287,13 +287,14 @@ def make_world_backend(
     kind: str = "thrust",
     bar_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
     bar_yaw_rad: float = 0.0,
+    room: Any = None,
 ) -> WorldBackend:
     """The real physics (``sitl.World``); ``no_payload`` detaches both cables (the bar stays on
-    the floor)."""
+    the floor); ``room``: its walls and ceiling (``sitl.params.RoomParams``, None: none)."""
     from sitl.world import World
 
     params = world_params if world_params is not None else default_world_params(kind)
-    world = World(params, seed=seed, bar_centre_m=bar_centre_m, bar_yaw_rad=bar_yaw_rad)
+    world = World(params, seed=seed, bar_centre_m=bar_centre_m, bar_yaw_rad=bar_yaw_rad, room=room)
     if no_payload:
         for i in range(2):
             world.set_cable_attached(i, False)

@@ -73,6 +73,8 @@ class SitlOptions:
             ``setpoint_input`` is climb rate. With the world, each vehicle's input kind, climb-rate
             scale, tilt limit and MPC_THR_HOVER come from its QuadrotorParams.
         bar_centre_m, bar_yaw_rad: where the bar (and the vehicles at its ends) start.
+        room: the walls and ceiling of the physics world (``sitl.params.RoomParams``): touching
+            them ends the flight as crashed (``sitl.crashes``); None: an open world.
         seed: physics seed.
         setpoint_input: thrust (PX4) or climb rate (Bebop-like) for every vehicle without its own config.
         params: PX4 parameter overrides applied to every vehicle, e.g. (("COM_OBL_RC_ACT", 4.0),).
@@ -99,6 +101,7 @@ class SitlOptions:
     world_params: Any = None
     bar_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     bar_yaw_rad: float = 0.0
+    room: Any = None
     seed: int = 0
     setpoint_input: SetpointInput = SetpointInput.THRUST
     climb_rate_max_m_s: float = positive(1.0)
@@ -144,6 +147,7 @@ def make_backend(options: SitlOptions) -> PhysicsBackend:
             kind=options.setpoint_input.value,
             bar_centre_m=options.bar_centre_m,
             bar_yaw_rad=options.bar_yaw_rad,
+            room=options.room,
         )
     starts = options.start_positions_m
     if starts is None:

@@ -133,10 +133,21 @@ presets:
     # the payload reference previewed by the same time. Eq. (19) stays as published, on the
     # controller's own (predicted) signals: pairing each regressor with the velocity measured
     # later for its prediction target (delayed_adaptation: true) measured no different.
-    # latency_s: mocap latency 10 ms + mean frame age at the control tick ~4 ms + command link
-    # 30 ms + mean jitter 5 ms (the simulated paper set-up; measure it on a real system).
+    # horizon_from_latency: the latency, the horizon and the speed of the horizontal loop come
+    # from the flight's loop latency (capture -> setpoint acting: mocap latency + mean wait for the
+    # control tick + command link + mean jitter), derived once from the pair config's delays and,
+    # live, from the measured latency (groundstation/core/latency.py, docs/tuning.md section 8).
+    # latency_s and horizon_s below are the reference they are derived from: the paper set-up's
+    # loop (mocap 10 ms + frame age at the tick ~4 ms + link 30 ms + mean jitter 5 ms = 49 ms)
+    # with the horizon tuned for it (bench/tune_adaptive.py). A loop of latency L at most 0.05 s
+    # keeps them (every shipped pair config); a longer one predicts across L, 0.05 / s beyond it,
+    # with the horizontal gains (kappa_d and kappa_1 on x, y, the a, b adaptation gains) times
+    # s = max(0.05 / L, min_gain_scale) and the c1, c2 gains times s^2: a latency that is 50 %
+    # off stays a small part of the loop's time scale. Set horizon_from_latency: false to fly
+    # latency_s and horizon_s as they stand.
     # attitude_tau_s: 2 zeta / omega_n of the autopilot's attitude response (0.147 / 0.16 s),
-    # for a vehicle whose config does not state its own (vehicles[i].model.attitude_tau_s).
+    # for a vehicle whose config does not state its own (vehicles[i].model.attitude_tau_s); the
+    # predictor models this lag itself, so it is not part of the latency.
     # velocity_lag_s: half the 50 ms linear-fit window of the velocity estimator.
     delay_compensation:
       enabled: true
@@ -145,6 +156,8 @@ presets:
       attitude_tau_s: 0.15
       velocity_lag_s: 0.025
       delayed_adaptation: false
+      horizon_from_latency: true
+      min_gain_scale: 0.5
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover
     # thrust integral absorbs the payload weight and its task-5 changes. Gain and bounds are

@@ -109,6 +109,8 @@ class SimulationConfig:
         command_latency_s: ground station -> autopilot delay of each setpoint [s] (the paper's
             Bebops were commanded over Wi-Fi through ROS).
         command_jitter_s: uniform extra delay in [0, jitter] [s] (order is kept).
+        far_from_plan_m, far_from_plan_s: a run ends as crashed when a bar end stays farther than
+            this from where the plan puts it [m] for this long [s] (``groundstation/sim/judging.py``).
         mocap: the motion-capture model.
         physics: what only the simulator needs of the physical truth (inner loops, thrust, drag,
             cable stiffness, environment, integration rate), as a raw section the flight setup
@@ -118,6 +120,8 @@ class SimulationConfig:
 
     command_latency_s: float = non_negative(0.03)
     command_jitter_s: float = non_negative(0.01)
+    far_from_plan_m: float = positive(1.0)
+    far_from_plan_s: float = positive(2.0)
     mocap: MocapSimParams = field(default_factory=MocapSimParams)
     physics: schema.RawSection = field(default_factory=schema.RawSection)
 
@@ -199,13 +203,18 @@ class LinksConfig:
             sends to 14540+i).
         state_source: ``odometry`` (each vehicle's ODOMETRY / LOCAL_POSITION_NED) or ``mocap``.
         mocap: the motion-capture input used with ``state_source: mocap``.
+        expected_latency_s: the expected ground-station-to-autopilot setpoint latency [s], from
+            which the delay compensation takes its horizon before the live measurement replaces
+            it; None: the ``simulation`` section's link values.
     """
 
     vehicle_urls: tuple[str, str] = ("udpin:0.0.0.0:14540", "udpin:0.0.0.0:14541")
     state_source: str = "odometry"
     mocap: MocapInputConfig = field(default_factory=MocapInputConfig)
+    expected_latency_s: float | None = non_negative(None, le=1.0)
 
     def __post_init__(self) -> None:
+        validate_fields(self)
         if self.state_source not in ("odometry", "mocap"):
             raise ValueError(f"state_source: 'odometry' or 'mocap', got {self.state_source!r}")
 

@@ -16,6 +16,13 @@ take. Nothing downstream re-applies an override or reads a default of its own:
   simulator's parameters, with the geometry and each vehicle's mass, autopilot kind, tilt and
   climb-rate limits taken from their one source, then the scenario's ``truth`` entry (a simulated
   payload that differs from the configured one), the measurement and link models.
+* **the loop latency** (:func:`configured_loop_latency_s`): capture of a measurement to the
+  setpoint acting, from the configured delays (the simulated mocap and command link; for a real
+  flight the link's ``links.expected_latency_s`` when the config states it). A preset with
+  ``delay_compensation.horizon_from_latency`` gets its latency, horizon and horizontal gains from
+  it here, once (:mod:`groundstation.core.latency`): :attr:`FlightSetup.controller` is what flies
+  and what a flight log records; :attr:`FlightSetup.preset` keeps the preset as given, from which
+  a live flight re-derives them for the latency it measures.
 
 This module composes the layers below it (core, mission, config, the simulator's parameter
 classes); it does no I/O besides what the loaders it calls do.
@@ -36,6 +43,7 @@ from groundstation.config import (
     load_pair_config,
 )
 from groundstation.core.controller import FormationController
+from groundstation.core.latency import loop_latency_s, with_latency
 from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
 from groundstation.errors import InputError
 from groundstation.mission.checks import MissionLimits
@@ -79,6 +87,10 @@ class FlightSetup:
         limits: what the mission is checked against.
         truth: the simulated world.
         simulated: whether this is a simulated flight (a scenario's model error applies).
+        preset: the controller preset as given, before the loop latency was applied (None: the
+            same as ``controller``).
+        loop_latency_s: the configured loop latency [s] ``controller`` was derived for (None: its
+            delay compensation is fixed, no ``horizon_from_latency``).
     """
 
     pair: PairConfig
@@ -89,6 +101,8 @@ class FlightSetup:
     limits: MissionLimits
     truth: SimulatedTruth
     simulated: bool
+    preset: ControllerParams | None = None
+    loop_latency_s: float | None = None
 
     @property
     def vehicles(self) -> tuple[VehicleConfig, VehicleConfig]:
@@ -172,11 +186,44 @@ def resolve_setup(
         cable_length_m=geometry.cable_length_m,
     )
     truth = _simulated_truth(pair, geometry, active_scenario)
+    latency = configured_loop_latency_s(pair, truth, simulated=simulated)
     try:  # a preset that cannot fly these vehicles (e.g. an initial model outside its box): say so now
-        FormationController(controller, resolved.vehicle_models, geometry)
+        flown, resolution = with_latency(controller, latency)
+        FormationController(flown, resolved.vehicle_models, geometry)
     except ValueError as exc:
         raise InputError(f"controller {controller.name!r} with {pair.name!r}: {exc}") from None
-    return FlightSetup(resolved, controller, mission, active_scenario, geometry, limits, truth, simulated)
+    return FlightSetup(
+        resolved,
+        flown,
+        mission,
+        active_scenario,
+        geometry,
+        limits,
+        truth,
+        simulated,
+        preset=controller,
+        loop_latency_s=None if resolution is None else latency,
+    )
+
+
+def configured_loop_latency_s(pair: PairConfig, truth: SimulatedTruth, *, simulated: bool) -> float:
+    """Capture -> setpoint acting [s] from the configured delays (:func:`loop_latency_s`).
+
+    The measurement: the simulated motion capture's latency and rate (a real flight's best
+    description of its own until it is measured); the link: the simulated command latency plus
+    half its jitter, or, for a real flight, ``links.expected_latency_s`` when the config states it.
+    The control rate is the configured one.
+    """
+    link = truth.command_latency_s + 0.5 * truth.command_jitter_s
+    expected = pair.links.expected_latency_s
+    if not simulated and expected is not None:
+        link = float(expected)
+    return loop_latency_s(
+        measurement_latency_s=truth.mocap.latency_s,
+        measurement_rate_hz=truth.mocap.rate_hz,
+        control_rate_hz=pair.control_rate_hz,
+        link_latency_s=link,
+    )
 
 
 def _simulated_truth(pair: PairConfig, geometry: PayloadGeometry, scenario: Scenario | None) -> SimulatedTruth:

@@ -181,6 +181,24 @@ def test_a_gain_moved_by_1e_12_is_seen(short_log: tuple[Path, SimulationResult])
     assert 0.0 < max(c.max_abs for c in report.channels) < 1e-6
 
 
+def test_latency_retunes_are_replayed_from_their_cycle(
+    short_log: tuple[Path, SimulationResult], tmp_path: Path
+) -> None:
+    """A live flight's delay compensation may switch controller mid-flight (``latency.json``): the
+    replay switches at the same cycle. Here the logged flight never switched, so a recorded switch
+    to the same parameters changes nothing, and one to other gains differs from that cycle on."""
+    log, _ = short_log
+    copy = tmp_path / "log"
+    shutil.copytree(log, copy)
+    params = load_flight(log).setup.controller
+    (copy / "latency.json").write_text(json.dumps([{"from_cycle": 50, "controller": plain_data(params)}]))
+    assert replay_flight(load_flight(copy)).identical
+    slower = dataclasses.replace(params, kappa_d=tuple(0.5 * k for k in params.kappa_d))
+    (copy / "latency.json").write_text(json.dumps([{"from_cycle": 50, "controller": plain_data(slower)}]))
+    report = replay_flight(load_flight(copy))
+    assert not report.identical and report.first_cycle == 50, report.first_cycle
+
+
 # -- the command -----------------------------------------------------------------------------
 
 

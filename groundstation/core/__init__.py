@@ -5,8 +5,9 @@ ground station), ``formation`` (eqs. (1)-(6)), ``kinematic`` (eq. (3)), ``compen
 dynamic layer's protocol), ``adaptive`` (eqs. (15)-(20)), ``pid`` (the baseline), ``shaping``
 (cable-flatness references), ``command_mapping`` (u -> attitude + climb rate / thrust),
 ``estimator`` (velocity from positions), ``predictor`` (delay compensation: state prediction
-through the commands already sent, reference preview), ``scaling`` (a preset converted to each
-vehicle's limits: scale-free presets), ``params`` (configuration),
+through the commands already sent, reference preview), ``latency`` (the delay compensation
+derived from the loop's latency), ``scaling`` (a preset converted to each vehicle's limits:
+scale-free presets), ``params`` (configuration),
 ``validation`` (field constraints), ``controller`` (the step), ``types`` (shared types).
 """
 

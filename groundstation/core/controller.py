@@ -171,6 +171,8 @@ class ControlTelemetry:
             positions and velocities (6,) the controller acted on (``q`` stays the measured
             formation; ``q_tilde`` and ``velocity_error`` are then those of the prediction
             against the advanced reference); None without.
+        horizon_s: how far ahead of the measurement the controller acted this cycle [s] (0: on
+            the measured state).
     """
 
     t_s: float
@@ -194,6 +196,7 @@ class ControlTelemetry:
     dt_s: float = 0.0
     predicted_pos_m: np.ndarray | None = None
     predicted_vel_m_s: np.ndarray | None = None
+    horizon_s: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -539,5 +542,6 @@ class FormationController:
             dt_s=dt_int,
             predicted_pos_m=None if predicted is None else predicted[0],
             predicted_vel_m_s=None if predicted is None else predicted[1],
+            horizon_s=0.0 if predicted is None else float(dc.horizon_s),
         )
         return ControlOutput(commands=(commands[0], commands[1]), state=new_state, telemetry=telemetry)

@@ -280,6 +280,13 @@ class DelayCompensation:
         delayed_adaptation: adapt (eq. (19)) with each cycle's regressor and velocity reference
             paired with the velocity later *measured* for its prediction target (True), or
             with the predicted velocity error of the cycle itself (False).
+        horizon_from_latency: derive ``latency_s``, ``horizon_s`` and the speed of the
+            horizontal loop from the flight's loop latency (``core/latency.py``): the configured
+            delays in ``resolve_setup``, the measured latency in a live flight. ``latency_s`` and
+            ``horizon_s`` are then the reference the preset's gains were tuned for; the resolved
+            controller of a flight states the derived numbers (and this flag false).
+        min_gain_scale: with ``horizon_from_latency``, the slowest the horizontal loop is made:
+            its gains are scaled by ``clip(latency_s / latency, min_gain_scale, 1)`` (in (0, 1]).
     """
 
     enabled: bool = flag(False)
@@ -288,6 +295,8 @@ class DelayCompensation:
     attitude_tau_s: float = non_negative(0.15, le=1.0)
     velocity_lag_s: float = non_negative(0.025, le=1.0)
     delayed_adaptation: bool = flag(False)
+    horizon_from_latency: bool = flag(False)
+    min_gain_scale: float = positive(0.5, le=1.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -9,8 +9,10 @@ Two estimates, both of ``offset = t_local - t_vehicle`` [s]:
   (~0.1 ms on loopback, a few ms on a radio). A jump of more than ``jump_s`` (vehicle reboot, clock
   step) restarts the window.
 * :class:`TimesyncEstimator` (TIMESYNC round trips): ``offset = (t_send + t_recv)/2 - t_vehicle``
-  with the round-trip time; kept for diagnostics (``rtt_s``) and as a cross-check. PX4 uses our
-  answers to *its* TIMESYNC requests to map the timestamps of the vision messages we send.
+  with the round-trip time; kept for diagnostics (``rtt_s``), as a cross-check, and for the live
+  loop-latency estimate (``rtt_median_s``: half of it is the link's one-way latency,
+  :mod:`groundstation.runtime.latency`). PX4 uses our answers to *its* TIMESYNC requests to map
+  the timestamps of the vision messages we send.
 """
 
 from __future__ import annotations
@@ -65,7 +67,18 @@ class TimesyncEstimator:
 
     @property
     def rtt_s(self) -> float | None:
+        """The lowest round-trip time of the recent exchanges [s] (None: none yet)."""
         return min(s[0] for s in self._samples) if self._samples else None
+
+    @property
+    def rtt_median_s(self) -> float | None:
+        """The median round-trip time of the recent exchanges [s] (None: none yet): twice the
+        typical one-way latency of the link, for the live loop-latency estimate."""
+        if not self._samples:
+            return None
+        rtts = sorted(s[0] for s in self._samples)
+        n = len(rtts)
+        return rtts[n // 2] if n % 2 else 0.5 * (rtts[n // 2 - 1] + rtts[n // 2])
 
     @property
     def offset_s(self) -> float | None:

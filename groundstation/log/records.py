@@ -93,7 +93,10 @@ def control_columns(theta_names: tuple[str, ...], *, truth: bool) -> list[Column
         ]
         for name in theta_names:
             cols.append(Column(f"theta{i}_{name}_1", "1", f"vehicle {i} adapted parameter {name}"))
-    return cols + measured_columns()
+    horizon = Column(
+        "horizon_s", "s", "delay compensation: how far ahead of the measurement the controller acted (0: none)"
+    )
+    return cols + measured_columns() + [horizon]
 
 
 _MEASURED = (
@@ -162,6 +165,7 @@ def control_row(
         row += list(tel.theta[i])
     for state in measured if measured is not None else (None, None):
         row += _state_values(state)
+    row.append(float(tel.horizon_s))
     return row
 
 

@@ -89,6 +89,8 @@ class LoggedFlight:
             cut-off last row).
         operator: the operator's actions (pause, land ...), in order (none without ``operator.json``).
         phases: the logged flight phase code of every cycle (``PHASE_CODES``; empty: not given).
+        retunes: the live delay compensation's updates (``latency.json``): ``(from_cycle,
+            controller parameters)`` in order (none without the file).
     """
 
     directory: Path
@@ -100,6 +102,7 @@ class LoggedFlight:
     notes: tuple[str, ...] = ()
     operator: tuple[OperatorRequest, ...] = ()
     phases: np.ndarray | None = None
+    retunes: tuple[tuple[int, Any], ...] = ()
 
     @property
     def cycles(self) -> int:
@@ -259,7 +262,33 @@ def load_flight(directory: str | Path) -> LoggedFlight:
         states.append((pair_states[0], pair_states[1]))
     commands = {name: cols[name] for name in names if name.startswith("cmd")}
     operator = _operator_requests(d / "operator.json") if (d / "operator.json").is_file() else ()
-    return LoggedFlight(d, setup, plan, cols["t_s"], tuple(states), commands, tuple(notes), operator, cols["phase_1"])
+    retunes = _latency_retunes(d / "latency.json") if (d / "latency.json").is_file() else ()
+    return LoggedFlight(
+        d, setup, plan, cols["t_s"], tuple(states), commands, tuple(notes), operator, cols["phase_1"], retunes
+    )
+
+
+def _latency_retunes(path: Path) -> tuple[tuple[int, Any], ...]:
+    """``latency.json``: ``[{"from_cycle": int, "controller": {...plain ControllerParams...}, ...}]``,
+    the controllers the live delay compensation switched to (see ``groundstation/runtime/latency.py``)."""
+    from groundstation import schema
+    from groundstation.core.params import ControllerParams
+
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read: {exc}", str(path)) from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not JSON: {exc.msg}", str(path), exc.lineno) from None
+    if not isinstance(data, list):
+        raise InputError("expected a list of updates", str(path))
+    out = []
+    for i, entry in enumerate(data):
+        if not isinstance(entry, dict) or not isinstance(entry.get("from_cycle"), int):
+            raise InputError(f"[{i}]: expected {{from_cycle: int, controller: {{...}}}}", str(path))
+        params = schema.build(ControllerParams, entry.get("controller"), str(path), f"[{i}].controller")
+        out.append((int(entry["from_cycle"]), params))
+    return tuple(out)
 
 
 def _operator_requests(path: Path) -> tuple[OperatorRequest, ...]:
@@ -405,7 +434,10 @@ def replay_flight(flight: LoggedFlight, controller: ControllerParams | None = No
     phases = np.empty(n)
     notes = list(flight.notes)
     requests = list(flight.operator)
+    retunes = list(flight.retunes) if controller is None else []  # another preset: not the flight's retunes
     for k, states in enumerate(flight.states):
+        while retunes and retunes[0][0] <= k:  # the live delay compensation's update, as the flight did
+            cycle.controller = FormationController(retunes.pop(0)[1], setup.vehicle_models, setup.geometry)
         while requests and requests[0].cycle <= k:  # as the flight did: before this cycle, at its time
             req = requests.pop(0)
             outcome = cycle.request(OperatorAction(req.requested), min(states[0].t_s, states[1].t_s))

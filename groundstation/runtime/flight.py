@@ -31,7 +31,6 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -59,11 +58,12 @@ from groundstation.log.flightlog import FlightLog
 from groundstation.log.records import BodyRecord, control_columns, control_row, plan_record
 from groundstation.mission import Pose
 from groundstation.mission.flightplan import ActionOutcome, FlightPlan, OperatorAction, Phase
-from groundstation.mocap.types import MocapSource
+from groundstation.runtime.latency import HorizonUpdate, LatencyFollower
 from groundstation.runtime.loopstats import LoopStats
+from groundstation.runtime.mocap_open import open_mocap
 from groundstation.runtime.options import FlightAborted, FlightReport, FlyOptions, SinkFactory
 from groundstation.runtime.preflight import PreflightCheck, preflight_checks
-from groundstation.runtime.sources import MocapStateSource, OdometrySource, StateSource
+from groundstation.runtime.sources import OdometrySource, StateSource
 
 __all__ = [  # with what options.py, preflight.py and cycle.py define, as before they were split off
     "CycleSnapshot",
@@ -117,6 +117,9 @@ class LiveFlight:
         )
         self._pending: list[OperatorAction] = []
         self._operator_log: list[dict[str, Any]] = []
+        # the loop latency, measured on the ground station's clock; the delay compensation follows it
+        self.latency = LatencyFollower(self.setup.preset, self.setup.loop_latency_s, measure=not options.vehicle_clock)
+        self._latency_log: list[dict[str, Any]] = []
 
     # -- messages ----------------------------------------------------------------------------
 
@@ -189,7 +192,7 @@ class LiveFlight:
         if opts.mocap is None:
             self.source = OdometrySource(self.links)
         else:
-            self.source = await _open_mocap(opts.mocap, self.links, self.cfg, server_clock=opts.vehicle_clock)
+            self.source = await open_mocap(opts.mocap, self.links, self.cfg, server_clock=opts.vehicle_clock)
         deadline = time.monotonic() + opts.connect_timeout_s
         while any(s is None for s in self.source.states()):
             if time.monotonic() > deadline:
@@ -322,6 +325,9 @@ class LiveFlight:
             # Measurements on the ground station's clock: from the newest one to the send; a lockstep
             # simulator's clock is not the wall clock: from the loop's wake-up.
             self.stats.cycle(sent, sent - woke if opts.vehicle_clock else sent - max(s0.t_s, s1.t_s))
+            update = self.latency.cycle(t_meas, sent, tuple(link.timesync.rtt_median_s for link in self.links))
+            if update is not None:
+                self._follow_latency(update, t_meas)
             schedule.done(t_meas)
             self._last_commands = result.output.commands
             self._loop_times.append(time.monotonic())
@@ -334,6 +340,22 @@ class LiveFlight:
                     landed_since = time.monotonic()
                 elif time.monotonic() - landed_since > opts.landing_timeout_s:
                     return f"no touchdown within {opts.landing_timeout_s:g} s after the plan ended"
+
+    def _follow_latency(self, update: HorizonUpdate, t_meas: float) -> None:
+        """The controller derived for the measured latency, from the next cycle on (same state);
+        ``latency.json`` in the log says from which cycle (what a replay needs)."""
+        try:
+            self.controller = FormationController(update.params, self.setup.vehicle_models, self.setup.geometry)
+        except ValueError as exc:
+            self.say(f"latency: {self.latency.estimator.describe()}; kept the delay compensation ({exc})")
+            return
+        self.say(f"latency: {self.latency.estimator.describe()}; {update.describe()}")
+        if self.cycle is not None:
+            self.cycle.controller = self.controller
+            if self.log is not None:
+                t = self.cycle.plan_time_s(t_meas)
+                self._latency_log.append(update.record(self.cycle.cycles, t, plain_data(update.params)))
+                self.log.write_file("latency.json", json.dumps(self._latency_log, indent=1) + "\n")
 
     async def _settle(self, timeout_s: float = 5.0) -> str | None:
         """After touchdown: idle setpoints (motors to minimum) until both autopilots say landed."""
@@ -413,6 +435,8 @@ class LiveFlight:
             return
         for line in self.stats.summary().events():
             self.say(line)
+        if self.latency.estimator.cycles:
+            self.say(f"loop: {self.latency.estimator.describe()}")
 
     async def kill(self, attempts: int = 3) -> bool:
         """The operator's kill: force-disarm both (motors stop, in the air too); no more setpoints.
@@ -513,29 +537,6 @@ def _heard_hint(link: VehicleLink) -> str:
 def _body_record(s: VehicleState) -> BodyRecord:
     euler = euler_from_quat(s.quat_wxyz) if s.quat_wxyz is not None else (math.nan, math.nan, s.yaw_rad)
     return BodyRecord(s.pos_m, s.vel_m_s, euler)
-
-
-async def _open_mocap(
-    mocap: Any, links: tuple[VehicleLink, VehicleLink], cfg: PairConfig, *, server_clock: bool
-) -> MocapStateSource:
-    from groundstation.mocap import LibMocapSource, MocapConnectError, MocapTimestamps, NatNetSource
-
-    system = getattr(mocap, "system", "natnet")
-    source: MocapSource
-    try:
-        if system == "natnet":
-            natnet = replace(mocap.natnet, timestamps=MocapTimestamps.SERVER) if server_clock else mocap.natnet
-            source = await NatNetSource.connect(natnet, mocap.frame, mocap.bodies)
-        else:
-            if server_clock:
-                raise FlightAborted(
-                    f"motion capture: --vehicle-clock needs the mocap server's timestamps, which "
-                    f"{system} through motioncapture does not give (use natnet with the simulator)"
-                )
-            source = await LibMocapSource.connect(mocap.libmocap(), mocap.frame, mocap.bodies)
-    except MocapConnectError as exc:
-        raise FlightAborted(f"motion capture: {exc}") from exc
-    return MocapStateSource(source, links, estimator=cfg.estimator, forward_rate_hz=mocap.forward_rate_hz)
 
 
 async def fly(

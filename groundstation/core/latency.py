@@ -1,0 +1,147 @@
+"""Delay compensation for the loop's latency: the horizon and the loop's speed from one number.
+
+The loop latency ``L`` [s] is the time from the capture of a measurement to the setpoint computed
+from it acting on the autopilot: the measurement's own latency (motion capture to the ground
+station), its mean wait for the control tick, and the command link (mean, jitter included). The
+autopilot's attitude lag comes after it and is modelled by the predictor itself (each vehicle's
+``attitude_tau_s``, ``predictor.py``), so it is not part of ``L``.
+
+A preset with ``delay_compensation.horizon_from_latency`` states its ``latency_s`` and
+``horizon_s`` for the loop it was tuned on (the reference ``L_ref``, ``h_ref``); for a loop of
+latency ``L`` (:func:`delay_for_latency`):
+
+    s         = clip(L_ref / L, min_gain_scale, 1)
+    latency_s = max(L, L_ref)
+    horizon_s = latency_s + (h_ref - L_ref) / s
+
+and the horizontal loop runs ``s`` times slower (:func:`with_latency`): ``kappa_d`` x, y and
+``kappa_1`` of x_F, y_F times ``s``, the adaptation gains of a1, b1, a2, b2 times ``s`` and of the
+bias terms c1, c2 times ``s^2`` (an integrator: the error equation ``a v' = -kappa_d v - c~``,
+``c~' = kappa_c v`` keeps its damping when ``kappa_c`` scales with ``kappa_d^2``); the horizon's
+lead beyond the latency, a time constant of the loop, stretches by ``1 / s``.
+
+Why (docs/tuning.md section 8, measured on task 1 with the Bebop-like pair):
+
+* the predictor removes a delay it knows, but a latency it underestimates is left in the loop:
+  with the reference gains, 100 ms more command latency crashes task 1 when the predictor
+  assumes half of it. Keeping ``gain * L`` constant keeps a given *relative* error of ``L`` the
+  same fraction of the loop's time scale; below ``min_gain_scale`` the tracking cost grows
+  faster than the robustness gained (task 1 with 100 ms more latency: 0.031 m RMS at s = 0.5,
+  0.050 m at 0.4), and 0.5 still holds 0.2 s of command latency assumed at half.
+* a latency at or below the reference keeps the preset as it is (``s = 1``): assuming a short
+  latency a little too long costs nothing measurable (the paper's 49 ms loop flies the same with
+  ``latency_s`` 0.05 or 0.1), underestimating it is what crashes; so the tuned presets are exactly
+  the presets on every shipped config.
+
+Everything here is pure.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from groundstation.core.params import ControllerParams, DelayCompensation
+
+
+@dataclass(frozen=True)
+class DelayResolution:
+    """The delay compensation for one loop latency.
+
+    Attributes:
+        loop_latency_s: the loop latency it was derived from [s].
+        latency_s: the latency the predictor assumes [s].
+        horizon_s: the prediction horizon [s].
+        gain_scale: ``s`` of the module docstring, in (0, 1].
+    """
+
+    loop_latency_s: float
+    latency_s: float
+    horizon_s: float
+    gain_scale: float
+
+
+def loop_latency_s(
+    *,
+    measurement_latency_s: float,
+    measurement_rate_hz: float,
+    control_rate_hz: float,
+    link_latency_s: float,
+    link_jitter_s: float = 0.0,
+) -> float:
+    """Capture -> setpoint acting [s], from the loop's configured delays.
+
+    ``measurement_latency_s`` + the mean age of the newest measurement at a control tick (half the
+    shorter of the measurement and control periods: the tick uses the newest frame) +
+    ``link_latency_s`` + half ``link_jitter_s`` (a uniform extra delay in ``[0, jitter]``).
+
+    Raises:
+        ValueError: a delay is negative or not finite, or a rate is not positive.
+    """
+    for name, v in (
+        ("measurement_latency_s", measurement_latency_s),
+        ("link_latency_s", link_latency_s),
+        ("link_jitter_s", link_jitter_s),
+    ):
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
+    for name, v in (("measurement_rate_hz", measurement_rate_hz), ("control_rate_hz", control_rate_hz)):
+        if not (math.isfinite(v) and v > 0.0):
+            raise ValueError(f"{name}: must be a finite number > 0, got {v!r}")
+    tick_wait_s = 0.5 / max(measurement_rate_hz, control_rate_hz)
+    return measurement_latency_s + tick_wait_s + link_latency_s + 0.5 * link_jitter_s
+
+
+def delay_for_latency(dc: DelayCompensation, loop_latency: float) -> DelayResolution:
+    """The latency, horizon and gain scale for a loop of latency ``loop_latency`` [s] (module
+    docstring), from ``dc``'s reference ``latency_s`` and ``horizon_s``.
+
+    Raises:
+        ValueError: ``loop_latency`` is negative or not finite, or the horizon would exceed 1 s.
+    """
+    if not (math.isfinite(loop_latency) and loop_latency >= 0.0):
+        raise ValueError(f"loop latency: must be a finite number >= 0 s, got {loop_latency!r}")
+    l_ref, h_ref = dc.latency_s, dc.horizon_s
+    if loop_latency <= l_ref:  # the tuned preset, bit for bit
+        return DelayResolution(loop_latency, l_ref, h_ref, 1.0)
+    s = max(dc.min_gain_scale, l_ref / loop_latency) if l_ref > 0.0 else dc.min_gain_scale
+    horizon = loop_latency + (h_ref - l_ref) / s
+    if horizon > 1.0:
+        raise ValueError(
+            f"loop latency {loop_latency * 1000:.0f} ms: too long for the delay compensation "
+            f"(horizon {horizon:.2f} s > 1 s)"
+        )
+    return DelayResolution(loop_latency, loop_latency, horizon, s)
+
+
+def with_latency(params: ControllerParams, loop_latency: float) -> tuple[ControllerParams, DelayResolution | None]:
+    """``params`` for a loop of latency ``loop_latency`` [s] (module docstring), and the resolution.
+
+    A preset without ``horizon_from_latency`` (or without delay compensation) is returned as it
+    is, with None. The result states the derived numbers and ``horizon_from_latency: false``:
+    resolving it again changes nothing.
+    """
+    dc = params.delay_compensation
+    if not (dc.enabled and dc.horizon_from_latency):
+        return params, None
+    res = delay_for_latency(dc, loop_latency)
+    new_dc = replace(dc, latency_s=res.latency_s, horizon_s=res.horizon_s, horizon_from_latency=False)
+    s = res.gain_scale
+    if s == 1.0:
+        return replace(params, delay_compensation=new_dc), res
+    kappa_1 = (params.kappa_1[0] * s, params.kappa_1[1] * s) + tuple(params.kappa_1[2:])
+    kd = params.kappa_d
+    kappa_theta = list(params.kappa_theta)
+    for i in (0, 1, 2, 3):  # a1, b1, a2, b2
+        kappa_theta[i] *= s
+    if params.bias_terms:
+        for i in (6, 7):  # c1, c2
+            kappa_theta[i] *= s * s
+    out = replace(
+        params,
+        kappa_1=kappa_1,
+        kappa_d=(kd[0] * s, kd[1] * s, kd[2]),
+        kappa_theta=tuple(kappa_theta),
+        delay_compensation=new_dc,
+    )
+    return out, res

@@ -37,6 +37,7 @@ from groundstation.mocap import (
     mock_rigid_bodies,
 )
 from groundstation.runtime import flight as flight_module
+from groundstation.runtime.mocap_open import open_mocap
 
 ROOT = Path(__file__).resolve().parent.parent
 CFG = load_pair_config(DEFAULT_LIVE_CONFIG)
@@ -328,7 +329,7 @@ async def test_open_mocap_dispatches_on_the_system():
         forward_rate_hz=0.0,
         bodies=(RigidBodyConfig(0, "vehicle0", mocap_name="cf1"), RigidBodyConfig(0, "vehicle1", mocap_name="cf2")),
     )
-    source = await flight_module._open_mocap(mocap, (None, None), CFG, server_clock=False)
+    source = await open_mocap(mocap, (None, None), CFG, server_clock=False)
     try:
         assert isinstance(source.source, LibMocapSource)
         deadline = time.monotonic() + 3.0
@@ -342,7 +343,7 @@ async def test_open_mocap_dispatches_on_the_system():
         await source.close()
     assert not source.source.reader_alive
     with pytest.raises(flight_module.FlightAborted, match="vehicle-clock"):
-        await flight_module._open_mocap(mocap, (None, None), CFG, server_clock=True)
+        await open_mocap(mocap, (None, None), CFG, server_clock=True)
     unreachable = dataclasses.replace(mocap, system="vicon", hostname="127.0.0.1", port=_closed_tcp_port(), options={})
     with pytest.raises(flight_module.FlightAborted, match=r"motion capture: vicon at 127\.0\.0\.1"):
-        await flight_module._open_mocap(unreachable, (None, None), CFG, server_clock=False)
+        await open_mocap(unreachable, (None, None), CFG, server_clock=False)

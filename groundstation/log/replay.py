@@ -268,12 +268,8 @@ def load_flight(directory: str | Path) -> LoggedFlight:
     )
 
 
-def _latency_retunes(path: Path) -> tuple[tuple[int, Any], ...]:
-    """``latency.json``: ``[{"from_cycle": int, "controller": {...plain ControllerParams...}, ...}]``,
-    the controllers the live delay compensation switched to (see ``groundstation/runtime/latency.py``)."""
-    from groundstation import schema
-    from groundstation.core.params import ControllerParams
-
+def _json_list(path: Path, what: str) -> list[Any]:
+    """A side file of the log holding a JSON list; one-line errors naming the file."""
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
@@ -281,7 +277,17 @@ def _latency_retunes(path: Path) -> tuple[tuple[int, Any], ...]:
     except json.JSONDecodeError as exc:
         raise InputError(f"not JSON: {exc.msg}", str(path), exc.lineno) from None
     if not isinstance(data, list):
-        raise InputError("expected a list of updates", str(path))
+        raise InputError(f"expected a list of {what}", str(path))
+    return data
+
+
+def _latency_retunes(path: Path) -> tuple[tuple[int, Any], ...]:
+    """``latency.json``: ``[{"from_cycle": int, "controller": {...plain ControllerParams...}, ...}]``,
+    the controllers the live delay compensation switched to (see ``groundstation/runtime/latency.py``)."""
+    from groundstation import schema
+    from groundstation.core.params import ControllerParams
+
+    data = _json_list(path, "updates")
     out = []
     for i, entry in enumerate(data):
         if not isinstance(entry, dict) or not isinstance(entry.get("from_cycle"), int):
@@ -295,14 +301,7 @@ def _operator_requests(path: Path) -> tuple[OperatorRequest, ...]:
     """``operator.json``: ``[{"cycle": int, "t_s": float, "requested": action, "accepted": bool, ...}]``."""
     from groundstation.mission.flightplan import OperatorAction
 
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {exc}", str(path)) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not JSON: {exc.msg}", str(path), exc.lineno) from None
-    if not isinstance(data, list):
-        raise InputError("expected a list of operator actions", str(path))
+    data = _json_list(path, "operator actions")
     out = []
     for k, entry in enumerate(data):
         try:

@@ -83,22 +83,10 @@ def _facts_table(m: dict[str, Any]) -> Table:
         "simulated / wall time",
         f"{m['sim_time_s']:.1f} s / {m['wall_time_s']:.2f} s ({m['real_time_factor']}x real time)",
     )
-    t.add_row(
-        "evaluation window",
-        f"{m['evaluation_window_s'][0]:.1f}-{m['evaluation_window_s'][1]:.1f} s of the mission "
-        f"({100 * m['evaluation_covered']:.0f}% flown)",
-    )
-    t.add_row("max desired payload acceleration", f"{m['max_payload_accel_des_mps2']:.2f} m/s^2")
-    t.add_row("payload / vehicles weight ratio", f"{m['weight_ratio']:.3f}")
-    t.add_row("control rate", f"{m['control_rate_hz']:.1f} Hz")
-    for ev in m.get("mass_event_recovery", []):
-        rec = "not recovered" if ev["recovery_s"] is None else f"{ev['recovery_s']:.2f} s"
-        t.add_row(f"recovery after +{1000 * ev['mass_kg']:.0f} g at {ev['t_s']:.0f} s", rec)
-    for i, (p0, p1) in enumerate(zip(m["params_initial"], m["params_final"])):
-        moved = ", ".join(
-            f"{k} {p0[k]:.3g}->{p1[k]:.3g}" for k in p0 if abs(p1[k] - p0[k]) > 1e-3 * max(1.0, abs(p0[k]))
-        )
-        t.add_row(f"vehicle {i} parameters", moved or "unchanged")
+    from groundstation.log.summary import metric_facts
+
+    for label, value in metric_facts(m):
+        t.add_row(label, value)
     return t
 
 

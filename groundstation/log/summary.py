@@ -290,6 +290,28 @@ def _fmt(x: Any, digits: int = 3) -> str:
     return str(x)
 
 
+def metric_facts(m: dict[str, Any]) -> list[tuple[str, str]]:
+    """The rows every flight summary shows (``sim`` and ``log``): evaluation window, desired
+    acceleration, weight ratio, control rate, recovery after each added mass, adapted parameters."""
+    w = m["evaluation_window_s"]
+    rows = [
+        ("evaluation window", f"{w[0]:.1f}-{w[1]:.1f} s of the mission ({100 * m['evaluation_covered']:.0f}% flown)"),
+        ("max desired payload acceleration", f"{_fmt(m['max_payload_accel_des_mps2'], 2)} m/s^2"),
+    ]
+    if "weight_ratio" in m:
+        rows.append(("payload / vehicles weight ratio", f"{m['weight_ratio']:.3f}"))
+    rows.append(("control rate", f"{_fmt(m['control_rate_hz'], 1)} Hz"))
+    for ev in m.get("mass_event_recovery", []):
+        rec = "not recovered" if ev["recovery_s"] is None else f"{ev['recovery_s']:.2f} s"
+        rows.append((f"recovery after +{1000 * ev['mass_kg']:.0f} g at {ev['t_s']:g} s", rec))
+    for i, (p0, p1) in enumerate(zip(m["params_initial"], m["params_final"])):
+        moved = ", ".join(
+            f"{k} {p0[k]:.3g}->{p1[k]:.3g}" for k in p0 if abs(p1[k] - p0[k]) > 1e-3 * max(1.0, abs(p0[k]))
+        )
+        rows.append((f"vehicle {i} parameters", moved or "unchanged"))
+    return rows
+
+
 def summary_table(s: dict[str, Any]) -> Group:
     """The summary as rich tables (errors, then facts, phases and events)."""
     from groundstation.sim.metrics import GOOD_TRACKING_ERROR_NORM_M, GOOD_TRACKING_ORIENTATION_DEG
@@ -331,22 +353,8 @@ def summary_table(s: dict[str, Any]) -> Group:
     facts.add_row("outcome", outcome)
     if s.get("mission_note"):
         facts.add_row("mission", f"[yellow]{escape(s['mission_note'])}[/]")
-    w = s["evaluation_window_s"]
-    facts.add_row(
-        "evaluation window", f"{w[0]:.1f}-{w[1]:.1f} s of the mission ({100 * s['evaluation_covered']:.0f}% flown)"
-    )
-    facts.add_row("max desired payload acceleration", f"{_fmt(s['max_payload_accel_des_mps2'], 2)} m/s^2")
-    if "weight_ratio" in s:
-        facts.add_row("payload / vehicles weight ratio", f"{s['weight_ratio']:.3f}")
-    facts.add_row("control rate", f"{_fmt(s['control_rate_hz'], 1)} Hz")
-    for ev in s.get("mass_event_recovery", []):
-        rec = "not recovered" if ev["recovery_s"] is None else f"{ev['recovery_s']:.2f} s"
-        facts.add_row(f"recovery after +{1000 * ev['mass_kg']:.0f} g at {ev['t_s']:g} s", rec)
-    for i, (p0, p1) in enumerate(zip(s["params_initial"], s["params_final"])):
-        moved = ", ".join(
-            f"{k} {p0[k]:.3g}->{p1[k]:.3g}" for k in p0 if abs(p1[k] - p0[k]) > 1e-3 * max(1.0, abs(p0[k]))
-        )
-        facts.add_row(f"vehicle {i} parameters", moved or "unchanged")
+    for label, value in metric_facts(s):
+        facts.add_row(label, value)
     link = s.get("link")
     if link is not None:
         cc = link["control_cycles"]

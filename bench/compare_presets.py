@@ -73,6 +73,7 @@ def run_one(
     from groundstation.config import load_pair_config
     from groundstation.mission import load_mission
     from groundstation.setup import resolve_setup
+    from groundstation.sim.metrics import flight_summary
     from groundstation.sim.runner import run_simulation
 
     mission = load_mission(_mission_file(task))
@@ -86,16 +87,7 @@ def run_one(
         "seed": seed,
         "overrides": overrides or {},
         "config": config,
-        "crashed": m["crashed"],
-        "crash_reason": m["crash_reason"],
-        "covered": m["evaluation_covered"],
-        "rms": m["payload_error_norm_m"]["rms"],
-        "p95": m["payload_error_norm_m"]["p95"],
-        "max": m["payload_error_norm_m"]["max"],
-        "yaw_rms": m["payload_yaw_error_deg"]["rms"],
-        "pitch_rms": m["payload_pitch_error_deg"]["rms"],
-        "yaw_max": m["payload_yaw_error_deg"]["max"],
-        "pitch_max": m["payload_pitch_error_deg"]["max"],
+        **flight_summary(m),
         "recovery": [e["recovery_s"] for e in m.get("mass_event_recovery", [])],
         "params_initial": m["params_initial"],
         "params_final": m["params_final"],

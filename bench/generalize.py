@@ -63,6 +63,7 @@ def fly_case(config: str, seed: int, presets: Sequence[str]) -> dict[str, Any]:
     from groundstation.errors import InputError
     from groundstation.mission.generate import generate_case
     from groundstation.setup import resolve_setup
+    from groundstation.sim.metrics import flight_summary
     from groundstation.sim.runner import run_simulation
 
     t0 = time.perf_counter()
@@ -82,19 +83,7 @@ def fly_case(config: str, seed: int, presets: Sequence[str]) -> dict[str, Any]:
         except Exception as exc:  # a traceback here is a finding of the benchmark: record it, go on
             flights.append(row | {"error": f"{type(exc).__name__}: {exc}"})
             continue
-        row |= {
-            "crashed": bool(m["crashed"]),
-            "crash_reason": m["crash_reason"],
-            "covered": m["evaluation_covered"],
-            "rms": m["payload_error_norm_m"]["rms"],
-            "p95": m["payload_error_norm_m"]["p95"],
-            "max": m["payload_error_norm_m"]["max"],
-            "yaw_rms": m["payload_yaw_error_deg"]["rms"],
-            "yaw_max": m["payload_yaw_error_deg"]["max"],
-            "pitch_rms": m["payload_pitch_error_deg"]["rms"],
-            "pitch_max": m["payload_pitch_error_deg"]["max"],
-            "wall_s": round(time.perf_counter() - t1, 2),
-        }
+        row |= flight_summary(m) | {"wall_s": round(time.perf_counter() - t1, 2)}
         flights.append(row)
     return {
         "config": config,

@@ -101,3 +101,20 @@ def test_tracking_metrics_leave_unmeasured_cycles_out() -> None:
     assert m["evaluation_covered"] == 1.0 and m["evaluation_window_s"] == [1.0, 9.0]
     empty = tracking_metrics({}, (0.0, 5.0))
     assert math.isnan(empty["payload_error_norm_m"]["rms"]) and empty["evaluation_covered"] == 0.0
+
+
+def test_flight_summary_flattens_the_sim_metrics() -> None:
+    from groundstation.sim.metrics import flight_summary
+
+    stats = {"rms": 0.1, "p95": 0.2, "max": 0.3}
+    m = {
+        "crashed": 0,
+        "crash_reason": None,
+        "evaluation_covered": 1.0,
+        "payload_error_norm_m": stats,
+        "payload_yaw_error_deg": {"rms": 1.0, "p95": 2.0, "max": 3.0},
+        "payload_pitch_error_deg": {"rms": 4.0, "p95": 5.0, "max": 6.0},
+    }
+    s = flight_summary(m)
+    assert s["crashed"] is False and (s["rms"], s["p95"], s["max"]) == (0.1, 0.2, 0.3)
+    assert (s["yaw_rms"], s["yaw_max"], s["pitch_rms"], s["pitch_max"]) == (1.0, 3.0, 4.0, 6.0)

@@ -151,3 +151,21 @@ def mass_event_recovery(
 def named_params(names: Sequence[str], values: Sequence[float] | np.ndarray) -> dict[str, float]:
     """Adapted parameters by name, 6 decimals (``params_initial`` / ``params_final``)."""
     return {n: round(float(x), 6) for n, x in zip(names, values)}
+
+
+def flight_summary(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """The flat figures benchmarks tabulate from one flight's ``sim --json`` metrics: crash,
+    coverage, payload error norm RMS/p95/max [m], yaw and pitch error RMS/max [deg]."""
+    err, yaw, pitch = (metrics[k] for k in ("payload_error_norm_m", "payload_yaw_error_deg", "payload_pitch_error_deg"))
+    return {
+        "crashed": bool(metrics["crashed"]),
+        "crash_reason": metrics["crash_reason"],
+        "covered": metrics["evaluation_covered"],
+        "rms": err["rms"],
+        "p95": err["p95"],
+        "max": err["max"],
+        "yaw_rms": yaw["rms"],
+        "yaw_max": yaw["max"],
+        "pitch_rms": pitch["rms"],
+        "pitch_max": pitch["max"],
+    }

@@ -194,7 +194,7 @@ class AxisYaml:
 # transition_s; see _check_timing and _timing.
 
 
-def _check_timing(spec: LissajousYaml | LemniscateYaml | CircleYaml) -> None:
+def _check_timing(spec: _PeriodicYaml) -> None:
     validate_fields(spec)
     if spec.cycles is not None and spec.full_speed_s is not None:
         raise ValueError("full_speed_s: give either cycles or full_speed_s, not both")
@@ -211,15 +211,11 @@ def _timing(spec: LissajousYaml | LemniscateYaml | CircleYaml) -> dict[str, Any]
     )
 
 
-@dataclass(frozen=True)
-class LissajousYaml:
-    """``x_i = centre + amplitude * function(harmonic * phase + phase_deg)`` per axis."""
+@dataclass(frozen=True, kw_only=True)
+class _PeriodicYaml:
+    """What every periodic segment (Lissajous, lemniscates, circle) takes besides its shape:
+    how long it runs, its frequency ramps, where its phase starts, its yaw and pitch."""
 
-    yaml_type: ClassVar[str] = "lissajous"
-    z: AxisYaml  # before period_s: mypy takes a declared constraint for a default
-    period_s: float = positive()
-    x: AxisYaml = AxisYaml()
-    y: AxisYaml = AxisYaml()
     cycles: float | None = non_negative(None)
     full_speed_s: float | None = non_negative(None)
     ramp_in_s: float = non_negative(0.0)
@@ -234,8 +230,19 @@ class LissajousYaml:
         _check_timing(self)
 
 
-@dataclass(frozen=True)
-class LemniscateYaml:
+@dataclass(frozen=True, kw_only=True)
+class LissajousYaml(_PeriodicYaml):
+    """``x_i = centre + amplitude * function(harmonic * phase + phase_deg)`` per axis."""
+
+    yaml_type: ClassVar[str] = "lissajous"
+    period_s: float = positive()
+    z: AxisYaml
+    x: AxisYaml = AxisYaml()
+    y: AxisYaml = AxisYaml()
+
+
+@dataclass(frozen=True, kw_only=True)
+class LemniscateYaml(_PeriodicYaml):
     """Paper eq. (26): x = rx cos(2 pi t/T), y = ry sin(4 pi t/T), z = z0 + rz sin(4 pi t/T)."""
 
     yaml_type: ClassVar[str] = "lemniscate"
@@ -245,29 +252,17 @@ class LemniscateYaml:
     ry_m: float = 1.0
     rz_m: float = 0.0
     centre_xy_m: tuple[float, float] = (0.0, 0.0)
-    cycles: float | None = non_negative(None)
-    full_speed_s: float | None = non_negative(None)
-    ramp_in_s: float = non_negative(0.0)
-    ramp_out_s: float = non_negative(0.0)
-    start_phase_deg: float = 0.0
-    transition_s: float | None = positive(None)
-    yaw: AngleYaml | None = None
-    pitch: AngleYaml | None = None
-    name: str | None = None
-
-    def __post_init__(self) -> None:
-        _check_timing(self)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Lemniscate28Yaml(LemniscateYaml):
     """Paper eq. (28): x = rx sin(4 pi t/T), y = ry cos(2 pi t/T), z = z0 + rz sin(4 pi t/T)."""
 
     yaml_type: ClassVar[str] = "lemniscate28"
 
 
-@dataclass(frozen=True)
-class CircleYaml:
+@dataclass(frozen=True, kw_only=True)
+class CircleYaml(_PeriodicYaml):
     """Paper eq. (27): x = rx sin(2 pi t/T), y = ry cos(2 pi t/T), z = z0."""
 
     yaml_type: ClassVar[str] = "circle"
@@ -276,18 +271,6 @@ class CircleYaml:
     rx_m: float = 1.0
     ry_m: float = 1.0
     centre_xy_m: tuple[float, float] = (0.0, 0.0)
-    cycles: float | None = non_negative(None)
-    full_speed_s: float | None = non_negative(None)
-    ramp_in_s: float = non_negative(0.0)
-    ramp_out_s: float = non_negative(0.0)
-    start_phase_deg: float = 0.0
-    transition_s: float | None = positive(None)
-    yaw: AngleYaml | None = None
-    pitch: AngleYaml | None = None
-    name: str | None = None
-
-    def __post_init__(self) -> None:
-        _check_timing(self)
 
 
 SegmentYaml = HoldYaml | GotoYaml | WaypointsYaml | LissajousYaml | LemniscateYaml | Lemniscate28Yaml | CircleYaml

@@ -153,6 +153,13 @@ def sim(
         _fail(str(exc))
         return
     m = setup.require_mission()
+    from groundstation.mission.checks import refuse_link_faults
+
+    try:
+        refuse_link_faults(m)  # sim has no MAVLink links
+    except InputError as exc:
+        _fail(str(exc))
+        return
     if not quiet:
         console.print(
             f"[bold]groundstation sim[/] {m.source} — controller [cyan]{setup.controller.name}[/], seed {seed}"
@@ -208,6 +215,7 @@ def _sim_fast(setup: Any, seed: int, log: Path | None, quiet: bool, run_simulati
             seed=seed,
             log_dir=log,
             progress=(lambda t, total: prog.update(task, completed=t / total)) if prog is not None else None,
+            keep_series=False,  # memory flat in flight length: the rows go to the log only
         )
     finally:
         if prog is not None:
@@ -456,6 +464,21 @@ def sitl(
     ),
     seed: int = typer.Option(0, "--seed", help="Physics and noise seed."),
     duration: float | None = typer.Option(None, "--duration", help="Stop after this much simulated time [s]."),
+    signing_key: Path | None = typer.Option(
+        None, "--signing-key", help="MAVLink 2 signing key file (default: the config's links.signing.key_file)."
+    ),
+    frames: str = typer.Option(
+        "spawn",
+        "--frames",
+        help="Local frames: 'spawn' (as PX4: each vehicle's origin where it spawned) or 'shared' "
+        "(both on the mocap origin, as with external vision only).",
+    ),
+    spawn: list[str] = typer.Option(
+        [],
+        "--spawn",
+        help="Spawn position X,Y of instance i (given twice, in instance order, as PX4_GZ_MODEL_POSE): "
+        "the bar's two ends on the floor [m, ENU].",
+    ),
 ) -> None:
     """Run the software vehicles as two PX4 SITL instances (UDP 14580+i -> 14540+i, GCS 18570+i -> 14550)."""
     import asyncio
@@ -475,22 +498,40 @@ def sitl(
         _fail(str(exc))
         return
     cfg = setup.pair
+    if frames not in ("spawn", "shared"):
+        _fail(f"--frames: 'spawn' or 'shared', got {frames!r}")
+    spawn_positions = None
+    if spawn:
+        try:
+            xy = [tuple(float(c) for c in item.split(",")) for item in spawn]
+        except ValueError:
+            xy = []
+        if len(xy) != 2 or any(len(p) != 2 or not all(_math.isfinite(c) for c in p) for p in xy):
+            _fail(f"--spawn: give X,Y twice (vehicle 0, then vehicle 1), got {' '.join(spawn)}")
+        spawn_positions = ((xy[0][0], xy[0][1], 0.0), (xy[1][0], xy[1][1], 0.0))
     opts = SitlServiceOptions(
         setup=setup,
+        local_frames=frames,
+        spawn_positions_m=spawn_positions,
         speed=speed,
         lockstep=lockstep,
         no_payload=no_payload,
         natnet=natnet,
         seed=seed,
         duration_s=duration,
+        signing_key_file=str(signing_key) if signing_key is not None else None,
     )
 
     def ready(server: Any) -> None:
         console.print(
             f"[bold]groundstation sitl[/]: {cfg.name}; "
             f"{'lockstep' if lockstep else f'{speed:g}x real time'}"
-            f"{', no payload' if no_payload else ''}"
+            f"{', no payload' if no_payload else ''}; local frames: "
+            f"{'each at its spawn point' if frames == 'spawn' else 'shared (mocap origin)'}"
         )
+        key_file = opts.signing_key_file or cfg.links.signing.key_file
+        if key_file:
+            console.print(f"  MAVLink 2 signing on every link (key {key_file}); unsigned packets are dropped")
         for i, v in enumerate(cfg.vehicles):
             console.print(
                 f"  vehicle {i} ({v.name}): sysid {i + 1}, API udp 127.0.0.1:{14580 + i} -> {14540 + i}, "
@@ -509,17 +550,22 @@ def sitl(
         console.print("stopped")
     except OSError as exc:
         _fail(f"cannot open the simulator's ports: {exc}")
+    except ValueError as exc:  # e.g. an unusable signing key file (one line naming it)
+        _fail(str(exc))
 
 
 def _register_commands() -> None:
     """Commands defined beside what they drive (flight logs)."""
-    from groundstation import identify
+    from groundstation import identify, sweep
+    from groundstation.link import signing
     from groundstation.log import commands as log_commands
     from groundstation.log import replay
 
+    signing.register(app)
     log_commands.register(app)
     replay.register(app)
     identify.register(app)
+    sweep.register(app)
 
 
 _register_commands()

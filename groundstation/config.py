@@ -31,7 +31,7 @@ from groundstation import resources, schema
 from groundstation.core.estimator import VelocityEstimatorParams
 from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
 from groundstation.core.types import GRAVITY_M_S2, AutopilotKind
-from groundstation.core.validation import non_negative, number, positive, validate_fields
+from groundstation.core.validation import choice, non_negative, number, numbers, positive, validate_fields
 from groundstation.errors import InputError
 from groundstation.mission.checks import RoomLimits
 from groundstation.mission.flightplan import FlightPlanParams
@@ -195,6 +195,26 @@ MOCAP_SYSTEMS = ("natnet", *LIBMOCAP_SYSTEMS)
 
 
 @dataclass(frozen=True)
+class SigningConfig:
+    """MAVLink 2 message signing of every vehicle link (docs/link.md, "Signing").
+
+    Attributes:
+        key_file: the shared secret (``groundstation keygen FILE`` makes one; mode 0600), relative
+            to the config file; empty: signing off. The same file configures ``groundstation sitl``.
+            The signing timestamp is kept beside it in ``FILE.timestamp``.
+        link_id: the link id our signatures carry (0..255).
+    """
+
+    key_file: str = ""
+    link_id: int = number(0, ge=0, le=255)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        if self.key_file != self.key_file.strip() or "\0" in self.key_file:
+            raise ValueError(f"key_file: a file name without surrounding blanks, got {self.key_file!r}")
+
+
+@dataclass(frozen=True)
 class LinksConfig:
     """How the live ground station reaches the vehicles and their states.
 
@@ -206,17 +226,149 @@ class LinksConfig:
         expected_latency_s: the expected ground-station-to-autopilot setpoint latency [s], from
             which the delay compensation takes its horizon before the live measurement replaces
             it; None: the ``simulation`` section's link values.
+        signing: MAVLink 2 signing of the vehicle links (off unless a key file is named).
     """
 
     vehicle_urls: tuple[str, str] = ("udpin:0.0.0.0:14540", "udpin:0.0.0.0:14541")
     state_source: str = "odometry"
     mocap: MocapInputConfig = field(default_factory=MocapInputConfig)
     expected_latency_s: float | None = non_negative(None, le=1.0)
+    signing: SigningConfig = field(default_factory=SigningConfig)
 
     def __post_init__(self) -> None:
         validate_fields(self)
         if self.state_source not in ("odometry", "mocap"):
             raise ValueError(f"state_source: 'odometry' or 'mocap', got {self.state_source!r}")
+
+
+@dataclass(frozen=True)
+class FailsafeConfig:
+    """Detection bounds and escalation of the live flight's failsafes (``failsafe:``; the policy:
+    docs/failsafes.md, the state machine: :mod:`groundstation.runtime.failsafe`).
+
+    Attributes:
+        link_timeout_s: a vehicle whose last HEARTBEAT is older is lost -> AUTO.LAND of both [s].
+        state_timeout_s: a vehicle measurement (mocap body or odometry) older than this, on the
+            ground station's clock since reception -> AUTO.LAND of both [s].
+        payload_timeout_s: the payload body unmeasured this long -> a warning [s].
+        age_warn_periods, age_failsafe_periods: age of the measurement a cycle acts on (capture to
+            cycle, queueing included) beyond this many control periods -> warning; -> hold.
+        cycle_warn_periods, cycle_failsafe_periods: a cycle (wake-up to setpoints sent) longer than
+            this many control periods -> warning; ``overrun_cycles`` in a row beyond the second -> hold.
+        overrun_cycles: consecutive overrunning cycles that make a hold.
+        stall_timeout_s: no setpoint sent for this long: the loop has stalled; it stops streaming
+            (PX4's offboard-loss failsafe takes over) and lands both with AUTO.LAND [s].
+        hold_timeout_s: a hold whose cause is still active after this long -> coordinated landing [s].
+        formation_tolerance_m: vehicle distance off the bar length by more -> hold [m].
+        formation_limit_m: off by more -> coordinated landing [m].
+        payload_offset_limit_m, payload_drop_limit_m: while the cables are taut, the measured
+            payload centre farther than the first sideways, or lower than the second, from where
+            both cables hold it (below the vehicles' midpoint at the cable length, eq. 2) ->
+            coordinated landing: a snapped cable, a caught bar [m]. A swing moves it sideways by
+            about cable length x swing angle (0.26 m for 1 m at 15 deg) but never lower.
+        tilt_margin_deg: measured tilt above a vehicle's ``max_tilt_deg`` by more -> landing [deg].
+        speed_factor: measured speed above ``limits.max_speed_m_s`` times this -> hold.
+        geofence_margin_m: a vehicle beyond the room (``limits.room_*``, ceiling) by more -> landing [m].
+        battery_warn_pct, battery_land_pct: remaining battery below -> warning; -> landing [%].
+        warn_repeat_s: the same warning is logged again at most this often [s].
+    """
+
+    link_timeout_s: float = positive(2.5)
+    state_timeout_s: float = positive(0.5)
+    payload_timeout_s: float = positive(0.5)
+    age_warn_periods: float = positive(2.0)
+    age_failsafe_periods: float = positive(10.0)
+    cycle_warn_periods: float = positive(1.0)
+    cycle_failsafe_periods: float = positive(5.0)
+    overrun_cycles: int = number(3, ge=1, le=1000)
+    stall_timeout_s: float = positive(0.3, le=5.0)
+    hold_timeout_s: float = positive(10.0)
+    formation_tolerance_m: float = positive(0.35)
+    formation_limit_m: float = positive(0.8)
+    payload_offset_limit_m: float = positive(0.45)
+    payload_drop_limit_m: float = positive(0.2)
+    tilt_margin_deg: float = non_negative(15.0, le=60.0)
+    speed_factor: float = number(1.5, ge=1.0)
+    geofence_margin_m: float = non_negative(0.0)
+    battery_warn_pct: float = number(30.0, ge=0.0, le=100.0)
+    battery_land_pct: float = number(20.0, ge=0.0, le=100.0)
+    warn_repeat_s: float = positive(5.0)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        if self.age_failsafe_periods <= self.age_warn_periods:
+            raise ValueError("age_failsafe_periods: must be above age_warn_periods")
+        if self.cycle_failsafe_periods <= self.cycle_warn_periods:
+            raise ValueError("cycle_failsafe_periods: must be above cycle_warn_periods")
+        if self.formation_limit_m <= self.formation_tolerance_m:
+            raise ValueError("formation_limit_m: must be above formation_tolerance_m")
+        if self.battery_land_pct > self.battery_warn_pct:
+            raise ValueError("battery_land_pct: must not be above battery_warn_pct")
+
+
+class FrameAlignment(str, Enum):
+    """How ``fly`` puts both vehicles' odometry into one world frame (``frames.alignment``)."""
+
+    AUTO = "auto"
+    """The vehicles' global origins when both report one, else one shared frame."""
+    GLOBAL_ORIGIN = "global_origin"
+    """Each vehicle's GPS_GLOBAL_ORIGIN (or HOME_POSITION) in the room's tangent plane (GNSS)."""
+    OFFSETS = "offsets"
+    """Fixed offsets from the config (``frames.offsets``)."""
+    SHARED = "shared"
+    """Both local frames are already the world frame (EKF2 on one external vision / mocap)."""
+
+
+@dataclass(frozen=True)
+class FrameOffset:
+    """Where one vehicle's local frame lies in the world frame (``frames.offsets[i]``).
+
+    Attributes:
+        position_m: the local origin in the world frame [m; ENU].
+        yaw_deg: heading of the local frame's x axis (ENU east) in the world frame [deg,
+            counter-clockwise]; 0 for PX4 with a compass or GNSS (local frames are north-aligned).
+    """
+
+    position_m: tuple[float, float, float] = numbers((0.0, 0.0, 0.0), length=3)
+    yaw_deg: float = number(0.0, ge=-180.0, le=180.0)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass(frozen=True)
+class FramesConfig:
+    """The vehicles' local frames and the world frame the ground station flies in (``frames:``;
+    docs/link.md, "Frames of several vehicles"). Used with ``links.state_source: odometry``; motion
+    capture is one frame already.
+
+    Attributes:
+        alignment: auto, global_origin, offsets or shared (:class:`FrameAlignment`).
+        reference_lat_deg, reference_lon_deg, reference_alt_m: geodetic position of the world
+            frame's origin (the room's reference point, altitude AMSL [m]); global origins are
+            converted to the tangent plane there. Default: PX4 SITL's home, as ``groundstation sitl``.
+        offsets: per vehicle, where its local frame lies in the world frame (``alignment: offsets``).
+        origin_timeout_s: how long ``fly`` waits for GPS_GLOBAL_ORIGIN / HOME_POSITION (requested
+            with MAV_CMD_REQUEST_MESSAGE when not heard) [s].
+        max_origin_distance_m: a global origin farther from the reference is refused (wrong
+            reference, or a GNSS fix elsewhere) [m].
+        max_start_heading_error_deg: before arming, the heading from vehicle 0 to vehicle 1 may
+            differ this much from the bar's start heading (the mission's first yaw) [deg]; 180: off.
+    """
+
+    alignment: FrameAlignment = choice(FrameAlignment, FrameAlignment.AUTO)
+    reference_lat_deg: float = number(47.397742, ge=-89.0, le=89.0)
+    reference_lon_deg: float = number(8.545594, ge=-180.0, le=180.0)
+    reference_alt_m: float = number(488.0, ge=-500.0, le=9000.0)
+    offsets: tuple[FrameOffset, FrameOffset] = (FrameOffset(), FrameOffset())
+    origin_timeout_s: float = positive(3.0, le=60.0)
+    max_origin_distance_m: float = positive(1000.0)
+    max_start_heading_error_deg: float = number(90.0, gt=0.0, le=180.0)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        if len(self.offsets) != 2:
+            raise ValueError("offsets: one entry per vehicle (two)")
 
 
 @dataclass(frozen=True)
@@ -235,6 +387,8 @@ class PairConfig:
         flight_plan: take-off / lift / set-down / landing durations.
         simulation: the simulated truth.
         links: MAVLink and motion capture for live flights.
+        failsafe: detection bounds and escalation of the live flight's failsafes.
+        frames: how the vehicles' local frames become one world frame (:class:`FramesConfig`).
     """
 
     name: str = "Parrot Bebop 2 pair"
@@ -250,6 +404,8 @@ class PairConfig:
     flight_plan: FlightPlanParams = field(default_factory=FlightPlanParams)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     links: LinksConfig = field(default_factory=LinksConfig)
+    failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
+    frames: FramesConfig = field(default_factory=FramesConfig)
 
     def __post_init__(self) -> None:
         if len(self.vehicles) != 2:
@@ -352,7 +508,20 @@ def load_pair_config(path: str | Path | None = None) -> PairConfig:
     _refuse_restated(root, str(p))
     pair = schema.build(PairConfig, root, str(p))
     _refuse_inconsistent_models(pair, root, str(p))
-    return pair
+    return _signing_key_beside(pair, p)
+
+
+def _signing_key_beside(pair: PairConfig, config_file: Path) -> PairConfig:
+    """``links.signing.key_file`` made absolute, relative to the config file's folder."""
+    key_file = pair.links.signing.key_file
+    if not key_file or Path(key_file).expanduser().is_absolute():
+        return pair if not key_file else _with_key_file(pair, str(Path(key_file).expanduser()))
+    return _with_key_file(pair, str(Path(config_file).resolve().parent / key_file))
+
+
+def _with_key_file(pair: PairConfig, key_file: str) -> PairConfig:
+    signing = replace(pair.links.signing, key_file=key_file)
+    return replace(pair, links=replace(pair.links, signing=signing))
 
 
 def _refuse_restated(root: Any, source: str) -> None:

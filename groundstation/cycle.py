@@ -283,6 +283,10 @@ class CycleSnapshot:
         latency_ms: recent worst time from a measurement to its setpoints on the wire [ms]
             (NaN: not measured, e.g. in simulation).
         late_cycles: cycles whose setpoints went out later than one control period.
+        failsafe: the failsafe in force, one line ("" none; live flights).
+        measurement_age_ms: age of the measurement this cycle acted on, from capture [ms] (NaN:
+            not measured).
+        dropped_frames: stale measurements dropped so far (superseded before a cycle used them).
     """
 
     t_s: float
@@ -298,6 +302,9 @@ class CycleSnapshot:
     paused: bool = False
     latency_ms: float = math.nan
     late_cycles: int = 0
+    failsafe: str = ""
+    measurement_age_ms: float = math.nan
+    dropped_frames: int = 0
 
 
 def cycle_snapshot(
@@ -311,6 +318,9 @@ def cycle_snapshot(
     paused: bool = False,
     latency_ms: float = math.nan,
     late_cycles: int = 0,
+    failsafe: str = "",
+    measurement_age_ms: float = math.nan,
+    dropped_frames: int = 0,
 ) -> CycleSnapshot:
     """The dashboard's :class:`CycleSnapshot` of one cycle (``payload_pos_m``: the measured or
     true payload centre, None when not measured)."""
@@ -334,4 +344,7 @@ def cycle_snapshot(
         paused=paused,
         latency_ms=latency_ms,
         late_cycles=late_cycles,
+        failsafe=failsafe,
+        measurement_age_ms=measurement_age_ms,
+        dropped_frames=dropped_frames,
     )

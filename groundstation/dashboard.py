@@ -128,6 +128,8 @@ def render(snapshot: CycleSnapshot | None, messages: list[str], status: Dashboar
         s = snapshot
         head = Table.grid(padding=(0, 2))
         resume = " (space resumes)" if status is not None and status.keys else ""
+        if s.failsafe.startswith("HOLD"):
+            resume = " by a failsafe (r resumes once cleared)"
         phase = (
             Text(f"PAUSED{resume}", style="bold yellow") if s.paused else Text(f"phase {s.phase}", style="bold cyan")
         )
@@ -144,8 +146,14 @@ def render(snapshot: CycleSnapshot | None, messages: list[str], status: Dashboar
         if math.isfinite(s.latency_ms):
             loop.append(f"latency max {s.latency_ms:.1f} ms")
         loop.append(f"{s.late_cycles} late cycles")
+        if math.isfinite(s.measurement_age_ms):
+            loop.append(f"measurement age {s.measurement_age_ms:.1f} ms")
+        if s.dropped_frames:
+            loop.append(f"{s.dropped_frames} stale dropped")
         head.add_row(*loop)
         parts.append(head)
+        if s.failsafe:
+            parts.append(Text(f"FAILSAFE {s.failsafe}", style="bold red"))
         q = Table(title="formation error q_des - q", title_justify="left", show_edge=False)
         for name in _Q_NAMES:
             q.add_column(name, justify="right")

@@ -44,7 +44,8 @@ def quat_enu_flu_to_ned_frd(q_wxyz: np.ndarray) -> np.ndarray:
     ``sqrt(1/2) * (w + z, x + y, x - y, w - z)`` (docs/px4-mavlink.md section 4).
     """
     w, x, y, z = (float(c) for c in q_wxyz)
-    return _SQRT_HALF * np.array([w + z, x + y, x - y, w - z])
+    q_ned_frd: np.ndarray = _SQRT_HALF * np.array([w + z, x + y, x - y, w - z])
+    return q_ned_frd
 
 
 def quat_ned_frd_to_enu_flu(q_wxyz: np.ndarray) -> np.ndarray:

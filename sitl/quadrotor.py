@@ -12,6 +12,23 @@ The world drives it once per tick: :meth:`Quadrotor.forces` advances the inner l
 the vehicle's own (non-cable) force in ``fx, fy, fz``; the world subtracts the cable's pull;
 :meth:`Quadrotor.integrate` then moves the vehicle with that total force (symplectic Euler).
 Hot path: plain floats in slots, no numpy.
+
+Faults (issue 8, :meth:`Quadrotor.fail_motor`, :meth:`Quadrotor.derate_thrust`). The model has no
+motors of its own, only a collective thrust behind the autopilot, so one motor of a PX4 quad-X
+losing the fraction ``f`` of its thrust is modelled by what PX4's mixer and rate loop make of it:
+
+* at onset, the lost thrust ``f T / 4`` at the motor's arm is a roll/pitch torque; as an angular
+  acceleration ``f (T / 4) * MOTOR_ARM_M / (ROLL_INERTIA_PER_KG * mass)`` it enters the attitude
+  loop's second-order response and decays with PX4's rate-loop integrator (``RATE_INTEGRATOR_TIME_S``)
+  as the integrator trims it out; the attitude loop fights it meanwhile (a tilt transient the
+  position loop of the ground station sees);
+* once trimmed, the mixer keeps roll, pitch and yaw balanced: all four motors give the same thrust,
+  the weak one at a higher command, so a collective command ``u`` gives ``u * 4 (1 - f) / (4 - 3 f)``
+  of the maximum collective thrust, up to ``u_sat = (4 - 3 f) / 4`` where the weak motor saturates;
+  above that PX4 gives up yaw and the thrust rises linearly to ``1 - f / 2`` at ``u = 1`` (two
+  diagonal motors at ``1 - f``, two at full). The yaw torque left above ``u_sat`` is not modelled.
+
+A battery sag's thrust loss scales the maximum thrust by ``1 - loss``.
 """
 
 from __future__ import annotations
@@ -28,6 +45,16 @@ from .validation import number_arg
 
 _TAU = 2.0 * math.pi
 _PI = math.pi
+
+MOTOR_ARM_M = 0.09
+"""Distance of each rotor from the roll (and pitch) axis of a small quad-X [m] (Bebop-like)."""
+ROLL_INERTIA_PER_KG = 0.0045
+"""Roll/pitch moment of inertia per kilogram of vehicle [kg m^2 / kg] (Bebop 2: ~0.0022 for 0.5 kg)."""
+RATE_INTEGRATOR_TIME_S = 0.3
+"""Time constant with which PX4's rate-loop integrator trims out a steady torque [s]."""
+# Sign of the roll and pitch torque (FLU) when motor 1..4 of PX4's quad-X loses thrust:
+# 1 front right, 2 rear left, 3 front left, 4 rear right.
+_MOTOR_TORQUE_SIGNS = {1: (1.0, 1.0), 2: (-1.0, -1.0), 3: (-1.0, 1.0), 4: (1.0, -1.0)}
 
 
 class Quadrotor:
@@ -56,6 +83,8 @@ class Quadrotor:
         "thrust_gain", "ff_over_max", "inv_tau_z", "kp", "ki_dt", "ilim", "max_climb", "max_tilt",
         "dragx", "dragy", "dragz", "plate", "plate_k", "plate_n",
         "cos_crash_tilt", "crash_speed",
+        # faults: motor loss fraction, thrust derating, onset torque [rad/s^2] and its decay per tick
+        "motor_loss", "motor_k", "motor_u_sat", "derating", "dist_roll", "dist_pitch", "dist_decay",
     )
     # fmt: on
 
@@ -85,6 +114,12 @@ class Quadrotor:
         self.dragx, self.dragy, self.dragz = params.drag_coefficients_n_s_m
         self.cos_crash_tilt = math.cos(math.radians(params.crash_tilt_deg))
         self.crash_speed = params.crash_impact_speed_m_s
+        self.motor_loss = 0.0
+        self.motor_k = 1.0
+        self.motor_u_sat = 1.0
+        self.derating = 1.0
+        self.dist_roll = self.dist_pitch = 0.0
+        self.dist_decay = math.exp(-dt / RATE_INTEGRATOR_TIME_S)
         self.configure_plate(params.drag_plate, env.air_density_kg_m3)
 
         self.px, self.py, self.pz = x, y, 0.0
@@ -120,7 +155,39 @@ class Quadrotor:
             self.plate_n = plate.normal_body
             loss = plate.thrust_loss
         self.dt_over_m = self.dt / self.mass
-        self.thrust_gain = p.thrust_scale * p.max_thrust_n * (1.0 - loss)
+        self.thrust_gain = p.thrust_scale * p.max_thrust_n * (1.0 - loss) * self.derating
+
+    def fail_motor(self, motor: int, thrust_loss: float) -> None:
+        """Motor ``motor`` (PX4 quad-X numbering 1..4) loses the fraction ``thrust_loss`` (0, 1] of
+        its thrust from now on (model: module docstring). A second failure replaces the first."""
+        if motor not in _MOTOR_TORQUE_SIGNS or isinstance(motor, bool):
+            raise ValueError(f"motor: must be 1, 2, 3 or 4, got {motor!r}")
+        f = number_arg("thrust_loss", thrust_loss, gt=0.0, le=1.0)
+        self.motor_loss = f
+        self.motor_k = 4.0 * (1.0 - f) / (4.0 - 3.0 * f)
+        self.motor_u_sat = (4.0 - 3.0 * f) / 4.0
+        if not self.on_ground and not self.held:
+            alpha = f * 0.25 * self.thrust * MOTOR_ARM_M / (ROLL_INERTIA_PER_KG * self.mass_own)
+            sr, sp = _MOTOR_TORQUE_SIGNS[motor]
+            self.dist_roll = sr * alpha
+            self.dist_pitch = sp * alpha
+
+    def collective_fraction(self, u: float) -> float:
+        """Fraction of the maximum collective thrust a command ``u`` in [0, 1] gives with the
+        motor failure (1 for ``u = 1`` without one)."""
+        if not self.motor_loss:
+            return u
+        if u <= self.motor_u_sat:
+            return u * self.motor_k
+        f = self.motor_loss
+        return (1.0 - f) + (u - self.motor_u_sat) / (1.0 - self.motor_u_sat) * 0.5 * f
+
+    def derate_thrust(self, loss: float) -> None:
+        """Scale the maximum thrust by ``1 - loss`` (a sagging battery), ``loss`` in [0, 0.5]."""
+        loss = number_arg("loss", loss, ge=0.0, le=0.5)
+        previous = self.derating  # >= 0.5
+        self.derating = 1.0 - loss
+        self.thrust_gain *= self.derating / previous
 
     def set_setpoint(self, sp: Any | None) -> None:
         """Take a setpoint (any object with AttitudeSetpoint's fields); None: motors off."""
@@ -176,6 +243,13 @@ class Quadrotor:
             pr = self.pitch_rate
             rr += dt * (wn2 * (self.sp_roll - roll) - c * rr)
             pr += dt * (wn2 * (self.sp_pitch - pitch) - c * pr)
+            if self.dist_roll or self.dist_pitch:  # a motor failure's torque, until trimmed
+                rr += dt * self.dist_roll
+                pr += dt * self.dist_pitch
+                self.dist_roll *= self.dist_decay
+                self.dist_pitch *= self.dist_decay
+                if abs(self.dist_roll) + abs(self.dist_pitch) < 1e-6:
+                    self.dist_roll = self.dist_pitch = 0.0
             roll += dt * rr
             pitch += dt * pr
         self.roll = roll
@@ -231,7 +305,7 @@ class Quadrotor:
             else:
                 u = self.sp_thrust
             self.motor_command = u
-            target = self.thrust_gain * u
+            target = self.thrust_gain * (self.collective_fraction(u) if self.motor_loss else u)
         else:
             self.motor_command = 0.0
             target = 0.0

@@ -35,6 +35,12 @@ new velocities. It conserves energy of the stiff cable-bar oscillators without d
 error oscillates, bounded, of order ``omega dt``); ``WorldParams`` refuses a rate too low for
 the stiffness. Time is ``tick * dt`` with an integer tick.
 
+Faults (issue 8): :meth:`World.snap_cable` (that cable pulls no more), :meth:`World.fail_motor`
+and :meth:`World.derate_thrust` (model in :mod:`sitl.quadrotor`), :meth:`World.add_gust` (a
+1 - cosine gust on top of the wind; the wind is updated every ``GUST_UPDATE_TICKS`` ticks while a
+gust blows) and :meth:`World.snag_bar` (a tether from the floor holds one bar end: a spring that
+only pulls, rest length the end's height when it snags, released after a time or above a pull).
+
 Crashes end the flight: the first one is recorded in :attr:`World.crash`, after which
 :meth:`World.step` does nothing (time stops too). The kinds and their thresholds are listed in
 :mod:`sitl.crashes`; with a ``room`` the walls and the ceiling are judged too, and a judge outside
@@ -44,6 +50,7 @@ the physics (the runner's flight plan) may end the flight with :meth:`World.decl
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -56,7 +63,36 @@ from .state import AttitudeSetpoint, BarSnapshot, CrashInfo, Energy, VehicleSnap
 from .validation import number_arg, vector_arg
 from .wind import Wind
 
+_TWO_PI = 2.0 * math.pi
+
 _DIVERGENCE_CHECK_TICKS = 64
+GUST_UPDATE_TICKS = 10
+"""While a gust blows, the wind velocity is updated every this many physics ticks."""
+SNAG_DAMPING_N_S_M = 1.0
+"""Damping of the snag's tether [N s/m] (as a cable's)."""
+
+
+class _Snag:
+    """A bar end held by a tether from the floor (see :meth:`World.snag_bar`)."""
+
+    __slots__ = ("anchor", "end", "release_force_n", "rest_m", "stiffness_n_m", "tension_n", "until_tick")
+
+    def __init__(
+        self,
+        end: int,
+        anchor: tuple[float, float, float],
+        rest_m: float,
+        stiffness_n_m: float,
+        release_force_n: float | None,
+        until_tick: int | None,
+    ) -> None:
+        self.end = end
+        self.anchor = anchor
+        self.rest_m = rest_m
+        self.stiffness_n_m = stiffness_n_m
+        self.release_force_n = math.inf if release_force_n is None else release_force_n
+        self.until_tick = until_tick
+        self.tension_n = 0.0
 
 
 class World:
@@ -111,6 +147,14 @@ class World:
         # cables
         self._cable = params.cables
         self._attached = [True, True]
+
+        # faults: discrete gusts (start tick, ticks, peak velocity), the wind offset they add now,
+        # and a snagged bar end
+        self._gusts: list[tuple[int, int, tuple[float, float, float]]] = []
+        self._gust_offset = (0.0, 0.0, 0.0)
+        self._snag: _Snag | None = None
+        self.snag_released_t_s: float | None = None
+        """When the last snag let go [s] (None: none has)."""
 
         # wind and gusts
         self._wind = Wind(
@@ -188,7 +232,9 @@ class World:
         gust_correlation_time_s: float | None = None,
     ) -> None:
         """Set the constant wind [m/s; ENU] and the gusts' standard deviation (per axis)."""
-        self._wind.velocity = vector_arg("velocity_m_s", velocity_m_s)
+        vx, vy, vz = vector_arg("velocity_m_s", velocity_m_s)
+        ox, oy, oz = self._gust_offset
+        self._wind.velocity = (vx + ox, vy + oy, vz + oz)
         std = number_arg("gust_std_m_s", gust_std_m_s, ge=0.0)
         if gust_correlation_time_s is not None:
             self._wind.tau_s = number_arg("gust_correlation_time_s", gust_correlation_time_s, gt=0.0)
@@ -225,6 +271,82 @@ class World:
         self._vehicle(i)
         self._attached[i] = bool(attached)
 
+    # ------------------------------------------------------------------ faults
+
+    def snap_cable(self, i: int) -> None:
+        """Cable ``i`` (vehicle ``i``'s) snaps: its tension is zero for the rest of the flight."""
+        self.set_cable_attached(i, False)
+
+    def fail_motor(self, i: int, motor: int, thrust_loss: float) -> None:
+        """Motor ``motor`` (1..4, PX4 quad-X) of vehicle ``i`` loses the fraction ``thrust_loss``
+        of its thrust (model: :mod:`sitl.quadrotor`)."""
+        self._vehicle(i).fail_motor(motor, thrust_loss)
+
+    def derate_thrust(self, i: int, loss: float) -> None:
+        """Vehicle ``i``'s maximum thrust times ``1 - loss`` (a sagging battery; ``loss`` <= 0.5)."""
+        self._vehicle(i).derate_thrust(loss)
+
+    def add_gust(self, velocity_m_s: tuple[float, float, float], duration_s: float) -> None:
+        """A 1 - cosine gust from now: the air velocity gains ``velocity_m_s`` [m/s; ENU] at
+        mid-gust, nothing at its start and after ``duration_s`` [s]."""
+        v = vector_arg("velocity_m_s", velocity_m_s)
+        d = number_arg("duration_s", duration_s, gt=0.0)
+        self._gusts.append((self._tick, max(1, int(round(d * self.params.physics_rate_hz))), v))
+
+    def gust_offset_m_s(self) -> tuple[float, float, float]:
+        """What the discrete gusts add to the wind now [m/s; ENU]."""
+        return self._gust_offset
+
+    def snag_bar(
+        self,
+        end: int,
+        duration_s: float | None = None,
+        release_force_n: float | None = None,
+        stiffness_n_m: float = 2000.0,
+    ) -> None:
+        """Bar end ``end`` snags on the floor: a tether from the floor point below it, its rest
+        length the end's height now, pulls the end towards that point when taut (spring
+        ``stiffness_n_m`` [N/m], a little damping). It lets go after ``duration_s`` [s] or as soon
+        as its tension exceeds ``release_force_n`` [N]; with neither, never. One snag at a time."""
+        if end not in (0, 1) or isinstance(end, bool):
+            raise ValueError(f"end: must be 0 or 1, got {end!r}")
+        k = number_arg("stiffness_n_m", stiffness_n_m, gt=0.0)
+        until = None
+        if duration_s is not None:
+            until = self._tick + max(
+                1, int(round(number_arg("duration_s", duration_s, gt=0.0) * self.params.physics_rate_hz))
+            )
+        release = None if release_force_n is None else number_arg("release_force_n", release_force_n, gt=0.0)
+        b = self._bar
+        lk = b.l0 if end == 0 else b.l1
+        px, py, pz = b.cx + lk * b.ex, b.cy + lk * b.ey, b.cz + lk * b.ez
+        self._snag = _Snag(end, (px, py, 0.0), max(0.0, pz), k, release, until)
+
+    @property
+    def snag_tension_n(self) -> float | None:
+        """Tension of the snag's tether now [N], or None when no end is snagged."""
+        return None if self._snag is None else self._snag.tension_n
+
+    def _update_gusts(self) -> None:
+        """Set the gust offset for the current tick (drop gusts that are over)."""
+        tick = self._tick
+        ox = oy = oz = 0.0
+        live = []
+        for start, ticks, (gx, gy, gz) in self._gusts:
+            u = (tick - start) / ticks
+            if u >= 1.0:
+                continue
+            live.append((start, ticks, (gx, gy, gz)))
+            s = 0.5 * (1.0 - math.cos(_TWO_PI * u))
+            ox += s * gx
+            oy += s * gy
+            oz += s * gz
+        self._gusts = live
+        px, py, pz = self._gust_offset
+        wx, wy, wz = self._wind.velocity
+        self._wind.velocity = (wx - px + ox, wy - py + oy, wz - pz + oz)
+        self._gust_offset = (ox, oy, oz)
+
     def hold_vehicle(
         self,
         i: int,
@@ -251,6 +373,19 @@ class World:
             raise ValueError(f"n: must be a non-negative int, got {n!r}")
         if self._crash is not None or n == 0:
             return
+        if self._gusts or self._gust_offset != (0.0, 0.0, 0.0):
+            while n > 0 and self._crash is None:
+                self._update_gusts()
+                k = min(n, GUST_UPDATE_TICKS)
+                self._step(k)
+                n -= k
+            if not self._gusts:
+                self._update_gusts()  # back to the wind alone
+            return
+        self._step(n)
+
+    def _step(self, n: int) -> None:
+        """``n`` ticks of the coupled physics (the hot loop)."""
         dt = self.dt_s
         g = self._g
         v0, v1 = self._vehicles
@@ -312,6 +447,14 @@ class World:
         sqrt = math.sqrt
         tick = self._tick
         crash: tuple[str, str, int | None] | None = None
+        snag = self._snag
+        if snag is not None:
+            s_arm = l0 if snag.end == 0 else l1
+            s_ax, s_ay, s_az = snag.anchor
+            s_rest = snag.rest_m
+            s_k = snag.stiffness_n_m
+            s_release = snag.release_force_n
+            s_until = snag.until_tick if snag.until_tick is not None else 2**62
 
         for _ in range(n):
             # --- wind
@@ -411,6 +554,41 @@ class World:
                             gys += lk * cfy
                             gzs += lk * nrm
 
+            # --- a snagged end: the tether pulls it towards its floor anchor when taut
+            if snag is not None:
+                if tick >= s_until:
+                    snag.tension_n = 0.0
+                    snag = None
+                    self.snag_released_t_s = tick * dt
+                else:
+                    dx = s_ax - (cx + s_arm * ex)
+                    dy = s_ay - (cy + s_arm * ey)
+                    dz = s_az - (cz + s_arm * ez)
+                    d2 = dx * dx + dy * dy + dz * dz
+                    t = 0.0
+                    if d2 > s_rest * s_rest and d2 > 0.0:
+                        d = sqrt(d2)
+                        rate = -(dx * (bvx + s_arm * oex) + dy * (bvy + s_arm * oey) + dz * (bvz + s_arm * oez)) / d
+                        t = s_k * (d - s_rest) + SNAG_DAMPING_N_S_M * rate
+                    if t > s_release:
+                        snag.tension_n = 0.0
+                        snag = None
+                        self.snag_released_t_s = tick * dt
+                    elif t > 0.0:
+                        snag.tension_n = t
+                        s = t / d
+                        cfx = s * dx
+                        cfy = s * dy
+                        cfz = s * dz
+                        fx += cfx
+                        fy += cfy
+                        fz += cfz
+                        gxs += s_arm * cfx
+                        gys += s_arm * cfy
+                        gzs += s_arm * cfz
+                    else:
+                        snag.tension_n = 0.0
+
             # --- integrate the bar (symplectic Euler)
             bvx += fx * dt_m
             bvy += fy * dt_m
@@ -493,6 +671,7 @@ class World:
         bar.wx, bar.wy, bar.wz = wx, wy, wz
         wind.gust = [gx, gy, gz]
         wind.noise_i = ni
+        self._snag = snag
         if crash is not None:
             self._record_crash(*crash)
 
@@ -563,6 +742,21 @@ class World:
             crash=self._crash,
         )
 
+    def pose_snapshot(self) -> PoseSnapshot:
+        """Only the poses motion capture sees (vehicles, bar centre), as plain tuples: what
+        :meth:`sitl.MocapModel.feed` reads, about 10x cheaper than :meth:`snapshot`, with the same
+        numbers (the simulator's capture ticks between control ticks)."""
+        b = self._bar
+        ex, ey, ez = b.ex, b.ey, b.ez
+        sc = b.s_com
+        yaw = math.atan2(ey, ex)
+        pitch = math.atan2(ez, math.hypot(ex, ey))
+        vehicles = tuple(
+            BodyPoseTruth((v.px, v.py, v.pz), quat_from_euler(v.roll, v.pitch, v.yaw)) for v in self._vehicles
+        )
+        bar = BodyPoseTruth((b.cx - sc * ex, b.cy - sc * ey, b.cz - sc * ez), quat_from_euler(0.0, -pitch, yaw))
+        return PoseSnapshot(self._tick, (vehicles[0], vehicles[1]), bar)
+
     def energy(self) -> Energy:
         """Mechanical energy: kinetic (vehicles, bar translation and rotation), gravity, springs.
 
@@ -625,3 +819,24 @@ __all__ = [
     "World",
     "WorldSnapshot",
 ]
+
+
+class BodyPoseTruth(NamedTuple):
+    """True pose of one body: position [m; world ENU] and attitude (w, x, y, z), plain floats.
+
+    ``centre_m`` is the same as ``pos_m`` (the name :class:`BarSnapshot` gives the bar centre)."""
+
+    pos_m: tuple[float, float, float]
+    quat_wxyz: tuple[float, float, float, float]
+
+    @property
+    def centre_m(self) -> tuple[float, float, float]:
+        return self.pos_m
+
+
+class PoseSnapshot(NamedTuple):
+    """:meth:`World.pose_snapshot`: the tick and the poses of the vehicles and the bar."""
+
+    tick: int
+    vehicles: tuple[BodyPoseTruth, BodyPoseTruth]
+    bar: BodyPoseTruth

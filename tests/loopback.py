@@ -44,9 +44,10 @@ def natnet_mocap(setup: FlightSetup, ports: Ports) -> Any:
 
 @contextlib.asynccontextmanager
 async def lockstep_sitl(
-    setup: FlightSetup, ports: Ports, *, lockstep: bool = True, natnet: bool = True
+    setup: FlightSetup, ports: Ports, *, lockstep: bool = True, natnet: bool = True, **service: Any
 ) -> AsyncIterator[Any]:
-    """The simulator serving ``setup`` until the block ends; yields its ``SitlServer``."""
+    """The simulator serving ``setup`` until the block ends; yields its ``SitlServer``.
+    ``service``: further :class:`SitlServiceOptions` fields (e.g. ``local_frames="shared"``)."""
     opts = SitlServiceOptions(
         setup=setup,
         lockstep=lockstep,
@@ -56,6 +57,7 @@ async def lockstep_sitl(
         api_remote_base_port=ports.api_remote,
         gcs_base_port=ports.gcs_bind,
         gcs_remote_port=ports.gcs_remote,
+        **service,
     )
     servers: list[Any] = []
     sim = asyncio.create_task(serve_sitl(opts, on_ready=servers.append))

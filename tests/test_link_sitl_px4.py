@@ -57,7 +57,15 @@ async def test_connect_offboard_arm_climb_land_against_sitl():
                 break
             await asyncio.sleep(0.02)
         s0, s1 = l0.state(), l1.state()
-        assert s0.pos_m[0] < 0 < s1.pos_m[0]  # the two ends of the bar, ENU x
+        # as PX4: each local frame starts at its own spawn point; the global positions tell the
+        # two ends of the bar apart (vehicle 0 west of vehicle 1)
+        assert abs(s0.pos_m[0]) < 0.01 and abs(s1.pos_m[0]) < 0.01
+        for _ in range(100):
+            g0, g1 = l0.latest("GLOBAL_POSITION_INT"), l1.latest("GLOBAL_POSITION_INT")
+            if g0 is not None and g1 is not None:
+                break
+            await asyncio.sleep(0.02)
+        assert g0 is not None and g1 is not None and g0.lon < g1.lon
         assert np.all(np.isfinite(s0.pos_m)) and s0.quat_wxyz is not None
 
         with pytest.raises(CommandRejected):  # no setpoint stream yet

@@ -106,13 +106,20 @@ async def test_mavsdk_flies_both_vehicles_on_default_ports():
             for sysid in (1, 2):
                 s = systems[sysid]
                 vehicles.append((TelemetryAsync(s), ActionAsync(s), OffboardAsync(s)))
-            # telemetry as MAVSDK decodes it (NED): start positions at the two bar ends, east -/+0.725 m
+            # telemetry as MAVSDK decodes it (NED): as PX4, each local frame starts where its vehicle
+            # spawned (both at 0); the global positions are the two bar ends, east -/+0.725 m of home
             for (tel, _, _), east in zip(vehicles, (-0.725, 0.725)):
                 pv = await eventually(
                     tel.position_velocity_ned, lambda v: math.isfinite(v.position.north_m), 3, "position_velocity_ned"
                 )
                 assert (pv.position.north_m, pv.position.east_m, pv.position.down_m) == pytest.approx(
-                    (0.0, east, 0.0), abs=1e-3
+                    (0.0, 0.0, 0.0), abs=1e-3
+                )
+                pos = await eventually(tel.position, lambda p: math.isfinite(p.longitude_deg), 3, "position")
+                metres_per_deg = 6371000.0 * math.pi / 180.0
+                assert (pos.latitude_deg - 47.397742) * metres_per_deg == pytest.approx(0.0, abs=0.02)
+                assert (pos.longitude_deg - 8.545594) * metres_per_deg * math.cos(math.radians(47.397742)) == (
+                    pytest.approx(east, abs=0.02)
                 )
                 att = await tel.attitude_euler()
                 assert att.yaw_deg == pytest.approx(90.0, abs=0.5)  # facing east

@@ -232,7 +232,8 @@ def _hann(width_samples: int) -> np.ndarray:
         return np.ones(1)
     n = width_samples | 1  # odd: centred
     w: np.ndarray = np.hanning(n + 2)[1:-1]
-    return w / float(w.sum())
+    normalized: np.ndarray = w / float(w.sum())
+    return normalized
 
 
 def _smooth(x: np.ndarray, w: np.ndarray) -> np.ndarray:

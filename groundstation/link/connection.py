@@ -9,6 +9,12 @@ Messages are parsed with ``pymavlink.dialects.v20.common.MAVLink.parse_buffer`` 
 one parser per UDP peer so that datagrams from two senders never mix); malformed bytes, bad CRCs
 and unknown message ids are counted in :attr:`MavConnection.stats` and skipped. The receive loop
 never raises: a subscriber that raises is logged and counted.
+
+With ``signing`` (:class:`~groundstation.link.signing.LinkSigning`) every packet sent is signed and
+every packet received must carry a valid signature: unsigned, MAVLink 1, badly signed and replayed
+packets are dropped before routing (a forger is never greeted nor remembered as a system), counted
+in ``stats.rx_rejected_unsigned`` / ``stats.rx_rejected_signature``, and reported to ``on_warning``
+at most once every :data:`REJECT_REPORT_PERIOD_S`.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from typing import Any, TypeAlias
 from pymavlink.dialects.v20 import common as mavlink
 
 from .errors import TransportClosed
+from .signing import LinkSigning
 from .transport import ConnectionSpec, Datagram, Peer, Transport, open_transport
 
 log = logging.getLogger("groundstation.link")
@@ -35,6 +42,10 @@ Subscriber = Callable[[Message, float], None]
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
+MAX_PARSERS = 64
+"""Parsers kept (one per UDP peer); beyond that the oldest is dropped (many senders cannot grow memory)."""
+REJECT_REPORT_PERIOD_S = 10.0
+"""Rejected packets are reported at most this often [s] (counted always)."""
 
 
 @dataclass
@@ -44,6 +55,8 @@ class ConnectionStats:
     rx_unknown: int = 0  # well-formed packets with a message id this dialect does not know
     tx_messages: int = 0
     callback_errors: int = 0
+    rx_rejected_unsigned: int = 0  # signing on: unsigned (or MAVLink 1) packets dropped
+    rx_rejected_signature: int = 0  # signing on: bad signature or replayed timestamp, dropped
 
 
 class MavConnection:
@@ -55,6 +68,8 @@ class MavConnection:
         heartbeat_rate_hz: our GCS HEARTBEAT rate (0 to send none).
         clock: monotonic time source [s] for receive stamps; the transport's stamps are used when
             it shares this clock.
+        signing: sign what is sent, accept only signed packets (None: signing off).
+        on_warning: told, in one line, of rejected packets (at most every REJECT_REPORT_PERIOD_S).
     """
 
     def __init__(
@@ -65,6 +80,8 @@ class MavConnection:
         component_id: int = 190,
         heartbeat_rate_hz: float = 1.0,
         clock: Callable[[], float] = time.monotonic,
+        signing: LinkSigning | None = None,
+        on_warning: Callable[[str], None] | None = None,
     ) -> None:
         if not 1 <= system_id <= 255 or not 0 <= component_id <= 255:
             raise ValueError(f"system_id/component_id out of range: {system_id}/{component_id}")
@@ -74,7 +91,15 @@ class MavConnection:
         self.heartbeat_rate_hz = heartbeat_rate_hz
         self.clock = clock
         self.stats = ConnectionStats()
-        self._encoder = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self.signing = signing
+        self.on_warning = on_warning
+        if signing is None:
+            self._encoder = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        else:
+            self._encoder = signing.encoder(system_id, component_id)
+        self._rejected_reported = 0
+        self._last_reject_report = -float("inf")
+        self._last_rejected_peer: Peer | None = None
         self._parsers: dict[Peer | None, mavlink.MAVLink] = {}
         self._routes: dict[int, Peer] = {}
         self._last_heard: dict[int, float] = {}
@@ -115,6 +140,12 @@ class MavConnection:
                 pass
         self._tasks.clear()
         await self.transport.close()
+        if self.signing is not None:
+            self._report_rejections(final=True)
+            try:
+                self.signing.save()
+            except OSError as exc:
+                log.warning("%s: signing timestamp not saved: %s", self.transport.spec, exc)
 
     async def __aenter__(self) -> MavConnection:
         return self
@@ -132,6 +163,11 @@ class MavConnection:
         With ``target_system`` the packet goes to the peer that system was last heard from (if
         known), otherwise to every peer. Returns False if the transport dropped it.
         """
+        if self.signing is not None:
+            try:
+                self.signing.before_send()
+            except OSError as exc:  # the timestamp file: the packet still goes out, signed
+                log.warning("%s: signing timestamp not saved: %s", self.transport.spec, exc)
         buf = msg.pack(self._encoder)
         self._encoder.seq = (self._encoder.seq + 1) % 256
         self.stats.tx_messages += 1
@@ -166,9 +202,15 @@ class MavConnection:
         """Decode one datagram/chunk and dispatch its messages (the receive loop calls this)."""
         parser = self._parsers.get(datagram.peer)
         if parser is None:
-            parser = mavlink.MAVLink(None)
-            parser.robust_parsing = True
+            if self.signing is None:
+                parser = mavlink.MAVLink(None)
+                parser.robust_parsing = True
+            else:
+                parser = self.signing.parser(self._rejected)
+            if len(self._parsers) >= MAX_PARSERS:
+                del self._parsers[next(iter(self._parsers))]
             self._parsers[datagram.peer] = parser
+        rejected_before = self.stats.rx_rejected_unsigned + self.stats.rx_rejected_signature
         try:
             msgs = parser.parse_buffer(datagram.data) or []
         except Exception as exc:
@@ -181,9 +223,16 @@ class MavConnection:
             # packet, and keeping it would swallow the start of the next datagram.
             self.stats.rx_bad += 1
             self._parsers.pop(datagram.peer, None)
+        if (
+            self.signing is not None
+            and self.stats.rx_rejected_unsigned + self.stats.rx_rejected_signature > rejected_before
+        ):
+            self._last_rejected_peer = datagram.peer
+            self._report_rejections()
         for msg in msgs:
             if isinstance(msg, mavlink.MAVLink_bad_data):
-                self.stats.rx_bad += 1
+                if not str(getattr(msg, "reason", "")).startswith("Invalid signature"):
+                    self.stats.rx_bad += 1
                 continue
             if isinstance(msg, mavlink.MAVLink_unknown):
                 self.stats.rx_unknown += 1
@@ -203,6 +252,36 @@ class MavConnection:
                     except Exception:
                         self.stats.callback_errors += 1
                         log.exception("%s: subscriber failed on %s", self.transport.spec, msg.get_type())
+
+    def _rejected(self, reason: str) -> None:
+        if reason == "unsigned":
+            self.stats.rx_rejected_unsigned += 1
+        else:
+            self.stats.rx_rejected_signature += 1
+
+    def _report_rejections(self, *, final: bool = False) -> None:
+        total = self.stats.rx_rejected_unsigned + self.stats.rx_rejected_signature
+        now = self.clock()
+        if total == self._rejected_reported or (not final and now - self._last_reject_report < REJECT_REPORT_PERIOD_S):
+            return
+        new = total - self._rejected_reported
+        self._rejected_reported = total
+        self._last_reject_report = now
+        peer = (
+            f"; last from {self._last_rejected_peer[0]}:{self._last_rejected_peer[1]}"
+            if self._last_rejected_peer
+            else ""
+        )
+        text = (
+            f"MAVLink signing: {new} packet(s) rejected on {self.transport.spec} ({self.stats.rx_rejected_unsigned} "
+            f"unsigned, {self.stats.rx_rejected_signature} bad signature or replayed in all{peer})"
+        )
+        log.warning("%s", text)
+        if self.on_warning is not None:
+            try:
+                self.on_warning(text)
+            except Exception:
+                log.exception("%s: on_warning failed", self.transport.spec)
 
     async def _receive_loop(self) -> None:
         while True:

@@ -5,6 +5,10 @@
   :meth:`TelemetryCache.state` decodes ODOMETRY, else LOCAL_POSITION_NED + attitude, into our ENU
   :class:`~groundstation.core.types.VehicleState` (through :mod:`groundstation.link.messages`).
 * :class:`MessageWaiters`: futures the next matching message resolves (``wait_message``, ACKs).
+* :func:`global_origin` and :func:`home_position`: where a vehicle's local frame sits on the
+  Earth (GPS_GLOBAL_ORIGIN; HOME_POSITION, global and local), for the frame alignment of ``fly``
+  (:mod:`groundstation.runtime.alignment`); :meth:`TelemetryCache.global_origin` gives the
+  latest, from either.
 
 No sockets here: the vehicle link feeds :meth:`TelemetryCache.observe` and
 :meth:`MessageWaiters.dispatch` from its receive path.
@@ -15,10 +19,14 @@ from __future__ import annotations
 import asyncio
 import math
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
+
+import numpy as np
 
 from groundstation.core.quaternion import yaw_from_quat
 from groundstation.core.types import VehicleState
+from groundstation.frames import ned_to_enu
+from groundstation.geodesy import GeodeticPoint, from_enu
 
 from .clock import ClockMapper
 from .connection import Message
@@ -27,6 +35,54 @@ from .vehicle_config import VehicleTimeBase
 
 EPOCH_USEC = 10**15
 """A ``time_usec`` above this is UNIX time, below it time since boot [us]."""
+
+
+class HomePosition(NamedTuple):
+    """HOME_POSITION decoded: the home as a geodetic point and in the local frame [m; ENU]."""
+
+    point: GeodeticPoint
+    local_enu_m: tuple[float, float, float]
+
+    def origin(self) -> GeodeticPoint:
+        """The local frame's origin it implies: the home minus its local position."""
+        e, n, u = self.local_enu_m
+        return from_enu(-e, -n, -u, self.point)
+
+
+def _geodetic(lat_e7: Any, lon_e7: Any, alt_mm: Any) -> GeodeticPoint | None:
+    """A geodetic point from MAVLink integers; None for a missing, zero (unset) or invalid one."""
+    try:
+        lat, lon, alt = int(lat_e7), int(lon_e7), int(alt_mm)
+    except (TypeError, ValueError):
+        return None
+    if lat == 0 and lon == 0:
+        return None  # PX4 sends zeros while it has no global position
+    try:
+        return GeodeticPoint.from_mavlink(lat, lon, alt)
+    except ValueError:
+        return None
+
+
+def global_origin(msg: Message | None) -> GeodeticPoint | None:
+    """GPS_GLOBAL_ORIGIN -> the local frame's origin (None: no message or no valid origin)."""
+    if msg is None:
+        return None
+    return _geodetic(getattr(msg, "latitude", None), getattr(msg, "longitude", None), getattr(msg, "altitude", None))
+
+
+def home_position(msg: Message | None) -> HomePosition | None:
+    """HOME_POSITION -> the home, global and local (None: no message or not valid)."""
+    if msg is None:
+        return None
+    point = _geodetic(getattr(msg, "latitude", None), getattr(msg, "longitude", None), getattr(msg, "altitude", None))
+    try:
+        ned = np.array([float(msg.x), float(msg.y), float(msg.z)])
+    except (AttributeError, TypeError, ValueError):
+        return None
+    if point is None or not np.all(np.isfinite(ned)):
+        return None
+    e, n, u = (float(c) for c in ned_to_enu(ned))
+    return HomePosition(point, (e, n, u))
 
 
 class Sample(NamedTuple):
@@ -69,6 +125,15 @@ class TelemetryCache:
         """The last message of that type (``"ODOMETRY"``), or None."""
         s = self.samples.get(msg_type)
         return None if s is None else s.msg
+
+    def global_origin(self) -> GeodeticPoint | None:
+        """Where this vehicle's local frame starts: GPS_GLOBAL_ORIGIN, else what HOME_POSITION
+        implies (home minus its local position); None before either arrived with a valid value."""
+        origin = global_origin(self.latest("GPS_GLOBAL_ORIGIN"))
+        if origin is not None:
+            return origin
+        home = home_position(self.latest("HOME_POSITION"))
+        return None if home is None else home.origin()
 
     def time_since(self, msg_type: str) -> float:
         """Seconds since the last message of that type arrived (inf if never)."""
@@ -159,4 +224,13 @@ class MessageWaiters:
         self._waiters.clear()
 
 
-__all__ = ["EPOCH_USEC", "MessageWaiters", "Sample", "TelemetryCache", "Waiter"]
+__all__ = [
+    "EPOCH_USEC",
+    "HomePosition",
+    "MessageWaiters",
+    "Sample",
+    "TelemetryCache",
+    "Waiter",
+    "global_origin",
+    "home_position",
+]

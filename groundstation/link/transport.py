@@ -33,6 +33,8 @@ log = logging.getLogger("groundstation.link")
 Peer = tuple[str, int]
 """A UDP peer address ``(host, port)``; stream transports use ``None``."""
 
+MAX_PEERS = 256
+"""UDP peers a ``udpin`` transport remembers (the oldest are forgotten beyond that)."""
 _FORMS = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD"
 _KINDS = {"udpin": "udpin", "udp": "udpin", "udpout": "udpout", "tcp": "tcp", "serial": "serial"}
 
@@ -284,7 +286,12 @@ class UdpInTransport(_UdpTransportBase):
             ) from exc
 
     def _on_datagram(self, data: bytes, peer: Peer) -> None:
-        self._peers[peer] = self._clock()
+        now = self._clock()
+        if peer not in self._peers and len(self._peers) >= MAX_PEERS:  # many senders: forget the silent ones
+            self._peers = {p: t for p, t in self._peers.items() if now - t <= self.peer_timeout_s}
+            while len(self._peers) >= MAX_PEERS:
+                del self._peers[min(self._peers, key=self._peers.__getitem__)]
+        self._peers[peer] = now
         self._last_peer = peer
         self._deliver(data, peer)
 

@@ -119,6 +119,15 @@ def measured_columns() -> list[Column]:
     ]
 
 
+MEASUREMENT_AGE_COLUMN = Column(
+    "measurement_age_s",
+    "s",
+    "live flights: age of the measurement the cycle acted on, from capture (queueing included) to the "
+    "cycle's start, on the ground station's clock (NaN: a lockstep simulator's clock)",
+)
+"""Appended by the live ground station after :func:`control_columns` (``groundstation fly``)."""
+
+
 def _nan(x: float | None) -> float:
     return math.nan if x is None else float(x)
 

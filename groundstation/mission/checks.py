@@ -20,7 +20,8 @@ import numpy as np
 
 from groundstation.core.types import GRAVITY_M_S2, PayloadReference
 from groundstation.core.validation import non_negative, number, numbers, positive, validate_fields
-from groundstation.mission.events import AddMass
+from groundstation.errors import InputError
+from groundstation.mission.events import AddMass, is_link_fault
 from groundstation.mission.loader import Mission
 from groundstation.mission.trajectories import Trajectory
 
@@ -32,6 +33,7 @@ __all__ = [
     "TrajectoryStats",
     "check_mission",
     "max_acceleration",
+    "refuse_link_faults",
     "simulation_only_items",
     "trajectory_stats",
 ]
@@ -445,6 +447,15 @@ def check_mission(mission: Mission, limits: MissionLimits, *, real_flight: bool 
                 err("simulation_only", item.t_s, f"{item}: cannot fly a mission with simulation events")
             else:
                 warn("simulation_only", None, f"{item}: ignored in a real flight")
+    if not real_flight:
+        for ev in mission.events:
+            if is_link_fault(ev):
+                warn(
+                    "link_fault",
+                    ev.t_s,
+                    f"{type(ev).yaml_type}: acts on the MAVLink links only: inject it with 'groundstation sitl'"
+                    " and fly with 'groundstation fly'; 'groundstation sim' has no links and refuses it",
+                )
     out.sort(key=lambda f: (f.severity != "error", f.t_s if f.t_s is not None else -1.0))
     return out
 
@@ -511,3 +522,26 @@ def _check_events(mission: Mission, bar_length_m: float, err: Callable[[str, flo
     for offset, t in masses:
         if abs(offset) > half + 1e-9:
             err("event", t, f"a mass at {offset:+.3f} m is off the bar (half length {half:g} m)")
+
+
+def refuse_link_faults(mission: Mission) -> None:
+    """``groundstation sim`` has no MAVLink links: refuse a mission with link faults (packet loss,
+    latency, silence) with one line naming the file and line of the first.
+
+    Raises:
+        InputError: ``file:line: events[i]: <type> acts on the MAVLink links only ...``.
+    """
+    sc = mission.scenario
+    lines = dict(zip(map(id, mission.mission_events), mission.mission_event_lines))
+    sources = dict.fromkeys(map(id, mission.mission_events), mission.source)
+    if sc is not None:
+        lines.update(zip(map(id, sc.events), sc.event_lines))
+        sources.update(dict.fromkeys(map(id, sc.events), sc.source or mission.source))
+    for ev in mission.events:
+        if is_link_fault(ev):
+            raise InputError(
+                f"{type(ev).yaml_type}: acts on the MAVLink links only, which 'groundstation sim' does not have;"
+                " fly it against 'groundstation sitl' with 'groundstation fly --simulator-events'",
+                sources.get(id(ev), mission.source),
+                lines.get(id(ev)),
+            )

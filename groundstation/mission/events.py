@@ -16,9 +16,19 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import TYPE_CHECKING, ClassVar, Protocol, TypeVar
 
-from groundstation.core.validation import flag, non_negative, number, numbers, positive, validate_fields
+from groundstation.core.validation import (
+    choice,
+    flag,
+    integer,
+    non_negative,
+    number,
+    numbers,
+    positive,
+    validate_fields,
+)
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
@@ -36,6 +46,36 @@ class SimulatedWorld(Protocol):
 
     def set_drag_plates(
         self, enabled: bool, area_m2: float = ..., drag_coefficient: float = ..., mass_kg: float = ...
+    ) -> None: ...
+
+
+class FaultTarget(SimulatedWorld, Protocol):
+    """What a fault event acts on: the simulated world plus, in ``groundstation sitl``, the MAVLink
+    links, the motion-capture stream and the vehicles' batteries (``groundstation sim`` has no links
+    and refuses link faults). Times are seconds of simulated time from now."""
+
+    def set_packet_loss(self, vehicle: int, direction: str, percent: float, duration_s: float | None) -> None: ...
+
+    def set_link_latency(
+        self, vehicle: int, direction: str, latency_s: float, jitter_s: float, duration_s: float | None
+    ) -> None: ...
+
+    def silence_link(self, vehicle: int, direction: str, duration_s: float) -> None: ...
+
+    def drop_mocap(self, body: str, duration_s: float) -> None: ...
+
+    def fail_motor(self, vehicle: int, motor: int, thrust_loss: float) -> None: ...
+
+    def add_gust(self, velocity_m_s: tuple[float, float, float], duration_s: float) -> None: ...
+
+    def snap_cable(self, cable: int) -> None: ...
+
+    def snag_bar(
+        self, end: int, duration_s: float | None, release_force_n: float | None, stiffness_n_m: float
+    ) -> None: ...
+
+    def sag_battery(
+        self, vehicle: int, remaining_percent: float | None, voltage_drop_v: float, thrust_loss: float
     ) -> None: ...
 
 
@@ -122,10 +162,313 @@ class DragPlates:
         )
 
 
-SimEvent = AddMass | SetWind | DragPlates
+# ----------------------------------------------------------------------------------------------
+# faults (issue 8): link, motion capture, vehicle, payload, battery
+
+
+class LinkDirection(str, Enum):
+    """Which way a link fault acts: ``uplink`` ground station -> vehicle, ``downlink`` vehicle ->
+    ground station, ``both``."""
+
+    UPLINK = "uplink"
+    DOWNLINK = "downlink"
+    BOTH = "both"
+
+
+class MocapBody(str, Enum):
+    """A motion-capture rigid body (the config's ``links.mocap.bodies`` names)."""
+
+    VEHICLE0 = "vehicle0"
+    VEHICLE1 = "vehicle1"
+    PAYLOAD = "payload"
+
+
+def _for(duration_s: float | None) -> str:
+    return " for the rest of the flight" if duration_s is None else f" for {duration_s:g} s"
+
+
+def _links(vehicle: int, direction: LinkDirection) -> str:
+    if direction is LinkDirection.BOTH:
+        return f"vehicle {vehicle}'s uplink and downlink"
+    return f"vehicle {vehicle}'s {direction.value}"
+
+
+@dataclass(frozen=True)
+class PacketLoss:
+    """Drop each MAVLink message of one vehicle's links in ``direction`` with probability
+    ``percent`` / 100 (seeded) from ``t_s`` on, for ``duration_s`` (None: the rest of the flight).
+    MAVLink only: ``groundstation sim`` has no link and refuses it."""
+
+    yaml_type: ClassVar[str] = "packet_loss"
+    link_fault: ClassVar[bool] = True
+
+    t_s: float = non_negative()
+    vehicle: int = integer(ge=0, le=1)
+    percent: float = number(ge=0.0, le=100.0)
+    direction: LinkDirection = choice(LinkDirection, LinkDirection.BOTH)
+    duration_s: float | None = positive(None)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def describe(self) -> str:
+        return (
+            f"{self.percent:g} % packet loss on {_links(self.vehicle, self.direction)}"
+            f" at t={self.t_s:g} s{_for(self.duration_s)}"
+        )
+
+    def apply(self, world: FaultTarget) -> None:
+        world.set_packet_loss(self.vehicle, self.direction.value, self.percent, self.duration_s)
+
+
+@dataclass(frozen=True)
+class LinkLatency:
+    """From ``t_s`` on (for ``duration_s``; None: the rest of the flight), every MAVLink message of
+    one vehicle's links in ``direction`` arrives ``latency_s`` + uniform(0, ``jitter_s``) later
+    [s; simulated time], in order. MAVLink only."""
+
+    yaml_type: ClassVar[str] = "link_latency"
+    link_fault: ClassVar[bool] = True
+
+    t_s: float = non_negative()
+    vehicle: int = integer(ge=0, le=1)
+    latency_s: float = non_negative(le=5.0)
+    jitter_s: float = non_negative(0.0, le=5.0)
+    direction: LinkDirection = choice(LinkDirection, LinkDirection.BOTH)
+    duration_s: float | None = positive(None)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def describe(self) -> str:
+        return (
+            f"latency {self.latency_s * 1000:.0f} ms + jitter {self.jitter_s * 1000:.0f} ms on"
+            f" {_links(self.vehicle, self.direction)} at t={self.t_s:g} s{_for(self.duration_s)}"
+        )
+
+    def apply(self, world: FaultTarget) -> None:
+        world.set_link_latency(self.vehicle, self.direction.value, self.latency_s, self.jitter_s, self.duration_s)
+
+
+@dataclass(frozen=True)
+class LinkSilence:
+    """Nothing passes on one vehicle's links in ``direction`` for ``duration_s`` [s] from ``t_s``.
+    MAVLink only."""
+
+    yaml_type: ClassVar[str] = "link_silence"
+    link_fault: ClassVar[bool] = True
+
+    t_s: float = non_negative()
+    vehicle: int = integer(ge=0, le=1)
+    direction: LinkDirection = choice(LinkDirection)
+    duration_s: float = positive()
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def describe(self) -> str:
+        return f"{_links(self.vehicle, self.direction)} silent for {self.duration_s:g} s at t={self.t_s:g} s"
+
+    def apply(self, world: FaultTarget) -> None:
+        world.silence_link(self.vehicle, self.direction.value, self.duration_s)
+
+
+@dataclass(frozen=True)
+class MocapDropout:
+    """Motion capture loses one rigid body for ``duration_s`` [s] from ``t_s`` (NatNet reports it
+    untracked; in ``sim`` its frames are withheld)."""
+
+    yaml_type: ClassVar[str] = "mocap_dropout"
+    link_fault: ClassVar[bool] = False
+
+    t_s: float = non_negative()
+    body: MocapBody = choice(MocapBody)
+    duration_s: float = positive()
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def describe(self) -> str:
+        return f"mocap loses {self.body.value} for {self.duration_s:g} s at t={self.t_s:g} s"
+
+    def apply(self, world: FaultTarget) -> None:
+        world.drop_mocap(self.body.value, self.duration_s)
+
+
+@dataclass(frozen=True)
+class MotorFailure:
+    """One motor of vehicle ``vehicle`` loses the fraction ``thrust_loss`` of its thrust at ``t_s``
+    (for the rest of the flight). ``motor``: PX4's quad-X numbering (1 front right, 2 rear left,
+    3 front left, 4 rear right). Model: :meth:`sitl.World.fail_motor`."""
+
+    yaml_type: ClassVar[str] = "motor_failure"
+    link_fault: ClassVar[bool] = False
+
+    t_s: float = non_negative()
+    vehicle: int = integer(ge=0, le=1)
+    thrust_loss: float = number(gt=0.0, le=1.0)
+    motor: int = integer(1, ge=1, le=4)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def describe(self) -> str:
+        return (
+            f"motor {self.motor} of vehicle {self.vehicle} loses {self.thrust_loss * 100:.0f} % of its thrust"
+            f" at t={self.t_s:g} s"
+        )
+
+    def apply(self, world: FaultTarget) -> None:
+        world.fail_motor(self.vehicle, self.motor, self.thrust_loss)
+
+
+@dataclass(frozen=True)
+class Gust:
+    """A discrete (1 - cosine) gust on top of the wind: from ``t_s`` the air velocity rises from 0
+    to ``velocity_m_s`` [m/s; ENU] at mid-gust and falls back to 0 at ``t_s + duration_s``."""
+
+    yaml_type: ClassVar[str] = "gust"
+    link_fault: ClassVar[bool] = False
+
+    t_s: float = non_negative()
+    velocity_m_s: tuple[float, float, float] = numbers(length=3, ge=-20.0, le=20.0)
+    duration_s: float = positive(le=60.0)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def describe(self) -> str:
+        v = ", ".join(f"{c:g}" for c in self.velocity_m_s)
+        return f"gust peaking at ({v}) m/s over {self.duration_s:g} s at t={self.t_s:g} s"
+
+    def apply(self, world: FaultTarget) -> None:
+        world.add_gust(self.velocity_m_s, self.duration_s)
+
+
+@dataclass(frozen=True)
+class CableSnap:
+    """Cable ``cable`` (vehicle 0's or vehicle 1's) snaps at ``t_s``: its tension is zero for the
+    rest of the flight."""
+
+    yaml_type: ClassVar[str] = "cable_snap"
+    link_fault: ClassVar[bool] = False
+
+    t_s: float = non_negative()
+    cable: int = integer(ge=0, le=1)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def describe(self) -> str:
+        return f"cable {self.cable} snaps at t={self.t_s:g} s"
+
+    def apply(self, world: FaultTarget) -> None:
+        world.snap_cable(self.cable)
+
+
+@dataclass(frozen=True)
+class BarSnag:
+    """Bar end ``end`` (under vehicle ``end``) snags on the floor at ``t_s``: a tether from the
+    floor point below it, its rest length the end's height at ``t_s``, pulls the end down when taut
+    (spring ``stiffness_n_m`` [N/m]). It lets go after ``duration_s`` [s] or when its tension
+    exceeds ``release_force_n`` [N]; with neither given it holds for the rest of the flight."""
+
+    yaml_type: ClassVar[str] = "bar_snag"
+    link_fault: ClassVar[bool] = False
+
+    t_s: float = non_negative()
+    end: int = integer(ge=0, le=1)
+    duration_s: float | None = positive(None)
+    release_force_n: float | None = positive(None)
+    stiffness_n_m: float = positive(2000.0)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def describe(self) -> str:
+        until = []
+        if self.duration_s is not None:
+            until.append(f"{self.duration_s:g} s have passed")
+        if self.release_force_n is not None:
+            until.append(f"a pull above {self.release_force_n:g} N")
+        held = " until " + " or ".join(until) if until else " for the rest of the flight"
+        return f"bar end {self.end} snags on the floor at t={self.t_s:g} s{held}"
+
+    def apply(self, world: FaultTarget) -> None:
+        world.snag_bar(self.end, self.duration_s, self.release_force_n, self.stiffness_n_m)
+
+
+@dataclass(frozen=True)
+class BatterySag:
+    """Vehicle ``vehicle``'s battery sags at ``t_s``: its remaining charge drops to
+    ``remaining_percent`` [%] (None: unchanged), its pack voltage by ``voltage_drop_v`` [V], and its
+    motors lose the fraction ``thrust_loss`` of their maximum thrust. The simulated PX4 reports it in
+    BATTERY_STATUS / SYS_STATUS and warns with STATUSTEXT as PX4 does (low 15 %, critical 7 %,
+    emergency 5 %); ``groundstation sim`` applies only the thrust loss."""
+
+    yaml_type: ClassVar[str] = "battery_sag"
+    link_fault: ClassVar[bool] = False
+
+    t_s: float = non_negative()
+    vehicle: int = integer(ge=0, le=1)
+    remaining_percent: float | None = number(None, ge=0.0, le=100.0)
+    voltage_drop_v: float = non_negative(0.0, le=20.0)
+    thrust_loss: float = number(0.0, ge=0.0, le=0.5)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def describe(self) -> str:
+        left = "" if self.remaining_percent is None else f" to {self.remaining_percent:g} %"
+        parts = [f"-{self.voltage_drop_v:g} V"] if self.voltage_drop_v else []
+        if self.thrust_loss:
+            parts.append(f"-{self.thrust_loss * 100:.0f} % thrust")
+        more = f" ({', '.join(parts)})" if parts else ""
+        return f"battery of vehicle {self.vehicle} sags{left}{more} at t={self.t_s:g} s"
+
+    def apply(self, world: FaultTarget) -> None:
+        world.sag_battery(self.vehicle, self.remaining_percent, self.voltage_drop_v, self.thrust_loss)
+
+
+FaultEvent = (
+    PacketLoss | LinkLatency | LinkSilence | MocapDropout | MotorFailure | Gust | CableSnap | BarSnag | BatterySag
+)
+"""A fault injected on the mission clock (issue 8)."""
+
+FAULT_TYPES: tuple[type, ...] = (
+    PacketLoss,
+    LinkLatency,
+    LinkSilence,
+    MocapDropout,
+    MotorFailure,
+    Gust,
+    CableSnap,
+    BarSnag,
+    BatterySag,
+)
+
+SimEvent = (
+    AddMass
+    | SetWind
+    | DragPlates
+    | PacketLoss
+    | LinkLatency
+    | LinkSilence
+    | MocapDropout
+    | MotorFailure
+    | Gust
+    | CableSnap
+    | BarSnag
+    | BatterySag
+)
 """A timed simulation event (tagged by ``type:`` in YAML)."""
 
-EVENT_TYPES: tuple[type, ...] = (AddMass, SetWind, DragPlates)
+EVENT_TYPES: tuple[type, ...] = (AddMass, SetWind, DragPlates, *FAULT_TYPES)
+
+
+def is_link_fault(event: object) -> bool:
+    """Whether ``event`` acts on the MAVLink links (only ``groundstation sitl`` can inject it)."""
+    return bool(getattr(type(event), "link_fault", False))
 
 
 @dataclass(frozen=True)

@@ -283,6 +283,9 @@ class OperatorAction(str, Enum):
     LAND = "land"
     QUIT = "quit"
     KILL = "kill"
+    RECOVER = "recover"
+    """Resume from a failsafe hold (the ``r`` key; the live ground station checks the cause has
+    cleared, :meth:`groundstation.runtime.failsafe.FailsafeMonitor.recover`); to the plan a resume."""
 
 
 @dataclass(frozen=True)
@@ -464,6 +467,8 @@ class OperatedPlan:
         t = float(t_s)
         if requested is OperatorAction.TOGGLE_PAUSE:
             action = OperatorAction.RESUME if self.paused else OperatorAction.PAUSE
+        elif requested is OperatorAction.RECOVER:
+            action = OperatorAction.RESUME
         outcome = self._apply(requested, OperatorAction(action), t)
         self.history.append(outcome)
         if outcome.accepted:

@@ -14,8 +14,10 @@ multicast group, joined on ``local_address``.
 
 Timestamps (:class:`MocapTimestamps`): ``RECEIVE`` (default) gives ``t_s`` = local receive time
 minus the server-reported latency (``stamp_transmit - stamp_camera_mid_exposure``, NatNet >= 3, in
-ticks of the server's high-resolution clock); ``SERVER`` gives the frame's own timestamp [s]
-(Motive's clock, or simulation time from ``sitl/natnet_server.py``).
+ticks of the server's high-resolution clock), mapped through the frame's own timestamp
+(:class:`CaptureClock`) so that a frame that waited in the socket buffer (the ground station busy)
+is stamped when it was captured, not when it was read; ``SERVER`` gives the frame's own timestamp
+[s] (Motive's clock, or simulation time from ``sitl/natnet_server.py``).
 
 The ``natnet`` package is optional (``pip install "groundstation[mocap]"``): it is imported when
 a source connects (or a packet is parsed), never when this module is imported; without it
@@ -66,8 +68,35 @@ def _natnet() -> Any:
     return natnet
 
 
+@functools.cache
+def _bounded_buffer_class() -> Any:
+    """natnet's ``PacketBuffer`` that refuses to read past the packet's end.
+
+    The package's own reads a string past the end as "" (and moves on), and builds a struct
+    format of ``count`` letters for a float array: a hostile count (2**32 - 1 names, or floats)
+    would keep the loop busy for minutes. Here both raise at once, so every parse ends within the
+    packet's length."""
+    base = _natnet().packet_buffer.PacketBuffer
+
+    class BoundedPacketBuffer(base):  # type: ignore[misc, valid-type]  # natnet has no type stubs
+        def _left(self) -> int:
+            return int(len(self.data) - self.pointer)
+
+        def read_string(self, max_length: int | None = None, static_length: bool = False) -> str:
+            if self._left() <= 0:
+                raise ValueError("string past the end of the packet")
+            return str(super().read_string(max_length, static_length))
+
+        def read_float32_array(self, count: int) -> tuple[float, ...]:
+            if not 0 <= 4 * count <= self._left():
+                raise ValueError(f"{count} floats past the end of the packet")
+            return tuple(super().read_float32_array(count))
+
+    return BoundedPacketBuffer
+
+
 def _packet_buffer(data: bytes, pointer: int = 0) -> Any:
-    buf = _natnet().packet_buffer.PacketBuffer(data)
+    buf = _bounded_buffer_class()(data)
     buf.pointer = pointer
     return buf
 
@@ -102,6 +131,42 @@ def parse_server_info(payload: bytes) -> ServerDetails:
     return ServerDetails(
         info.application_name, info.server_version, info.nat_net_protocol_version, freq or None, port, mc
     )
+
+
+class CaptureClock:
+    """A server's frame timestamps [s] mapped onto the local clock [s], queueing excluded.
+
+    Each frame gives one estimate of the offset ``local capture time - server timestamp`` from
+    its receive time; a frame that waited (in the socket buffer, in a busy loop) gives a larger
+    one. The smallest estimate of the last one or two windows of ``window_s`` is the offset (it
+    follows a slow drift of the two clocks), so a late frame gets the capture time it had, and its
+    age includes the wait. A server clock that jumps back (Motive restarted) shows as every frame
+    more than ``jump_s`` "late": after ``jump_frames`` such frames in a row the map starts over.
+    """
+
+    def __init__(self, window_s: float = 5.0, jump_s: float = 1.0, jump_frames: int = 30) -> None:
+        self.window_s = window_s
+        self.jump_s = jump_s
+        self.jump_frames = jump_frames
+        self._window_start = -math.inf
+        self._previous_min = math.inf
+        self._current_min = math.inf
+        self._late_in_a_row = 0
+
+    def local_time(self, server_s: float, received_capture_s: float) -> float:
+        """The local capture time of a frame stamped ``server_s`` by the server, whose capture
+        time estimated from its reception is ``received_capture_s``."""
+        if received_capture_s - self._window_start > self.window_s:
+            self._window_start = received_capture_s
+            self._previous_min, self._current_min = self._current_min, math.inf
+        offset = received_capture_s - server_s
+        best = min(self._previous_min, self._current_min)
+        self._late_in_a_row = self._late_in_a_row + 1 if offset - best > self.jump_s else 0
+        if self._late_in_a_row >= self.jump_frames:  # not a wait: the server's clock jumped
+            self._previous_min, self._late_in_a_row = math.inf, 0
+            self._current_min = offset
+        self._current_min = min(self._current_min, offset)
+        return server_s + min(self._previous_min, self._current_min)
 
 
 class _Proto(asyncio.DatagramProtocol):
@@ -151,6 +216,7 @@ class NatNetSource(QueuedSource):
         self._cmd: asyncio.DatagramTransport | None = None
         self._data: asyncio.DatagramTransport | None = None
         self._keepalive: asyncio.Task[None] | None = None
+        self.capture_clock = CaptureClock()
 
     @classmethod
     async def connect(
@@ -256,6 +322,8 @@ class NatNetSource(QueuedSource):
         payload = data[4:]
         try:
             if message_id == NAT_SERVERINFO:
+                if self.server is not None:  # the server answered already: a stray or forged packet
+                    return
                 self.server = parse_server_info(payload)
                 self._server_event.set()
             elif message_id == NAT_FRAMEOFDATA:
@@ -288,11 +356,15 @@ class NatNetSource(QueuedSource):
         if self.config.timestamps == MocapTimestamps.SERVER:
             return float(sfx.timestamp)
         freq = self.server.clock_frequency_hz if self.server is not None else None
+        t_capture = t_rx
         if freq and sfx.stamp_transmit is not None and sfx.stamp_camera_mid_exposure is not None:
             latency: float = (sfx.stamp_transmit - sfx.stamp_camera_mid_exposure) / freq  # [s]
             if 0.0 <= latency < 1.0:
-                return t_rx - latency
-        return t_rx
+                t_capture = t_rx - latency
+        server_s = getattr(sfx, "timestamp", None)
+        if isinstance(server_s, (int, float)) and math.isfinite(server_s):
+            return self.capture_clock.local_time(float(server_s), t_capture)
+        return t_capture
 
     def _convert(self, frame: DataFrame, t_rx: float) -> MocapFrame:
         bodies: dict[str, BodyPose] = {}
@@ -300,7 +372,8 @@ class NatNetSource(QueuedSource):
         for rb in frame.rigid_bodies:
             cfg = self.bodies.get(rb.id_num)
             if cfg is None:
-                self.stats.unknown_ids.add(rb.id_num)
+                if len(self.stats.unknown_ids) < 64:  # bounded: a hostile stream may name millions
+                    self.stats.unknown_ids.add(rb.id_num)
                 continue
             pos = np.array(rb.pos, dtype=float)
             qx, qy, qz, qw = rb.rot  # NatNet order: x, y, z, w

@@ -8,8 +8,10 @@ The flight sequence for the pair (px4-mavlink.md):
    and as far apart as the bar is long; ``--dry-run`` stops here;
 3. stream idle setpoints (proof of life), switch both to OFFBOARD, arm both;
 4. fly the flight plan (take-off, lift with cables going from slack to taut, the mission, hold,
-   set-down, landing) with the pure control core, one cycle per new measurement (at most at the
-   configured rate, at least at that rate with the latest measurement as keep-alive);
+   set-down, landing) with the pure control core: on the ground station's clock one cycle per
+   tick of an even schedule at the configured rate, on the newest measurement (older ones are
+   dropped, never queued; a tick without a new one sends nothing); against a lockstep simulator
+   (``vehicle_clock``) one cycle per simulator step;
 5. on touchdown, disarm both.
 
 The operator's keys (``space`` pause/resume, ``l`` land, ``q`` end the mission, ``k`` kill; see
@@ -17,15 +19,20 @@ The operator's keys (``space`` pause/resume, ``l`` land, ``q`` end the mission, 
 and quit change the flight plan at the next cycle (:meth:`ControlCycle.request`; the ground
 station keeps flying both vehicles, also down to the floor); kill disarms both at once, in the air.
 
-Anything unexpected in flight (a link lost, a vehicle leaving OFFBOARD, stale measurements, a
-non-finite input, Ctrl-C) lands both vehicles with AUTO.LAND. The flight log is written as the
-flight goes and closed whatever happens.
+Every loop turn the pair's failsafe monitor (:mod:`groundstation.runtime.failsafe`,
+docs/failsafes.md) judges what it sees: a hold pauses the plan (the ground station keeps flying
+both; ``r`` resumes once the cause has cleared), a coordinated landing ends the plan as the
+operator's ``l`` does, and what the ground station cannot fly through (a link lost, a vehicle
+leaving OFFBOARD, stale measurements, a non-finite input, an exception, its own loop stalling,
+Ctrl-C) lands both vehicles with AUTO.LAND and stops the setpoint stream. The flight log is
+written as the flight goes and closed whatever happens.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import json
 import math
 import time
@@ -53,17 +60,35 @@ from groundstation.cycle import (
 from groundstation.link.connection import MavConnection
 from groundstation.link.errors import CommandError, LinkError, SetpointError, VehicleTimeout
 from groundstation.link.px4 import LandedState
+from groundstation.link.signing import SigningKeyError, open_signing
 from groundstation.link.vehicle import VehicleLink, VehicleLinkConfig, VehicleTimeBase
 from groundstation.log.flightlog import FlightLog
-from groundstation.log.records import BodyRecord, control_columns, control_row, plan_record
+from groundstation.log.records import (
+    MEASUREMENT_AGE_COLUMN,
+    BodyRecord,
+    control_columns,
+    control_row,
+    plan_record,
+)
 from groundstation.mission import Pose
 from groundstation.mission.flightplan import ActionOutcome, FlightPlan, OperatorAction, Phase
+from groundstation.runtime.alignment import command_to_vehicle, frames_text
+from groundstation.runtime.failsafe import (
+    Action,
+    FailsafeEvent,
+    FailsafeMonitor,
+    FaultClass,
+    Observation,
+    VehicleFacts,
+    tilt_from_quat,
+)
 from groundstation.runtime.latency import HorizonUpdate, LatencyFollower
 from groundstation.runtime.loopstats import LoopStats
 from groundstation.runtime.mocap_open import open_mocap
 from groundstation.runtime.options import FlightAborted, FlightReport, FlyOptions, SinkFactory
 from groundstation.runtime.preflight import PreflightCheck, preflight_checks
 from groundstation.runtime.sources import OdometrySource, StateSource
+from groundstation.runtime.ticks import TickPlanner
 
 __all__ = [  # with what options.py, preflight.py and cycle.py define, as before they were split off
     "CycleSnapshot",
@@ -120,6 +145,29 @@ class LiveFlight:
         # the loop latency, measured on the ground station's clock; the delay compensation follows it
         self.latency = LatencyFollower(self.setup.preset, self.setup.loop_latency_s, measure=not options.vehicle_clock)
         self._latency_log: list[dict[str, Any]] = []
+        # the pair's failsafes (runtime/failsafe.py): wall-clock timing judged only on our own clock
+        failsafe_cfg = self.cfg.failsafe
+        if options.state_timeout_s is not None:
+            failsafe_cfg = dataclasses.replace(failsafe_cfg, state_timeout_s=options.state_timeout_s)
+        self.monitor = FailsafeMonitor(
+            failsafe_cfg,
+            period_s=self._schedule.period_s,
+            limits=self.cfg.limits,
+            landing_timeout_s=options.landing_timeout_s,
+            timing=not options.vehicle_clock,
+        )
+        self._failsafe_log: list[dict[str, Any]] = []
+        self._plan_requests: list[OperatorAction] = []  # what the failsafe asks of the plan, next cycle
+        self._held_by_failsafe = False
+        self._battery_pct: list[float | None] = [None, None]
+        self._unsubscribe_battery: list[Callable[[], None]] = []
+        self.measurement_age_s = math.nan  # of the measurement the last cycle acted on
+        self._measurements_used = 0
+        self._last_send_s = math.nan
+        self._carrying = False  # both cables hold the bar (after the lift, before the set-down)
+        self._last_turn_s = math.nan
+        self._ticks = TickPlanner(self._schedule.period_s)
+        self.failsafe_cause: str | None = None  # the cause of a coordinated landing that touched down
 
     # -- messages ----------------------------------------------------------------------------
 
@@ -142,16 +190,35 @@ class LiveFlight:
     def _statustext_handler(self, name: str) -> Callable[[Any], None]:
         return lambda status: self.say(f"{name}: {status}")
 
+    def _battery_handler(self, index: int) -> Callable[[Any, float], None]:
+        """Remaining battery [%] of vehicle ``index``: the latest of BATTERY_STATUS and SYS_STATUS
+        (PX4 fills both from its first battery; SYS_STATUS comes more often)."""
+
+        def on_message(msg: Any, t_rx_s: float) -> None:
+            if msg.get_type() not in ("BATTERY_STATUS", "SYS_STATUS"):
+                return
+            value = getattr(msg, "battery_remaining", -1)
+            if isinstance(value, (int, float)) and 0 <= value <= 100:  # -1: not estimated
+                self._battery_pct[index] = float(value)
+
+        return on_message
+
     def _link_change_handler(self, name: str) -> Callable[[bool], None]:
         return lambda up: self.say(f"{name}: link {'up' if up else 'LOST'}")
 
     async def connect(self) -> None:
         opts = self.options
         by_url: dict[str, MavConnection] = {}
+        try:  # MAVLink 2 signing of every link (links.signing), one key and timestamp for all
+            signing = open_signing(self.cfg.links.signing.key_file, link_id=self.cfg.links.signing.link_id)
+        except SigningKeyError as exc:
+            raise FlightAborted(f"links.signing: {exc}") from exc
+        if signing is not None:
+            self.say(f"MAVLink signing on (key {signing.key.path})")
         for url in opts.vehicle_urls:
             if url not in by_url:
                 try:
-                    by_url[url] = await MavConnection.open(url)
+                    by_url[url] = await MavConnection.open(url, signing=signing, on_warning=self.say)
                 except (LinkError, OSError, ValueError) as exc:
                     who = ", ".join(
                         f"{v.name} (sysid {v.sysid})" for v, u in zip(self.cfg.vehicles, opts.vehicle_urls) if u == url
@@ -184,13 +251,17 @@ class LiveFlight:
         if problems:
             raise FlightAborted("; ".join(problems))
         self.say("both vehicles connected")
-        # One state message per control cycle: the loop runs on new measurements (and a lockstep
-        # simulator advances on our setpoints). Best effort: PX4 may refuse.
-        for link in self.links:
-            with contextlib.suppress(CommandError, LinkError, asyncio.TimeoutError):
-                await link.set_message_interval("ODOMETRY", self.rate_hz)
+        # Only the streams the flight uses: with odometry as the state source, one ODOMETRY per
+        # control cycle (a lockstep simulator advances on our setpoints); with motion capture none
+        # at the control rate. Best effort: PX4 may refuse.
         if opts.mocap is None:
-            self.source = OdometrySource(self.links)
+            for link in self.links:
+                with contextlib.suppress(CommandError, LinkError, asyncio.TimeoutError):
+                    await link.set_message_interval("ODOMETRY", self.rate_hz)
+        for i, link in enumerate(self.links):
+            self._unsubscribe_battery.append(link.connection.subscribe(link.config.system_id, self._battery_handler(i)))
+        if opts.mocap is None:
+            self.source = OdometrySource(self.links, self.cfg.frames)
         else:
             self.source = await open_mocap(opts.mocap, self.links, self.cfg, server_clock=opts.vehicle_clock)
         deadline = time.monotonic() + opts.connect_timeout_s
@@ -230,7 +301,8 @@ class LiveFlight:
     def _send(self, cmds: tuple[VehicleCommand, VehicleCommand]) -> None:
         assert self.links is not None
         for i, link in enumerate(self.links):
-            link.send_attitude_setpoint(cmds[i], self.cfg.vehicles[i].model.autopilot)
+            cmd = command_to_vehicle(self.source, i, cmds[i])
+            link.send_attitude_setpoint(cmd, self.cfg.vehicles[i].model.autopilot)
 
     async def _stream_idle(self, duration_s: float) -> None:
         end = time.monotonic() + duration_s
@@ -257,23 +329,149 @@ class LiveFlight:
             with contextlib.suppress(asyncio.CancelledError):
                 await stream
 
-    def _problem(self) -> str | None:
-        """A reason to land now, or None."""
+    def _observe(
+        self,
+        now: float,
+        *,
+        cycle_time_s: float = math.nan,
+        measurement_age_s: float = math.nan,
+        loop_gap_s: float = math.nan,
+    ) -> Observation:
+        """What the failsafe monitor looks at now (wall time ``now`` [s]; the last cycle's time and
+        measurement age [s], NaN: no cycle since the last look)."""
         assert self.links is not None and self.source is not None
-        for link in self.links:
-            if not link.connected:
-                return f"{link.who}: link lost"
-            if link.mode is not None and link.mode != "OFFBOARD":
-                return f"{link.who}: left OFFBOARD (now {link.mode})"
-            if link.armed is False:
-                return f"{link.who}: disarmed in flight"
-        age = self.source.age_s()
-        if age > self.options.state_timeout_s:
-            return f"{self.source.description}: no fresh measurement for {age:.2f} s"
-        return None
+        facts = []
+        states = self.source.states()
+        for i, link in enumerate(self.links):
+            s = states[i]
+            facts.append(
+                VehicleFacts(
+                    link.who,
+                    link.heartbeat_age_s,
+                    link.mode,
+                    link.armed,
+                    pos_m=s.pos_m if s is not None else None,
+                    vel_m_s=s.vel_m_s if s is not None else None,
+                    tilt_rad=tilt_from_quat(s.quat_wxyz) if s is not None else None,
+                    battery_pct=self._battery_pct[i],
+                    max_tilt_rad=self.cfg.vehicles[i].model.max_tilt_rad,
+                )
+            )
+        phase = self.cycle.phase if self.cycle is not None else Phase.TAKEOFF
+        if phase in (Phase.MISSION, Phase.HOLD):
+            self._carrying = True  # the lift is over: both cables hold the bar
+        elif phase is not Phase.PAUSED:
+            self._carrying = False
+        payload_age = getattr(self.source, "payload_age_s", None)
+        age_s = payload_age() if callable(payload_age) else None
+        payload = self.source.payload() if age_s is not None and age_s <= self.cfg.failsafe.payload_timeout_s else None
+        return Observation(
+            now,
+            (facts[0], facts[1]),
+            state_age_s=self.source.age_s(),
+            state_source=self.source.description,
+            measurement_age_s=measurement_age_s,
+            payload_age_s=age_s,
+            cycle_time_s=cycle_time_s,
+            since_send_s=now - self._last_send_s,
+            loop_gap_s=loop_gap_s,
+            formation=phase is not Phase.LANDED,
+            bar_length_m=self.setup.geometry.bar_length_m,
+            payload_pos_m=payload.pos_m if payload is not None else None,
+            cables_taut=self._carrying,
+            cable_length_m=self.setup.geometry.cable_length_m,
+        )
+
+    def _failsafe_events(self, events: list[FailsafeEvent]) -> None:
+        """Say and log the failsafe's events; queue what the plan must do (hold, land)."""
+        for ev in events:
+            self.say(ev.text)
+            if ev.fault is None:
+                continue  # a resume: in events.log; failsafe.json lists the faults
+            t = (
+                self.cycle.plan_time_s(self._schedule.last_t_s)
+                if self.cycle is not None and self._plan_clock_known()
+                else math.nan
+            )
+            self._failsafe_log.append(
+                {
+                    "t_s": t,
+                    "cycle": self.cycles,
+                    "fault": ev.fault.value if ev.fault is not None else None,
+                    "cause": ev.cause,
+                    "action": ev.action.value,
+                    "level": ev.action.level,
+                }
+            )
+            if ev.action is Action.HOLD:
+                self._plan_requests.append(OperatorAction.PAUSE)
+            elif ev.action is Action.LAND:
+                self._plan_requests.append(OperatorAction.LAND)
+        if events and self.log is not None:
+            self.log.write_file("failsafe.json", json.dumps(self._failsafe_log, indent=1) + "\n")
+
+    def _plan_clock_known(self) -> bool:
+        return (
+            self.cycle is not None and self.cycle.clock_origin_s is not None and math.isfinite(self._schedule.last_t_s)
+        )
+
+    def _apply_plan_requests(self, cycle: ControlCycle, t_meas: float) -> None:
+        """Before a cycle: the operator's actions, then the failsafe's (at the cycle's measurement time)."""
+        for action in self._pending:
+            if action is OperatorAction.RECOVER:
+                accepted, ev = self.monitor.recover(time.monotonic())
+                self._failsafe_events([ev])
+                if accepted and self._held_by_failsafe:
+                    self._held_by_failsafe = False
+                    if cycle.paused:
+                        self._operator(cycle.request(OperatorAction.RESUME, t_meas))
+                continue
+            resumes = action is OperatorAction.RESUME or (action is OperatorAction.TOGGLE_PAUSE and cycle.paused)
+            if resumes and self.monitor.action is Action.HOLD:
+                self.say(f"operator: {action.value} refused: failsafe hold ({self.monitor.describe()}); r resumes")
+                continue
+            self._operator(cycle.request(action, t_meas))
+        self._pending.clear()
+        for action in self._plan_requests:
+            ending = cycle.phase in (Phase.SETDOWN, Phase.LAND, Phase.LANDED) or cycle.operated.ending is not None
+            if action is OperatorAction.PAUSE:
+                if cycle.paused or ending:
+                    continue  # already holding, or the landing goes on
+                self._held_by_failsafe = True
+            outcome = cycle.request(action, t_meas)
+            self.say(f"failsafe: plan: {outcome.text}")
+        self._plan_requests.clear()
+
+    async def _next_turn(self, source: StateSource, period: float) -> None:
+        """Wait for the next loop turn: with the vehicles' clock (lockstep) the next measurement
+        (at most a period); on our own clock the next tick of an even schedule, phase-locked to
+        the measurements when their rate divides the control rate
+        (:class:`~groundstation.runtime.ticks.TickPlanner`)."""
+        if self.options.vehicle_clock:
+            with contextlib.suppress(asyncio.TimeoutError):
+                await asyncio.wait_for(source.updated.wait(), timeout=period)
+            source.updated.clear()
+            return
+        ticks = self._ticks
+        now = time.monotonic()
+        ticks.observe(now, _measurements(source))
+        pending = source.updated.is_set()
+        if not ticks.due_now(now):
+            while True:
+                wake = ticks.wake_at(now, pending, getattr(source, "last_rx_s", math.nan))
+                if now >= wake:
+                    break
+                source.updated.clear()  # wake on the next arrival, or at ``wake``
+                with contextlib.suppress(asyncio.TimeoutError):
+                    await asyncio.wait_for(source.updated.wait(), timeout=wake - now)
+                pending = pending or source.updated.is_set()
+                now = time.monotonic()
+        ticks.advance(now, getattr(source, "last_rx_s", math.nan))
+        source.updated.clear()
 
     async def run(self) -> str | None:
-        """The control loop; returns None after a touchdown, or the reason for a failsafe landing."""
+        """The control loop; returns None after a touchdown (``failsafe_cause`` says whether a
+        failsafe landed it), or the reason for AUTO.LAND of both."""
         assert self.links is not None and self.source is not None
         opts = self.options
         self.plan = self.setup.flight_plan(bar_start=self._bar_start())
@@ -284,11 +482,13 @@ class LiveFlight:
         period = schedule.period_s
         keep_alive_s = max(2.0 * period, 0.05)
         source = self.source
+        monitor = self.monitor
         landed_since: float | None = None
+        self._ticks = TickPlanner(period)
+        self._measurements_used = _measurements(source)  # those before the flight are not "dropped"
+        resent_for = -math.inf
         while True:
-            with contextlib.suppress(asyncio.TimeoutError):
-                await asyncio.wait_for(source.updated.wait(), timeout=period)
-            source.updated.clear()
+            await self._next_turn(source, period)
             woke = time.monotonic()
             self._pending += self.inbox.drain()
             if OperatorAction.KILL in self._pending:
@@ -299,32 +499,60 @@ class LiveFlight:
                 )
                 self.killed = True
                 return "operator kill"
-            problem = self._problem()
-            if problem is not None:
-                return problem
+            gap = woke - self._last_turn_s
+            self._last_turn_s = woke
             s0, s1 = source.states()
+            t_meas = min(s0.t_s, s1.t_s) if s0 is not None and s1 is not None else math.nan
+            # a cycle on a new measurement: on the vehicles' clock one per simulator step, on
+            # ours the newest since the last cycle, whenever the tick comes
+            new = math.isfinite(t_meas) and (schedule.due(t_meas) if opts.vehicle_clock else t_meas > schedule.last_t_s)
+            stalled = monitor.timing and gap > monitor.config.stall_timeout_s
+            if stalled or not new:
+                # one look per turn: here, or after the cycle's send (off the critical path)
+                self._failsafe_events(monitor.observe(self._observe(woke, loop_gap_s=gap)))
+                if monitor.action.level >= Action.AUTO_LAND.level:
+                    assert monitor.latched is not None
+                    return monitor.latched.cause
             if s0 is None or s1 is None:
                 continue
-            t_meas = min(s0.t_s, s1.t_s)
-            if not schedule.due(t_meas):
-                if self._last_commands is not None and time.monotonic() - self._loop_times[-1] > keep_alive_s:
-                    self._send(self._last_commands)  # proof of life while measurements are late
+            if not new:
+                if (
+                    opts.vehicle_clock
+                    and self._last_commands is not None
+                    and resent_for != schedule.last_t_s
+                    and time.monotonic() - self._loop_times[-1] > keep_alive_s
+                ):
+                    # Lockstep only: the simulator's clock stands still while it waits for us, so
+                    # the last command is not stale on the vehicles' clock; once per measurement.
+                    self._send(self._last_commands)
+                    resent_for = schedule.last_t_s
                     self._loop_times.append(time.monotonic())
                     self.stats.keep_alive()
                 continue
             states = (s0, s1)
-            for action in self._pending:
-                self._operator(cycle.request(action, t_meas))
-            self._pending.clear()
+            used = _measurements(source)
+            self.stats.dropped(max(used - self._measurements_used - 1, 0))
+            self._measurements_used = used
+            # Capture to now, on the ground station's clock (our stamps include any queueing).
+            self.measurement_age_s = math.nan if opts.vehicle_clock else woke - t_meas
+            self._apply_plan_requests(cycle, t_meas)
             try:
                 result = cycle.step(states)
                 self._send(result.output.commands)
             except (NonFiniteInputError, SetpointError) as exc:
-                return f"control: {exc}"
+                cause = f"control: {exc}"
+                self._failsafe_events(monitor.report(FaultClass.NAN, Action.AUTO_LAND, cause, time.monotonic()))
+                return cause
+            except Exception as exc:  # a bug in the cycle: the ground station cannot fly them
+                cause = f"controller exception: {exc!r}"
+                self._failsafe_events(monitor.report(FaultClass.CONTROLLER, Action.AUTO_LAND, cause, time.monotonic()))
+                return cause
             sent = time.monotonic()
+            self._last_send_s = sent
             # Measurements on the ground station's clock: from the newest one to the send; a lockstep
             # simulator's clock is not the wall clock: from the loop's wake-up.
             self.stats.cycle(sent, sent - woke if opts.vehicle_clock else sent - max(s0.t_s, s1.t_s))
+            self.stats.age(self.measurement_age_s)
             update = self.latency.cycle(t_meas, sent, tuple(link.timesync.rtt_median_s for link in self.links))
             if update is not None:
                 self._follow_latency(update, t_meas)
@@ -333,8 +561,17 @@ class LiveFlight:
             self._loop_times.append(time.monotonic())
             self.cycles = cycle.cycles
             self._record(result, states)
+            look = self._observe(
+                time.monotonic(), cycle_time_s=sent - woke, measurement_age_s=self.measurement_age_s, loop_gap_s=gap
+            )
+            self._failsafe_events(monitor.observe(look))
+            if monitor.action.level >= Action.AUTO_LAND.level:
+                assert monitor.latched is not None
+                return monitor.latched.cause
             if result.plan.phase is Phase.LANDED:
                 if result.touched_down:
+                    if monitor.latched is not None and monitor.action is Action.LAND:
+                        self.failsafe_cause = monitor.latched.cause
                     return await self._settle()
                 if landed_since is None:
                     landed_since = time.monotonic()
@@ -376,7 +613,9 @@ class LiveFlight:
         payload = self.source.payload() if self.source is not None else None
         if self.log is not None:
             vehicles = (_body_record(states[0]), _body_record(states[1]))
-            self.log.append(control_row(ps, out.telemetry, out.commands, vehicles, payload, measured=states))
+            row = control_row(ps, out.telemetry, out.commands, vehicles, payload, measured=states)
+            row.append(self.measurement_age_s)
+            self.log.append(row)
         if self.on_cycle is not None and self.links is not None:
             times = list(self._loop_times)
             rate = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
@@ -403,6 +642,9 @@ class LiveFlight:
                     paused=self.cycle.paused if self.cycle is not None else False,
                     latency_ms=self.stats.recent_max_ms,
                     late_cycles=self.stats.late,
+                    failsafe=self.monitor.describe(),
+                    measurement_age_ms=1000.0 * self.measurement_age_s,
+                    dropped_frames=self.stats.dropped_frames,
                 )
             )
 
@@ -458,20 +700,69 @@ class LiveFlight:
     async def failsafe(self, reason: str) -> None:
         """Land both vehicles (AUTO.LAND), stop streaming, wait for them to be down."""
         assert self.links is not None
+        if self.monitor.action is not Action.AUTO_LAND:  # from outside the loop: Ctrl-C, a bug, no touchdown
+            fault = FaultClass.OPERATOR if reason == "operator interrupt" else FaultClass.CONTROLLER
+            self._failsafe_events(self.monitor.report(fault, Action.AUTO_LAND, reason, time.monotonic()))
         self.say(f"FAILSAFE: {reason} -> landing both vehicles")
-        # Every vehicle, also one whose link is "lost": that only means we no longer hear it (a dead
-        # downlink); it may still hear us, and AUTO.LAND beats its offboard-loss action (Hold by default).
-        await asyncio.gather(
-            *(link.set_mode("AUTO.LAND", confirm=False) for link in self.links), return_exceptions=True
-        )
-        deadline = time.monotonic() + self.options.landing_timeout_s
-        while time.monotonic() < deadline:
-            if all(
-                link.landed_state == LandedState.ON_GROUND or link.armed is False or not link.connected
-                for link in self.links
-            ):
-                break
-            await asyncio.sleep(0.1)
+        await self._land_together(time.monotonic() + self.options.landing_timeout_s)
+
+    async def _land_together(self, deadline_s: float) -> None:
+        """AUTO.LAND of both vehicles, together, until both are down (or ``deadline_s``, monotonic).
+
+        Both are first put into AUTO.LOITER, and AUTO.LAND follows only once every vehicle we
+        hear has acknowledged that: one whose uplink is silent (its own offboard-loss Hold) would
+        otherwise hover while the other lands under the bar. If a vehicle has not acknowledged
+        AUTO.LAND ``_LAND_SYNC_S`` after the other did, both hold again until it answers. A
+        vehicle we do not hear (a dead downlink) may still hear us: it is sent AUTO.LAND and not
+        waited for. Commands are repeated every ``_AUTO_LAND_RESEND_S`` until acknowledged.
+        """
+        assert self.links is not None
+        links = self.links
+        loop = asyncio.get_running_loop()
+        target, epoch, phase_since = "AUTO.LOITER", 0, time.monotonic()
+        acked: set[tuple[int, int]] = set()  # (vehicle, epoch) acknowledged
+        sending: dict[int, asyncio.Task[None]] = {}
+        sent_at = [-math.inf, -math.inf]
+        sending_epoch = [-1, -1]
+
+        def on_done(i: int, sent_epoch: int) -> Callable[[asyncio.Task[None]], None]:
+            def done(task: asyncio.Task[None]) -> None:
+                # an answer, also a refusal (the uplink works: do not wait for it); not a timeout
+                if not task.cancelled() and (task.exception() is None or isinstance(task.exception(), CommandError)):
+                    acked.add((i, sent_epoch))
+
+            return done
+
+        try:
+            while time.monotonic() < deadline_s:
+                down = [link.landed_state == LandedState.ON_GROUND or link.armed is False for link in links]
+                if all(d or not link.connected for d, link in zip(down, links)):
+                    break
+                now = time.monotonic()
+                heard = [i for i in range(2) if links[i].connected and not down[i]]
+                if all((i, epoch) in acked for i in heard):
+                    if target == "AUTO.LOITER":
+                        target, epoch, phase_since, sent_at = "AUTO.LAND", epoch + 1, now, [-math.inf] * 2
+                        self.say("failsafe: both vehicles answer: AUTO.LAND of both")
+                elif target == "AUTO.LAND" and now - phase_since > _LAND_SYNC_S:
+                    late = [links[i].who for i in heard if (i, epoch) not in acked]
+                    self.say(f"failsafe: {', '.join(late)} does not answer: both hold (AUTO.LOITER) until it does")
+                    target, epoch, phase_since, sent_at = "AUTO.LOITER", epoch + 1, now, [-math.inf] * 2
+                for i, link in enumerate(links):
+                    if down[i] or (i, epoch) in acked or now - sent_at[i] < _AUTO_LAND_RESEND_S:
+                        continue
+                    if i in sending and not sending[i].done():
+                        if link.connected and sending_epoch[i] == epoch:
+                            continue  # its command is still waiting for an answer
+                        sending[i].cancel()
+                    mode = target if link.connected else "AUTO.LAND"
+                    sending[i] = loop.create_task(link.set_mode(mode, confirm=False))
+                    sending[i].add_done_callback(on_done(i, epoch) if link.connected else _ignore_result)
+                    sent_at[i], sending_epoch[i] = now, epoch
+                await asyncio.sleep(0.02)
+        finally:
+            for task in sending.values():
+                task.cancel()
 
     async def disarm(self, attempts: int = 3) -> bool:
         """Disarm both (retrying a refusal while the land detector settles); if a vehicle still
@@ -496,11 +787,13 @@ class LiveFlight:
     def _send_idle_to(self, link: VehicleLink) -> None:
         assert self.links is not None
         i = self.links.index(link)
-        link.send_attitude_setpoint(
-            self._idle_commands(self._schedule.last_t_s)[i], self.cfg.vehicles[i].model.autopilot
-        )
+        idle = command_to_vehicle(self.source, i, self._idle_commands(self._schedule.last_t_s)[i])
+        link.send_attitude_setpoint(idle, self.cfg.vehicles[i].model.autopilot)
 
     async def close(self) -> None:
+        for unsubscribe in self._unsubscribe_battery:
+            unsubscribe()
+        self._unsubscribe_battery.clear()
         if self.source is not None:
             await self.source.close()
         if self.links is not None:
@@ -514,7 +807,7 @@ class LiveFlight:
     def open_log(self) -> None:
         if self.options.log_dir is None:
             return
-        columns = control_columns(self.controller.theta_names, truth=False)
+        columns = [*control_columns(self.controller.theta_names, truth=False), MEASUREMENT_AGE_COLUMN]
         try:
             sinks = [make(columns) for make in self.sink_factories]
         except OSError as exc:
@@ -525,6 +818,25 @@ class LiveFlight:
             self.log.write_file("mission.yaml", Path(self.mission.source).read_text(encoding="utf-8"))
         self.log.write_file("config.yaml", yaml.safe_dump(plain_data(self.cfg), sort_keys=False))
         self.log.write_file("controller.yaml", yaml.safe_dump(plain_data(self.setup.controller), sort_keys=False))
+        self.say(frames_text(self.source))
+
+
+def _measurements(source: StateSource) -> int:
+    """How many measurements ``source`` has delivered (-1: it does not count them)."""
+    count = getattr(source, "measurements", -1)
+    return count if isinstance(count, int) else -1
+
+
+_AUTO_LAND_RESEND_S = 0.5
+"""How often a failsafe's mode command is sent again to a vehicle that has not acknowledged it [s]."""
+_LAND_SYNC_S = 0.3
+"""A vehicle that has not acknowledged AUTO.LAND this long after the other: both hold again [s]."""
+
+
+def _ignore_result(task: asyncio.Task[None]) -> None:
+    """A resent mode command that failed (no ACK over a dead uplink) is sent again, not raised."""
+    if not task.cancelled():
+        task.exception()
 
 
 def _heard_hint(link: VehicleLink) -> str:
@@ -576,6 +888,8 @@ async def fly(
         elif reason is None:
             if await flight.disarm():
                 report.outcome = "landed"
+                if flight.failsafe_cause is not None:  # down by the coordinated landing of a failsafe
+                    report.outcome, report.reason = "failsafe", flight.failsafe_cause
             else:
                 report.outcome, report.reason = "failsafe", "a vehicle refused to disarm; handed to AUTO.LAND"
         else:

@@ -5,6 +5,7 @@ key      action
 =======  ====================================================================================
 space    pause the mission (the formation holds its pose, the mission clock stops) / resume
 l        land both vehicles together, the bar level, now
+r        resume after a failsafe hold, once its cause has cleared
 q        end the mission: hold, set the bar down, land
 k        kill: disarm both (motors off, also in the air); only after ``y`` within 3 s
 =======  ====================================================================================
@@ -31,10 +32,15 @@ from groundstation.mission.flightplan import OperatorAction
 KILL_CONFIRM_S = 3.0
 """A kill needs ``y`` within this long after ``k`` [s]."""
 
-KEY_HELP = "space pause/resume   l land   q end mission   k kill (then y)"
+KEY_HELP = "space pause/resume  l land  q end mission  r resume hold  k kill (then y)"
 """The keys, as the dashboard shows them."""
 
-_KEYS = {" ": OperatorAction.TOGGLE_PAUSE, "l": OperatorAction.LAND, "q": OperatorAction.QUIT}
+_KEYS = {
+    " ": OperatorAction.TOGGLE_PAUSE,
+    "l": OperatorAction.LAND,
+    "q": OperatorAction.QUIT,
+    "r": OperatorAction.RECOVER,
+}
 
 
 class KeyMapper:

@@ -34,6 +34,9 @@ import numpy as np
 from groundstation.core.latency import DelayResolution, delay_for_latency, with_latency
 from groundstation.core.params import ControllerParams
 
+LOOK_EVERY_S = 0.1
+"""The measured latency is compared with the delay compensation's at most this often [s]."""
+
 
 def _median(values: deque[float]) -> float | None:
     return float(np.median(np.fromiter(values, dtype=float))) if values else None
@@ -213,6 +216,7 @@ class LatencyFollower:
     def __init__(self, preset: ControllerParams | None, configured_s: float | None, *, measure: bool) -> None:
         self.measure = measure
         self.estimator = LatencyEstimator()
+        self._next_look_s = -math.inf
         self.updater = (
             HorizonUpdater(preset, configured_s)
             if measure and preset is not None and configured_s is not None
@@ -227,6 +231,7 @@ class LatencyFollower:
         self.estimator.observe_cycle(t_capture_s, t_sent_s)
         for i, rtt in enumerate(round_trips):
             self.estimator.observe_round_trip(i, rtt)
-        if self.updater is None:
+        if self.updater is None or t_sent_s < self._next_look_s:
             return None
+        self._next_look_s = t_sent_s + LOOK_EVERY_S  # the medians cost tens of us: not every cycle
         return self.updater.update(self.estimator.latency_s, t_sent_s)

@@ -33,8 +33,11 @@ class LoopSummary:
         latency_p50_ms, latency_p99_ms, latency_max_ms: measurement (or wake-up) to setpoints [ms].
         late_cycles: cycles later than ``period_ms``.
         period_ms: the control period [ms].
-        keep_alive_sends: setpoints re-sent while measurements were late.
+        keep_alive_sends: setpoints re-sent while measurements were late (lockstep only).
         latency_from: ``measurement`` or ``wake-up`` (what the latency is measured from).
+        dropped_frames: measurements superseded by a newer one before a cycle used them.
+        age_p50_ms, age_p99_ms, age_max_ms: age of the measurement each cycle acted on, from
+            capture, queueing included [ms] (NaN: not on the ground station's clock).
     """
 
     cycles: int
@@ -47,15 +50,25 @@ class LoopSummary:
     period_ms: float
     keep_alive_sends: int
     latency_from: str
+    dropped_frames: int = 0
+    age_p50_ms: float = math.nan
+    age_p99_ms: float = math.nan
+    age_max_ms: float = math.nan
 
     def events(self) -> list[str]:
         """The log events of this summary (one line each, ``loop: ...``)."""
         p = LOOP_EVENT_PREFIX
+        age = (
+            f"measurement age p50 {self.age_p50_ms:.2f} ms, p99 {self.age_p99_ms:.2f} ms, max {self.age_max_ms:.2f} ms; "
+            if math.isfinite(self.age_max_ms)
+            else ""
+        )
         return [
             f"{p}{self.cycles} cycles in {self.duration_s:.2f} s, {self.rate_hz:.1f} Hz",
             f"{p}latency ({self.latency_from} to setpoints) p50 {self.latency_p50_ms:.2f} ms, "
             f"p99 {self.latency_p99_ms:.2f} ms, max {self.latency_max_ms:.2f} ms",
             f"{p}{self.late_cycles} late cycles (> {self.period_ms:.1f} ms), {self.keep_alive_sends} keep-alive sends",
+            f"{p}{age}{self.dropped_frames} stale measurements dropped (superseded before a cycle used them)",
         ]
 
 
@@ -74,6 +87,8 @@ class LoopStats:
         self.latencies_s: list[float] = []
         self.late = 0
         self.keep_alive_sends = 0
+        self.dropped_frames = 0
+        self.ages_s: list[float] = []
         self._first_s: float | None = None
         self._last_s: float | None = None
         self._recent: deque[float] = deque(maxlen=recent)
@@ -88,6 +103,15 @@ class LoopStats:
         self._recent.append(lat)
         if lat > self.period_s:
             self.late += 1
+
+    def dropped(self, count: int) -> None:
+        """Book ``count`` measurements superseded by a newer one before any cycle used them."""
+        self.dropped_frames += count
+
+    def age(self, age_s: float) -> None:
+        """Book the age of the measurement a cycle acted on [s] (NaN: not measured)."""
+        if math.isfinite(age_s):
+            self.ages_s.append(age_s)
 
     def keep_alive(self) -> None:
         """Book setpoints re-sent without a new measurement."""
@@ -111,6 +135,11 @@ class LoopStats:
         def pct(q: float) -> float:
             return float(np.percentile(lat, q)) if lat.size else math.nan
 
+        ages = np.asarray(self.ages_s, dtype=float) * 1000.0
+
+        def age_pct(q: float) -> float:
+            return float(np.percentile(ages, q)) if ages.size else math.nan
+
         return LoopSummary(
             self.cycles,
             span,
@@ -122,4 +151,8 @@ class LoopStats:
             1000.0 * self.period_s,
             self.keep_alive_sends,
             self.latency_from,
+            self.dropped_frames,
+            age_pct(50),
+            age_pct(99),
+            float(ages.max()) if ages.size else math.nan,
         )

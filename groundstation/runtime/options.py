@@ -35,7 +35,8 @@ class FlyOptions:
             (lockstep simulation, where simulated time is the clock); default: their stamps mapped
             onto the ground station's monotonic clock.
         connect_timeout_s: wait this long for both heartbeats and states.
-        state_timeout_s: in flight, measurements older than this (wall clock) trigger a landing.
+        state_timeout_s: in flight, measurements older than this (wall clock) trigger a landing
+            (None: the pair config's ``failsafe.state_timeout_s``).
         idle_stream_s: idle setpoints streamed before OFFBOARD is requested.
         landing_timeout_s: how long the vehicles may take to touch down after the plan ends.
         simulator_events: the mission's simulation events are applied by the simulator
@@ -49,7 +50,7 @@ class FlyOptions:
     dry_run: bool = False
     vehicle_clock: bool = False
     connect_timeout_s: float = 10.0
-    state_timeout_s: float = 0.5
+    state_timeout_s: float | None = None
     idle_stream_s: float = 1.0
     landing_timeout_s: float = 30.0
     simulator_events: bool = False
@@ -60,8 +61,8 @@ class FlightReport:
     """How a live flight ended.
 
     Attributes:
-        outcome: ``checked`` (dry run passed), ``landed``, ``failsafe`` (landed by AUTO.LAND after a
-            problem), ``killed`` (the operator's kill: both disarmed where they were) or
+        outcome: ``checked`` (dry run passed), ``landed``, ``failsafe`` (landed after a problem:
+            by the ground station's coordinated landing, or by AUTO.LAND), ``killed`` (the operator's kill: both disarmed where they were) or
             ``aborted`` (never took off).
         reason: why it was not a plain landing.
         checks: the pre-flight checks, passed or not.

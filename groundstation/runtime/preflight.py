@@ -1,8 +1,10 @@
-"""Pre-flight checks of a live flight: the mission, both links, the state source, where the
-vehicles stand (``groundstation fly`` runs them before arming; ``--dry-run`` stops after them)."""
+"""Pre-flight checks of a live flight: the mission, both links, the state source, the frames it
+was aligned with, where the vehicles stand in them (distance and heading from vehicle 0 to vehicle 1
+against the bar) (``groundstation fly`` runs them before arming; ``--dry-run`` stops after them)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,6 +12,7 @@ import numpy as np
 from groundstation.link.px4 import LandedState
 from groundstation.link.vehicle import VehicleLink
 from groundstation.mission import check_mission
+from groundstation.runtime.alignment import Alignment, source_alignment
 from groundstation.runtime.sources import StateSource
 from groundstation.setup import FlightSetup
 
@@ -58,6 +61,9 @@ def preflight_checks(
         )
     age = source.age_s()
     check(age < 0.5, f"{source.description} fresh ({age * 1000:.0f} ms old)")
+    alignment = source_alignment(source)
+    if alignment is not None:
+        check(alignment.problem is None, f"frames: {alignment.problem or alignment.method + ': ' + alignment.text}")
     states = source.states()
     if all(s is not None for s in states):
         p0, p1 = (np.asarray(s.pos_m) for s in states if s is not None)
@@ -67,8 +73,38 @@ def preflight_checks(
             for i, p in enumerate((p0, p1)):
                 check(p[2] < MAX_START_HEIGHT_M, f"{cfg.vehicles[i].name} on the floor (z = {p[2]:.2f} m)")
             d = float(np.linalg.norm((p1 - p0)[:2]))
-            check(
-                abs(d - cfg.payload.bar_length_m) < BAR_LENGTH_TOLERANCE_M,
-                f"vehicles {d:.2f} m apart for a {cfg.payload.bar_length_m:.2f} m bar (place them at the bar ends)",
-            )
+            hint = _frames_hint(alignment)
+            ok = abs(d - cfg.payload.bar_length_m) < BAR_LENGTH_TOLERANCE_M
+            text = f"vehicles {d:.2f} m apart for a {cfg.payload.bar_length_m:.2f} m bar"
+            check(ok, text if ok else text + " (place them at the bar ends" + (f"; {hint})" if hint else ")"))
+            tolerance_deg = cfg.frames.max_start_heading_error_deg
+            if d > 0.1 and tolerance_deg < 180.0:
+                heading = math.atan2(float(p1[1] - p0[1]), float(p1[0] - p0[0]))
+                bar_yaw = float(mission.trajectory.sample(0.0).yaw_rad)
+                error = math.degrees(abs((heading - bar_yaw + math.pi) % (2.0 * math.pi) - math.pi))
+                ok = error <= tolerance_deg
+                text = (
+                    f"{cfg.vehicles[1].name} at heading {math.degrees(heading):.0f} deg from {cfg.vehicles[0].name}, "
+                    f"the bar starts at {math.degrees(bar_yaw):.0f} deg"
+                )
+                if not ok:
+                    text += (
+                        f" ({error:.0f} deg off, more than frames.max_start_heading_error_deg = {tolerance_deg:g}: "
+                        + ("vehicles swapped? " if error > 135.0 else "")
+                        + (hint or "check where they stand")
+                        + ")"
+                    )
+                check(ok, text)
     return lines
+
+
+def _frames_hint(alignment: Alignment | None) -> str:
+    """What to check in the frames when the vehicles do not stand where the bar says."""
+    if alignment is None or alignment.method == "mocap":
+        return ""
+    return {
+        "shared": "frames taken as shared: per-vehicle local origins (PX4 with GNSS) need "
+        "frames.alignment global_origin or offsets",
+        "offsets": "check frames.offsets",
+        "global_origin": "frames from the vehicles' global origins: check their GNSS fix and frames.reference_*",
+    }.get(alignment.method, "")

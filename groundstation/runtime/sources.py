@@ -3,7 +3,9 @@
 Both sources give, for the control loop, the latest :class:`VehicleState` of each vehicle (world
 ENU, timestamped on the measurement clock), the payload pose if it is measured, a wall-clock age,
 and an :class:`asyncio.Event` set whenever a new measurement arrives, so that the loop can run as
-soon as there is something new (this is what makes lockstep simulation fast).
+soon as there is something new (this is what makes lockstep simulation fast). Only the newest
+measurement is ever kept: ``measurements`` counts them, so that the loop knows how many were
+superseded (dropped) before a cycle used one; nothing is queued for the loop.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import time
 from collections.abc import Callable
 from typing import Any, Protocol
 
+from groundstation.config import FramesConfig
 from groundstation.core.estimator import VelocityEstimatorParams
 from groundstation.core.quaternion import euler_from_quat
 from groundstation.core.types import VehicleState
@@ -22,6 +25,7 @@ from groundstation.cycle import PAYLOAD_BODY, VEHICLE_BODIES, MocapStateTracker
 from groundstation.link.vehicle import VehicleLink
 from groundstation.log.records import BodyRecord
 from groundstation.mocap.types import MocapFrame, MocapSource
+from groundstation.runtime.alignment import MOCAP, Alignment, FrameAligner, shared
 from groundstation.runtime.forward import MocapForwarder
 
 _STATE_MESSAGES = ("ODOMETRY", "LOCAL_POSITION_NED")
@@ -45,20 +49,52 @@ class StateSource(Protocol):
 
 
 class OdometrySource:
-    """Each vehicle's own estimate (ODOMETRY, else LOCAL_POSITION_NED + attitude) over its link."""
+    """Each vehicle's own estimate (ODOMETRY, else LOCAL_POSITION_NED + attitude) over its link,
+    put into the world frame as ``frames`` says (:mod:`groundstation.runtime.alignment`; None:
+    the local frames are taken as the world frame). No state before the alignment is known."""
 
-    def __init__(self, links: tuple[VehicleLink, VehicleLink]) -> None:
+    def __init__(self, links: tuple[VehicleLink, VehicleLink], frames: FramesConfig | None = None) -> None:
         self.links = links
         self.description = "vehicle odometry"
+        names = [link.config.name or f"sysid {link.config.system_id}" for link in links]
+        self._aligner = FrameAligner(frames, links, names) if frames is not None else None
         self.updated = asyncio.Event()
+        self._counts = {(link.config.system_id, kind): 0 for link in links for kind in _STATE_MESSAGES}
+        self.last_rx_s = math.nan  # arrival of the newest state message [s, monotonic]
         self._unsubscribe = [link.connection.subscribe(link.config.system_id, self._on_message) for link in links]
 
     def _on_message(self, msg: Any, t_rx_s: float) -> None:  # msg: a pymavlink message
-        if msg.get_type() in _STATE_MESSAGES:
+        kind = msg.get_type()
+        if kind in _STATE_MESSAGES:
+            key = (msg.get_srcSystem(), kind)
+            if key in self._counts:
+                self._counts[key] += 1
+            self.last_rx_s = t_rx_s
             self.updated.set()
 
+    @property
+    def measurements(self) -> int:
+        """New states of the less frequent vehicle so far (each counted by the message it uses:
+        ODOMETRY once it has sent one, else LOCAL_POSITION_NED)."""
+        per_vehicle = []
+        for link in self.links:
+            sysid = link.config.system_id
+            odometry = self._counts[(sysid, "ODOMETRY")]
+            per_vehicle.append(odometry if odometry else self._counts[(sysid, "LOCAL_POSITION_NED")])
+        return min(per_vehicle)
+
+    @property
+    def alignment(self) -> Alignment | None:
+        """How the local frames became the world frame (None: still being resolved)."""
+        return shared("no frames configured") if self._aligner is None else self._aligner.alignment
+
     def states(self) -> tuple[VehicleState | None, VehicleState | None]:
-        return (self.links[0].state(), self.links[1].state())
+        alignment = self.alignment
+        if alignment is None:
+            self.description = "vehicle odometry (frames not aligned yet: no GPS_GLOBAL_ORIGIN / HOME_POSITION)"
+            return (None, None)
+        self.description = "vehicle odometry"
+        return alignment.apply((self.links[0].state(), self.links[1].state()))
 
     def payload(self) -> BodyRecord | None:
         return None
@@ -69,6 +105,8 @@ class OdometrySource:
     async def close(self) -> None:
         for unsubscribe in self._unsubscribe:
             unsubscribe()
+        if self._aligner is not None:
+            await self._aligner.close()
 
 
 class MocapStateSource:
@@ -86,12 +124,16 @@ class MocapStateSource:
     ) -> None:
         self.source = source
         self.description = "motion capture"
+        self.alignment: Alignment | None = MOCAP
         self.updated = asyncio.Event()
         self._clock = clock
         self._tracker = MocapStateTracker(estimator)
         self._payload: BodyRecord | None = None
         self._rx = [-math.inf, -math.inf]
+        self._payload_rx = -math.inf
+        self.last_rx_s = math.nan  # arrival of the newest frame with a vehicle in it [s, clock]
         self.bad_frames = 0
+        self.measurements = 0
         self.forwarder = (
             MocapForwarder({VEHICLE_BODIES[i]: links[i] for i in range(2)}, rate_hz=forward_rate_hz)
             if forward_rate_hz
@@ -118,8 +160,12 @@ class MocapStateSource:
         if pose is not None:
             roll, pitch, yaw = euler_from_quat(pose.quat_wxyz)
             self._payload = BodyRecord(pose.pos_m, (math.nan,) * 3, (roll, pitch, yaw))
+            self._payload_rx = now
         if self.forwarder is not None:
             self.forwarder.on_frame(frame)
+        if changed[0] or changed[1]:
+            self.measurements += 1
+            self.last_rx_s = now
         self.updated.set()
 
     def states(self) -> tuple[VehicleState | None, VehicleState | None]:
@@ -130,6 +176,11 @@ class MocapStateSource:
 
     def age_s(self) -> float:
         return self._clock() - min(self._rx)
+
+    def payload_age_s(self) -> float | None:
+        """Wall-clock age of the payload body's latest measurement [s] (None: never tracked, so
+        not configured or not streamed; inf cannot occur)."""
+        return None if self._payload is None else self._clock() - self._payload_rx
 
     async def close(self) -> None:
         self._task.cancel()

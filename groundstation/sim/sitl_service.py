@@ -19,18 +19,24 @@ PX4-compatible MAVLink endpoints of :mod:`sitl.px4` and the NatNet-compatible mo
   ``--scenario``, which replaces it as in ``groundstation sim``) are applied by the simulator: start
   items at start, timed events at *mission* time, i.e. ``arming + flight plan's mission start + t``
   (the ground station flies the same flight plan from the same config), so that
-  ``groundstation fly --simulator-events`` can fly the paper's task 5 against it.
+  ``groundstation fly --simulator-events`` can fly the paper's task 5 against it;
+* faults (issue 8: link loss, latency, silence, mocap dropout, motor failure, gust, cable snap,
+  bar snag, battery sag) are events too: :class:`SitlFaults` hands them to the simulator's models
+  as plain values (``sitl/`` never sees the mission), each applied fault is logged and announced
+  by both vehicles as a STATUSTEXT ``SIM: ...``, and :attr:`_Ticker.applied` lists them (tests).
 """
 
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from groundstation.cycle import PAYLOAD_BODY, VEHICLE_BODIES
 from groundstation.mission import Scenario, SimEvent
+from groundstation.mission.events import FAULT_TYPES
 from groundstation.setup import FlightSetup
 from groundstation.sim.judging import room_params
 from sitl.natnet_server import NatNetServer
@@ -59,6 +65,14 @@ class SitlServiceOptions:
         host: address the MAVLink endpoints and the NatNet server bind.
         api_base_port, api_remote_base_port, gcs_base_port, gcs_remote_port: PX4 SITL's ports.
         duration_s: stop after this much simulated time (None: until interrupted).
+        signing_key_file: MAVLink 2 signing key of every link (None: the pair config's
+            ``links.signing.key_file``, if any).
+        local_frames: ``"spawn"`` (default, as PX4): each vehicle's local frame starts at its own
+            spawn point; ``"shared"``: both on the world (mocap) origin. GPS_GLOBAL_ORIGIN,
+            HOME_POSITION and GLOBAL_POSITION_INT are projected from the pair config's
+            ``frames.reference_*`` (the room's geodetic reference, the one ``fly`` aligns with).
+        spawn_positions_m: where each instance spawns [m; ENU] (PX4_GZ_MODEL_POSE of PX4's
+            multi-vehicle SITL): the bar's two ends on the floor; replaces the mission's start.
     """
 
     setup: FlightSetup
@@ -76,6 +90,9 @@ class SitlServiceOptions:
     gcs_base_port: int = 18570
     gcs_remote_port: int = 14550
     duration_s: float | None = None
+    signing_key_file: str | None = None
+    local_frames: str = "spawn"
+    spawn_positions_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     @property
     def scenario(self) -> Scenario | None:
@@ -111,7 +128,90 @@ def sitl_options(opts: SitlServiceOptions) -> SitlOptions:
         setpoint_input=kind,
         climb_rate_max_m_s=model.max_climb_rate_m_s,
         duration_s=opts.duration_s,
+        signing_key_file=opts.signing_key_file or setup.pair.links.signing.key_file or None,
+        local_frames=opts.local_frames,
+        start_positions_m=opts.spawn_positions_m,
+        reference_lat_deg=setup.pair.frames.reference_lat_deg,
+        reference_lon_deg=setup.pair.frames.reference_lon_deg,
+        reference_alt_m=setup.pair.frames.reference_alt_m,
     )
+
+
+class SitlFaults:
+    """What the scenario events and faults act on in ``groundstation sitl``
+    (:class:`groundstation.mission.events.FaultTarget`): the physics world, the vehicles' MAVLink
+    links (:class:`sitl.px4.link_faults.LinkFaults`), the motion-capture stream and the vehicles'
+    batteries. Times are simulated seconds from now (the world's clock)."""
+
+    def __init__(self, server: SitlServer) -> None:
+        self.server = server
+        self.world = server.backend.world  # type: ignore[attr-defined]  # the physics backend has a world
+        self.mocap_lost_until: dict[str, float] = {}
+        """Body name -> simulated time until which motion capture reports it untracked [s]."""
+
+    # the world's own events
+    def add_point_mass(self, offset_m: float, mass_kg: float) -> None:
+        self.world.add_point_mass(offset_m, mass_kg)
+
+    def set_wind(self, velocity_m_s: tuple[float, float, float], gust_std_m_s: float = 0.0) -> None:
+        self.world.set_wind(velocity_m_s, gust_std_m_s)
+
+    def set_drag_plates(
+        self, enabled: bool, area_m2: float = 0.0625, drag_coefficient: float = 1.2, mass_kg: float = 0.06
+    ) -> None:
+        self.world.set_drag_plates(enabled, area_m2=area_m2, drag_coefficient=drag_coefficient, mass_kg=mass_kg)
+
+    # faults
+    def set_packet_loss(self, vehicle: int, direction: str, percent: float, duration_s: float | None) -> None:
+        self.server.link_faults.set_loss(vehicle, direction, percent, self.world.t_s, duration_s)
+
+    def set_link_latency(
+        self, vehicle: int, direction: str, latency_s: float, jitter_s: float, duration_s: float | None
+    ) -> None:
+        self.server.link_faults.set_latency(vehicle, direction, latency_s, jitter_s, self.world.t_s, duration_s)
+
+    def silence_link(self, vehicle: int, direction: str, duration_s: float) -> None:
+        self.server.link_faults.silence(vehicle, direction, self.world.t_s, duration_s)
+
+    def drop_mocap(self, body: str, duration_s: float) -> None:
+        self.mocap_lost_until[body] = self.world.t_s + duration_s
+
+    def fail_motor(self, vehicle: int, motor: int, thrust_loss: float) -> None:
+        self.world.fail_motor(vehicle, motor, thrust_loss)
+
+    def add_gust(self, velocity_m_s: tuple[float, float, float], duration_s: float) -> None:
+        self.world.add_gust(velocity_m_s, duration_s)
+
+    def snap_cable(self, cable: int) -> None:
+        self.world.snap_cable(cable)
+
+    def snag_bar(self, end: int, duration_s: float | None, release_force_n: float | None, stiffness_n_m: float) -> None:
+        self.world.snag_bar(end, duration_s, release_force_n, stiffness_n_m)
+
+    def sag_battery(
+        self, vehicle: int, remaining_percent: float | None, voltage_drop_v: float, thrust_loss: float
+    ) -> None:
+        remaining = None if remaining_percent is None else remaining_percent / 100.0
+        self.server.vehicles[vehicle].battery.sag(remaining, voltage_drop_v)
+        if thrust_loss:
+            self.world.derate_thrust(vehicle, thrust_loss)
+
+    def tracked(self, body: str) -> bool:
+        """Whether motion capture sees ``body`` now."""
+        until = self.mocap_lost_until.get(body)
+        return until is None or self.world.t_s >= until - 1e-9
+
+
+@dataclass(frozen=True)
+class AppliedEvent:
+    """An event the simulator applied: when [s; simulator clock], its mission time (None without a
+    mission), the event, and the wall clock then (``time.monotonic()`` [s]: the ground station's
+    own timeouts run on it)."""
+
+    t_s: float
+    mission_t_s: float | None
+    event: SimEvent
+    wall_s: float
 
 
 class _Ticker:
@@ -131,17 +231,33 @@ class _Ticker:
         self.natnet = natnet
         self.started = False
         self.t_armed: float | None = None
+        self.faults: SitlFaults | None = None
+        self.applied: list[AppliedEvent] = []
+        """Every event applied so far, in order (tests read it)."""
+
+    def _apply(self, server: SitlServer, ev: SimEvent, mission_t_s: float | None) -> None:
+        assert self.faults is not None
+        t = self.faults.world.t_s
+        ev.apply(self.faults)
+        self.applied.append(AppliedEvent(t, mission_t_s, ev, time.monotonic()))
+        if mission_t_s is None:
+            log.info("t = %.2f s: %s", t, ev.describe())
+        else:
+            log.info("t = %.2f s (mission t = %.2f s): %s", t, mission_t_s, ev.describe())
+        if type(ev) in FAULT_TYPES:
+            for v in server.vehicles:
+                v.notify(5, f"SIM: {ev.describe()}")  # MAV_SEVERITY_NOTICE; the log shows the fault
 
     def __call__(self, server: SitlServer) -> None:
-        world = server.backend.world  # type: ignore[attr-defined]  # the physics backend has a world
+        if self.faults is None:
+            self.faults = SitlFaults(server)
+        world = self.faults.world
         if not self.started:
             self.started = True
             if self.scenario is not None:
                 self.scenario.apply_start(world)
         while self.events and self.events[0].t_s <= world.t_s:
-            ev = self.events.pop(0)
-            ev.apply(world)
-            log.info("t = %.2f s: %s", world.t_s, ev.describe())
+            self._apply(server, self.events.pop(0), None)
         if self.t_armed is None and all(v.armed for v in server.vehicles):
             self.t_armed = world.t_s
         while (
@@ -150,14 +266,18 @@ class _Ticker:
             and self.mission_events[0].t_s + self.mission_start_s + self.t_armed <= world.t_s
         ):
             ev = self.mission_events.pop(0)
-            ev.apply(world)
-            log.info("t = %.2f s (mission t = %.2f s): %s", world.t_s, ev.t_s, ev.describe())
+            self._apply(server, ev, ev.t_s)
         if self.natnet is not None:
             snap = world.snapshot()
+            tracked = self.faults.tracked
+            poses = {
+                VEHICLE_BODIES[0]: (snap.vehicles[0].pos_m, snap.vehicles[0].quat_wxyz),
+                VEHICLE_BODIES[1]: (snap.vehicles[1].pos_m, snap.vehicles[1].quat_wxyz),
+                PAYLOAD_BODY: (snap.bar.centre_m, snap.bar.quat_wxyz),
+            }
+            # a body lost to motion capture (a mocap_dropout fault) is sent untracked
             bodies: dict[int, Any] = {
-                NATNET_BODY_IDS[VEHICLE_BODIES[0]]: (snap.vehicles[0].pos_m, snap.vehicles[0].quat_wxyz),
-                NATNET_BODY_IDS[VEHICLE_BODIES[1]]: (snap.vehicles[1].pos_m, snap.vehicles[1].quat_wxyz),
-                NATNET_BODY_IDS[PAYLOAD_BODY]: (snap.bar.centre_m, snap.bar.quat_wxyz),
+                NATNET_BODY_IDS[name]: pose if tracked(name) else None for name, pose in poses.items()
             }
             self.natnet.publish(snap.t_s, bodies)
 

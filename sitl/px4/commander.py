@@ -251,7 +251,7 @@ class Commander:
         rel = None
         home = self._estimator.home_pos
         if is_finite(p7) and home is not None:
-            rel = p7 - (self._config.home_alt_m + float(home[2]))
+            rel = p7 - self._estimator.amsl_m(float(home[2]))
             if rel < 0.5:
                 rel = None
         self._nav.takeoff_alt_rel_m = rel

@@ -3,6 +3,14 @@
 * :class:`Estimator` - the SITL truth as EKF2 would report it, with external vision
   (VISION_POSITION_ESTIMATE / ODOMETRY in) replacing the horizontal position, velocity or height
   as the ``EKF2_*`` parameters ask; the ground height at boot and the home position.
+* The local frame: ENU axes (NED on the wire) with its origin where the estimator started
+  (``VehicleConfig.origin_at_spawn``: the vehicle's first truth position, as EKF2 initialises
+  where the vehicle boots; else the world origin). GNSS is the horizontal reference while
+  ``EKF2_GPS_CTRL`` bit 0 is set (the origin stays where it was and vision is fused relative to
+  it, with the vision frame taken as the world frame); with external vision alone the local frame
+  is the vision frame (origin at the world origin horizontally; vertically too with
+  ``EKF2_HGT_REF`` = vision). Positions here (estimate, home) are local; the world position of
+  a local one is ``local + local_origin()``.
 * :class:`HoverThrustEstimator` - PX4's hover-thrust estimator, simplified.
 
 Everything is ENU/FLU inside; incoming NED vectors are converted with :mod:`sitl.px4.frames`.
@@ -40,7 +48,8 @@ class Estimate:
     """What the simulated EKF2 reports [ENU/FLU]. ``xy_valid``: horizontal position usable.
 
     Attributes:
-        pos_m [m; ENU], vel_m_s [m/s; ENU], quat_wxyz (body FLU -> ENU), omega_rad_s [rad/s; FLU].
+        pos_m [m; local ENU: from the local origin, see the module docstring], vel_m_s [m/s; ENU],
+        quat_wxyz (body FLU -> ENU), omega_rad_s [rad/s; FLU].
         xy_valid: horizontal position (and velocity) usable; also needs a valid height.
         z_valid: height usable.
         source: ``"gps"`` (SITL truth), ``"vision"``, or ``"none"``.
@@ -81,23 +90,41 @@ class Estimator:
         self.ground_z: float | None = None
         """Height of the ground under the vehicle at boot [m; ENU]."""
         self.home_pos: np.ndarray | None = None
-        """Home position [m; ENU]: the first truth, then where the vehicle arms on the ground."""
+        """Home position [m; local ENU]: the first truth, then where the vehicle arms on the ground."""
         self.home_yaw = 0.0
         """Heading at home [rad; ENU]."""
         self.vision: VisionFix | None = None
+        self.origin_m: np.ndarray | None = None
+        """Where the estimator started [m; world ENU]: the first truth (``origin_at_spawn``) or 0."""
 
     def update_truth(self, truth: VehicleTruth) -> None:
-        """New physics truth; the first one also fixes the ground height and the home."""
+        """New physics truth; the first one also fixes the origin, the ground height and the home."""
         self.truth = truth
+        if self.origin_m is None:
+            at_spawn = self._config.origin_at_spawn
+            self.origin_m = np.array(truth.pos_m, dtype=float) if at_spawn else np.zeros(3)
         if self.ground_z is None:
             self.ground_z = float(truth.pos_m[2])
         if self.home_pos is None:
             self.set_home_here()
 
+    def local_origin(self) -> np.ndarray:
+        """The local frame's origin now [m; world ENU], per axis: the estimator's start while GNSS
+        (horizontally) or a non-vision height reference (vertically) anchors it, else the world
+        origin (the external vision frame)."""
+        start = self.origin_m if self.origin_m is not None else np.zeros(3)
+        xy = start[:2] if self._params.int("EKF2_GPS_CTRL") & 1 else np.zeros(2)
+        z = 0.0 if self._params.int("EKF2_HGT_REF") == 3 else float(start[2])
+        return np.array([float(xy[0]), float(xy[1]), z])
+
+    def amsl_m(self, local_z_m: float) -> float:
+        """Altitude above mean sea level of a local height [m]."""
+        return self._config.home_alt_m + float(self.local_origin()[2]) + float(local_z_m)
+
     def set_home_here(self) -> None:
-        """Home = the current truth (PX4 sets home on arming)."""
+        """Home = the current position, local (PX4 sets home on arming)."""
         assert self.truth is not None
-        self.home_pos = np.array(self.truth.pos_m, dtype=float)
+        self.home_pos = np.array(self.truth.pos_m, dtype=float) - self.local_origin()
         self.home_yaw = euler_from_quat(self.truth.quat_wxyz)[2]
 
     def estimate(self, now_s: float) -> Estimate:
@@ -111,12 +138,13 @@ class Estimator:
         hgt_ref = self._params.int("EKF2_HGT_REF")
         v = self.vision
         fresh = v if v is not None and now_s - v.t_rx_s <= self._config.vision_timeout_s else None
-        pos = np.array(t.pos_m, dtype=float)
+        origin = self.local_origin()
+        pos = np.array(t.pos_m, dtype=float) - origin
         vel = np.array(t.vel_m_s, dtype=float)
         source = "none"
         xy_valid = False
         if fresh is not None and ev_ctrl & 1:
-            pos[:2] = fresh.pos_enu[:2]
+            pos[:2] = fresh.pos_enu[:2] - origin[:2]
             if fresh.vel_enu is not None and ev_ctrl & 4:
                 vel = fresh.vel_enu.copy()
             xy_valid, source = True, "vision"
@@ -124,7 +152,7 @@ class Estimator:
             xy_valid, source = True, "gps"
         if hgt_ref == 3:
             if fresh is not None and ev_ctrl & 2:
-                pos[2] = fresh.pos_enu[2]
+                pos[2] = fresh.pos_enu[2] - origin[2]
                 z_valid = True
             else:
                 z_valid = False

@@ -106,7 +106,8 @@ def _apply_quat(
     rows: tuple[tuple[tuple[int, float], tuple[int, float]], ...], q: Sequence[float] | np.ndarray
 ) -> np.ndarray:
     c = [float(x) for x in q]
-    return _HALF_SQRT2 * np.array([s0 * c[j0] + s1 * c[j1] for (j0, s0), (j1, s1) in rows])
+    q_out: np.ndarray = _HALF_SQRT2 * np.array([s0 * c[j0] + s1 * c[j1] for (j0, s0), (j1, s1) in rows])
+    return q_out
 
 
 def enu_to_ned(vec_enu: Sequence[float] | np.ndarray) -> np.ndarray:

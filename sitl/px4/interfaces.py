@@ -9,7 +9,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..state import AttitudeSetpoint
-from ..validation import number, positive, validate_fields
+from ..validation import flag, number, positive, validate_fields
 
 MavMessage = Any
 """A pymavlink message object (pymavlink has no type hints)."""
@@ -78,8 +78,11 @@ class VehicleConfig:
         setpoint_input: thrust (PX4) or climb rate (Bebop-like), see :class:`SetpointInput`.
         climb_rate_max_m_s: climb rate at thrust field 1.0 (climb-rate input only).
         params: parameter overrides, e.g. ``(("COM_OBL_RC_ACT", 5.0),)``.
-        home_lat_deg, home_lon_deg, home_alt_m: geodetic origin of the local frame (PX4 SITL's
-            default origin); the vehicle's start position is offset from it by its local position.
+        home_lat_deg, home_lon_deg, home_alt_m: geodetic position of the world (room) origin, the
+            reference every global position is projected from (PX4 SITL's default home).
+        origin_at_spawn: the estimator's local origin where the vehicle stood at its first truth
+            (PX4: where EKF2 initialised, so each vehicle's local frame starts at its own spawn
+            point); False: at the world origin (one frame shared by every vehicle).
         battery_cells, battery_capacity_mah: battery model.
         max_tilt_deg: tilt limit of the airframe's inner loop; the position controller stays within
             it and within MPC_TILTMAX_AIR.
@@ -94,6 +97,7 @@ class VehicleConfig:
     home_lat_deg: float = 47.397742
     home_lon_deg: float = 8.545594
     home_alt_m: float = 488.0
+    origin_at_spawn: bool = flag(False)
     battery_cells: int = number(4, ge=1)
     battery_capacity_mah: float = positive(5000.0)
     max_tilt_deg: float = number(30.0, ge=1.0, le=89.0)

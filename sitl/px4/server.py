@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import heapq
+import itertools
 import logging
 import math
 import time
@@ -36,15 +38,35 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from ..validation import number, positive, validate_fields
-from .backend import PhysicsBackend, PointMassBackend, make_world_backend, vehicle_limits_from_world
+from .backend import (
+    PhysicsBackend,
+    PointMassBackend,
+    default_world_params,
+    make_world_backend,
+    vehicle_limits_from_world,
+)
 from .interfaces import Link, MavMessage, Outgoing, SetpointInput, VehicleConfig
+from .link_faults import DOWNLINK, UPLINK, LinkFaults
 from .modes import FlightMode
+from .signing import VehicleSigning
 from .udp import MavlinkUdpEndpoint, open_endpoint
 from .vehicle import Px4Vehicle
 
 log = logging.getLogger(__name__)
 
+_SETPOINT_TYPES = frozenset(("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED"))
+
+
+def _is_setpoint(msg: MavMessage) -> bool:
+    try:
+        return msg.get_type() in _SETPOINT_TYPES
+    except Exception:
+        return False
+
+
 DEFAULT_START_POSITIONS_M = ((-0.725, 0.0, 0.0), (0.725, 0.0, 0.0))
+LOCAL_FRAMES = ("spawn", "shared")
+"""``SitlOptions.local_frames``: each vehicle's origin at its spawn point (PX4), or one shared frame."""
 
 
 @dataclass(frozen=True)
@@ -79,8 +101,20 @@ class SitlOptions:
         setpoint_input: thrust (PX4) or climb rate (Bebop-like) for every vehicle without its own config.
         params: PX4 parameter overrides applied to every vehicle, e.g. (("COM_OBL_RC_ACT", 4.0),).
         vehicle_configs: per-instance configs (overrides ``setpoint_input``/``params`` for those).
-        start_positions_m: point-mass start positions [ENU]; default: the two bar ends on the floor.
+        start_positions_m: spawn position of each instance [m; world ENU], as PX4's multi-vehicle
+            SITL takes one pose per instance (PX4_GZ_MODEL_POSE); default: the two bar ends on the
+            floor. With the physics world the two must be the bar's ends on the floor (z = 0,
+            ``bar length`` apart): the bar is placed between them (replacing ``bar_centre_m`` and
+            ``bar_yaw_rad``).
+        local_frames: "spawn" (default, as PX4): each vehicle's local frame has its origin where
+            that vehicle spawned, so side by side both report a local position near 0; "shared":
+            every estimator on the world (mocap) origin, as with external vision alone.
+        reference_lat_deg, reference_lon_deg, reference_alt_m: geodetic position of the world
+            origin (the room's reference; PX4 SITL's default home): GPS_GLOBAL_ORIGIN,
+            HOME_POSITION and GLOBAL_POSITION_INT are projected from it.
         duration_s: stop ``serve`` after this much simulated time (None: run until cancelled).
+        signing_key_file: MAVLink 2 signing of every link with this key file (``sitl/px4/signing.py``;
+            the ground station's format); None: no signing.
     """
 
     vehicles: int = number(2, ge=1, le=16)
@@ -108,7 +142,12 @@ class SitlOptions:
     params: tuple[tuple[str, float], ...] = ()
     vehicle_configs: tuple[VehicleConfig, ...] = ()
     start_positions_m: tuple[tuple[float, float, float], ...] | None = None
+    local_frames: str = "spawn"
+    reference_lat_deg: float = number(47.397742, ge=-89.0, le=89.0)
+    reference_lon_deg: float = number(8.545594, ge=-180.0, le=180.0)
+    reference_alt_m: float = number(488.0, ge=-500.0, le=9000.0)
     duration_s: float | None = number(None, ge=0.0, optional=True)
+    signing_key_file: str | None = None
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -117,36 +156,69 @@ class SitlOptions:
         for port in (self.api_bind_base_port, self.api_remote_base_port, self.gcs_bind_base_port, self.gcs_remote_port):
             if not 1 <= port <= 65535 - self.vehicles:
                 raise ValueError("ports: out of range")
-        if self.start_positions_m is not None and len(self.start_positions_m) < self.vehicles:
-            raise ValueError("start_positions_m: one position per vehicle")
+        if self.local_frames not in LOCAL_FRAMES:
+            raise ValueError(f"local_frames: one of {', '.join(LOCAL_FRAMES)}, got {self.local_frames!r}")
+        if self.start_positions_m is not None:
+            if len(self.start_positions_m) < self.vehicles:
+                raise ValueError("start_positions_m: one position per vehicle")
+            for p in self.start_positions_m:
+                if len(p) != 3 or not all(isinstance(c, (int, float)) and math.isfinite(c) for c in p):
+                    raise ValueError(f"start_positions_m: (x, y, z) finite numbers, got {p!r}")
         if len(self.vehicle_configs) > self.vehicles:
             raise ValueError("vehicle_configs: more configs than vehicles")
 
     def vehicle_config(self, i: int) -> VehicleConfig:
+        """Instance i's config, with this simulator's local frames and geodetic reference."""
         if i < len(self.vehicle_configs):
-            cfg = self.vehicle_configs[i]
-            if cfg.instance != i:
-                cfg = replace(cfg, instance=i)
-            return cfg
-        return VehicleConfig(
-            instance=i,
-            setpoint_input=self.setpoint_input,
-            climb_rate_max_m_s=self.climb_rate_max_m_s,
-            params=self.params,
+            cfg = replace(self.vehicle_configs[i], instance=i)
+        else:
+            cfg = VehicleConfig(
+                instance=i,
+                setpoint_input=self.setpoint_input,
+                climb_rate_max_m_s=self.climb_rate_max_m_s,
+                params=self.params,
+            )
+        return replace(
+            cfg,
+            origin_at_spawn=self.local_frames == "spawn",
+            home_lat_deg=self.reference_lat_deg,
+            home_lon_deg=self.reference_lon_deg,
+            home_alt_m=self.reference_alt_m,
         )
+
+
+def bar_between(
+    spawn: tuple[tuple[float, float, float], ...], bar_length_m: float
+) -> tuple[tuple[float, float, float], float]:
+    """Centre [m; ENU] and yaw [rad] of the bar whose ends are the two spawn positions; ValueError
+    unless both are on the floor one bar length apart (within 1 cm)."""
+    (x0, y0, z0), (x1, y1, z1) = spawn[0], spawn[1]
+    d = math.hypot(x1 - x0, y1 - y0)
+    if abs(z0) > 1e-9 or abs(z1) > 1e-9 or abs(d - bar_length_m) > 0.01:
+        raise ValueError(
+            f"start_positions_m: with the bar the two vehicles spawn at its ends on the floor (z = 0, "
+            f"{bar_length_m:g} m apart), got {d:.3f} m apart at z = {z0:g}, {z1:g}"
+        )
+    return (0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0), math.atan2(y1 - y0, x1 - x0)
 
 
 def make_backend(options: SitlOptions) -> PhysicsBackend:
     if options.physics in ("auto", "world"):
         if options.vehicles > 2:
             raise ValueError("vehicles: the physics world has two vehicles (use physics=point_mass for more)")
+        centre, yaw = options.bar_centre_m, options.bar_yaw_rad
+        if options.start_positions_m is not None:
+            length = default_world_params(options.setpoint_input.value).bar.length_m
+            if options.world_params is not None:
+                length = options.world_params.bar.length_m
+            centre, yaw = bar_between(options.start_positions_m, length)
         return make_world_backend(
             seed=options.seed,
             no_payload=options.no_payload,
             world_params=options.world_params,
             kind=options.setpoint_input.value,
-            bar_centre_m=options.bar_centre_m,
-            bar_yaw_rad=options.bar_yaw_rad,
+            bar_centre_m=centre,
+            bar_yaw_rad=yaw,
             room=options.room,
         )
     starts = options.start_positions_m
@@ -215,10 +287,15 @@ class SitlServer:
         self._task: asyncio.Task[None] | None = None
         self.ticks = 0
         self.lockstep_advances = 0
+        self.link_faults = LinkFaults(n, seed=options.seed + 7)
+        """Injected link faults (loss, latency, silence) on the simulated clock (sitl.px4.link_faults)."""
+        self._held: list[tuple[float, int, int, Link | None, Any]] = []  # delayed messages (heap)
+        self._held_seq = itertools.count()
 
     # ------------------------------------------------------------------ lifecycle
     async def start(self) -> None:
         o = self.options
+        signing = VehicleSigning(o.signing_key_file) if o.signing_key_file else None  # SigningError: one line
         try:
             for i, v in enumerate(self.vehicles):
                 self.links[i][Link.API] = await open_endpoint(
@@ -228,6 +305,7 @@ class SitlServer:
                     (o.host, o.api_bind_base_port + i),
                     (o.remote_host, o.api_remote_base_port + i),
                     self._handler(i, Link.API),
+                    signing,
                 )
                 if o.gcs_link:
                     self.links[i][Link.GCS] = await open_endpoint(
@@ -237,6 +315,7 @@ class SitlServer:
                         (o.host, o.gcs_bind_base_port + i),
                         (o.remote_host, o.gcs_remote_port),
                         self._handler(i, Link.GCS),
+                        signing,
                     )
         except OSError:
             self.close()
@@ -276,6 +355,17 @@ class SitlServer:
         vehicle = self.vehicles[i]
 
         def on_message(msg: MavMessage) -> None:
+            if self.link_faults.active:
+                now = self.backend.t_s
+                due = self.link_faults.admit(i, UPLINK, now)
+                if due is None or due > now:
+                    if _is_setpoint(msg):  # lockstep follows the ground station's cycle, not the fault
+                        self._fresh[i] = True
+                        self._last_sp_wall[i] = time.monotonic()
+                        self._setpoint_event.set()
+                    if due is not None:
+                        heapq.heappush(self._held, (due, next(self._held_seq), i, link, msg))
+                    return
             before = vehicle.counters["setpoints_in"]
             outs = vehicle.handle_message(msg, self.backend.t_s, link)
             self._send(i, outs)
@@ -288,7 +378,16 @@ class SitlServer:
 
     def _send(self, i: int, outs: Iterable[Outgoing]) -> None:
         links = self.links[i]
+        faults = self.link_faults
         for out in outs:
+            if faults.active:
+                now = self.backend.t_s
+                due = faults.admit(i, DOWNLINK, now)
+                if due is None:
+                    continue
+                if due > now:
+                    heapq.heappush(self._held, (due, next(self._held_seq), i, None, out))
+                    continue
             ep = links.get(out.link)
             if ep is not None:
                 ep.send(out.msg)
@@ -316,12 +415,36 @@ class SitlServer:
             log.warning("physics crash: %s", getattr(crash, "reason", crash))
             for v in self.vehicles:
                 v.notify(2, f"SIM CRASH: {getattr(crash, 'reason', crash)}"[:50])
+        for v in self.vehicles:
+            for severity, text in v.battery.take_warnings():
+                v.notify(severity, text)
         self._sync_truth_and_tick()
+        if self._held:
+            self._release_held()
         if self.on_tick is not None:
             try:
                 self.on_tick(self)
             except Exception:
                 log.exception("on_tick failed")
+
+    def _release_held(self) -> None:
+        """Deliver the messages a link latency held whose time has come (inbound to the vehicle,
+        outbound to its link)."""
+        now = self.backend.t_s
+        while self._held and self._held[0][0] <= now + 1e-9:
+            _, _, i, link, item = heapq.heappop(self._held)
+            if link is None:
+                ep = self.links[i].get(item.link)
+                if ep is not None:
+                    ep.send(item.msg)
+                continue
+            vehicle = self.vehicles[i]
+            before = vehicle.counters["setpoints_in"]
+            self._send(i, vehicle.handle_message(item, now, link))
+            if vehicle.counters["setpoints_in"] != before:
+                self._fresh[i] = True
+                self._last_sp_wall[i] = time.monotonic()
+                self._setpoint_event.set()
 
     def lockstep_group(self) -> list[int]:
         """Vehicles currently in lockstep (see the module docstring)."""
@@ -438,7 +561,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="PX4 parameter override")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--frames",
+        choices=LOCAL_FRAMES,
+        default="spawn",
+        help="local frames: each vehicle's origin at its spawn point (PX4, default) or one shared frame",
+    )
     ap.add_argument("--duration", type=float, default=None, help="stop after this simulated time [s]")
+    ap.add_argument("--signing-key", default=None, metavar="FILE", help="MAVLink 2 signing key file (mode 0600)")
     ap.add_argument("-v", "--verbose", action="store_true")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING)
@@ -465,8 +595,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             no_payload=a.no_payload,
             physics=a.physics,
             seed=a.seed,
+            local_frames=a.frames,
             params=tuple(params),
             duration_s=a.duration,
+            signing_key_file=a.signing_key,
             setpoint_input=SetpointInput.CLIMB_RATE if a.climb_rate else SetpointInput.THRUST,
         )
         run_sitl(opts)

@@ -20,14 +20,12 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 
 from ..rotations import euler_from_quat, quat_from_euler
-from . import frames, streams
+from . import frames, geodesy, streams
 from .estimator import Estimate
 from .interfaces import Link, MavMessage, Outgoing, VehicleConfig
 
 if TYPE_CHECKING:
     from .vehicle import Px4Vehicle
-
-_EARTH_RADIUS_M = 6371000.0
 
 
 class Telemetry:
@@ -114,13 +112,21 @@ def _i16(x: float) -> int:
     return int(max(-32768, min(32767, round(x))))
 
 
-def _geodetic(config: VehicleConfig, pos_enu: np.ndarray) -> tuple[int, int, int]:
-    """Latitude, longitude [degE7] and altitude AMSL [mm] of a local ENU position (flat earth)."""
-    lat0 = math.radians(config.home_lat_deg)
-    lat = config.home_lat_deg + math.degrees(pos_enu[1] / _EARTH_RADIUS_M)
-    lon = config.home_lon_deg + math.degrees(pos_enu[0] / (_EARTH_RADIUS_M * math.cos(lat0)))
-    alt_mm = (config.home_alt_m + pos_enu[2]) * 1000.0
-    return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt_mm))
+def origin_geodetic(v: Px4Vehicle) -> tuple[float, float, float]:
+    """Latitude, longitude [deg] and altitude AMSL [m] of the vehicle's local origin: its world
+    position projected from the room's geodetic reference (``VehicleConfig.home_*``)."""
+    c = v.config
+    origin = v.estimator.local_origin()
+    lat, lon = geodesy.reproject(c.home_lat_deg, c.home_lon_deg, float(origin[1]), float(origin[0]))
+    return lat, lon, c.home_alt_m + float(origin[2])
+
+
+def _global(v: Px4Vehicle, local_enu: np.ndarray) -> tuple[int, int, int]:
+    """Latitude, longitude [degE7] and altitude AMSL [mm] of a local ENU position, as PX4 computes
+    it: projected from the local origin's global position."""
+    lat0, lon0, alt0 = origin_geodetic(v)
+    lat, lon = geodesy.reproject(lat0, lon0, float(local_enu[1]), float(local_enu[0]))
+    return geodesy.to_mavlink(lat, lon, alt0 + float(local_enu[2]))
 
 
 def _home_z(v: Px4Vehicle) -> float:
@@ -191,7 +197,7 @@ def _odometry(v: Px4Vehicle, now_s: float, est: Estimate) -> MavMessage | None:
 def _global_position_int(v: Px4Vehicle, now_s: float, est: Estimate) -> MavMessage | None:
     if not (est.xy_valid and v.params.int("EKF2_GPS_CTRL") & 1):
         return None
-    lat, lon, alt = _geodetic(v.config, est.pos_m)
+    lat, lon, alt = _global(v, est.pos_m)
     vn, ve, vd = frames.enu_to_ned(est.vel_m_s)
     yaw_ned = euler_from_quat(frames.quat_enu_flu_to_ned_frd(est.quat_wxyz))[2]
     hdg = int(round(math.degrees(yaw_ned) % 360.0 * 100.0)) % 36000
@@ -277,7 +283,7 @@ def _battery_status(v: Px4Vehicle, now_s: float, est: Estimate) -> MavMessage:
         -1,
         int(round(battery.remaining() * 100)),
         0,
-        mavlink.MAV_BATTERY_CHARGE_STATE_OK,
+        battery.charge_state(),
     )
 
 
@@ -285,13 +291,22 @@ def _home_position(v: Px4Vehicle, now_s: float, est: Estimate) -> MavMessage | N
     home = v.estimator.home_pos
     if home is None:
         return None
-    lat, lon, alt = _geodetic(v.config, home)
+    lat, lon, alt = _global(v, home)
     x, y, z = frames.enu_to_ned(home)
     yaw = v.estimator.home_yaw
     q_ned = frames.quat_enu_flu_to_ned_frd(np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]))
     return mavlink.MAVLink_home_position_message(
         lat, lon, alt, x, y, z, [float(c) for c in q_ned], 0.0, 0.0, 0.0, v.time_usec(now_s)
     )
+
+
+def _gps_global_origin(v: Px4Vehicle, now_s: float, est: Estimate) -> MavMessage | None:
+    """GPS_GLOBAL_ORIGIN: the EKF2 origin, known once GNSS aids the estimate (PX4 has no global
+    origin with external vision alone unless one is set)."""
+    if not v.params.int("EKF2_GPS_CTRL") & 1:
+        return None
+    lat, lon, alt = origin_geodetic(v)
+    return mavlink.MAVLink_gps_global_origin_message(*geodesy.to_mavlink(lat, lon, alt), v.time_usec(now_s))
 
 
 def _vfr_hud(v: Px4Vehicle, now_s: float, est: Estimate) -> MavMessage:
@@ -304,21 +319,22 @@ def _vfr_hud(v: Px4Vehicle, now_s: float, est: Estimate) -> MavMessage:
         speed,
         int(round(math.degrees(yaw_ned))) % 360,
         throttle,
-        v.config.home_alt_m + float(est.pos_m[2]),
+        v.estimator.amsl_m(float(est.pos_m[2])),
         float(est.vel_m_s[2]),
     )
 
 
 def _altitude(v: Px4Vehicle, now_s: float, est: Estimate) -> MavMessage:
-    amsl = v.config.home_alt_m + float(est.pos_m[2])
+    amsl = v.estimator.amsl_m(float(est.pos_m[2]))
     rel = float(est.pos_m[2] - _home_z(v))
+    world_z = float(est.pos_m[2] + v.estimator.local_origin()[2])
     return mavlink.MAVLink_altitude_message(
         v.time_usec(now_s),
         amsl,
         amsl,
         float(est.pos_m[2]),
         rel,
-        float(est.pos_m[2] - (v.estimator.ground_z or 0.0)),
+        world_z - (v.estimator.ground_z or 0.0),
         -1.0,
     )
 
@@ -351,6 +367,7 @@ _BUILDERS: dict[int, Callable[[Px4Vehicle, float, Estimate], MavMessage | None]]
     streams.EXTENDED_SYS_STATE: _extended_sys_state,
     streams.BATTERY_STATUS: _battery_status,
     streams.HOME_POSITION: _home_position,
+    streams.GPS_GLOBAL_ORIGIN: _gps_global_origin,
     streams.VFR_HUD: _vfr_hud,
     streams.ALTITUDE: _altitude,
     streams.ATTITUDE_TARGET: _attitude_target,

@@ -134,7 +134,7 @@ class Px4Vehicle:
 
     @property
     def home_pos_m(self) -> np.ndarray | None:
-        """Home position [m; ENU] (a copy), None before the first truth."""
+        """Home position [m; local ENU] (a copy), None before the first truth."""
         home = self.estimator.home_pos
         return None if home is None else home.copy()
 

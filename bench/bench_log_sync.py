@@ -45,24 +45,40 @@ def _fly(
         time.sleep(0.01)  # let the background fsync run, as the loop's idle time does
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=int, default=60, help="seconds of flight at 100 Hz")
-    ap.add_argument("--dir", type=Path, default=None, help="where to write (default: a temporary directory)")
-    a = ap.parse_args()
+def log_costs(
+    seconds: int, directory: Path | None = None
+) -> tuple[int, int, dict[str, tuple[list[float], list[float]]]]:
+    """Fly ``seconds`` of 100 Hz rows into a log twice (background fsync, synchronous fsync):
+    (columns, CSV bytes, {how: (per-row costs [s], per-second sync costs [s])})."""
     columns = control_columns(THETA, truth=False)
     rng = np.random.default_rng(0)
-    with tempfile.TemporaryDirectory(dir=a.dir) as d:
+    with tempfile.TemporaryDirectory(dir=directory) as d:
         results = {}
         for how in ("flush", "sync"):
             log = FlightLog(Path(d) / how, columns, mcap=False, sync_period_s=float("inf"))  # only when told
             row_s: list[float] = []
             sync_s: list[float] = []
-            _fly(log, len(columns), a.seconds, how, rng, row_s, sync_s)
+            _fly(log, len(columns), seconds, how, rng, row_s, sync_s)
             log.close()
             results[how] = (row_s, sync_s)
         size = (Path(d) / "sync" / "timeseries.csv").stat().st_size
-    print(f"{len(columns)} columns, {a.seconds} s at 100 Hz ({a.seconds * 100} rows, {size / 1e6:.1f} MB of CSV)")
+    return len(columns), size, results
+
+
+def log_row_us(seconds: int = 10) -> dict[str, float]:
+    """Median and p99 of appending one 100 Hz row to a flight log [us] (bench/run.py)."""
+    _, _, results = log_costs(seconds)
+    row_s = results["flush"][0]
+    return {"median": round(1e6 * statistics.median(row_s), 1), "p99": round(1e6 * float(np.percentile(row_s, 99)), 1)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=int, default=60, help="seconds of flight at 100 Hz")
+    ap.add_argument("--dir", type=Path, default=None, help="where to write (default: a temporary directory)")
+    a = ap.parse_args()
+    n_columns, size, results = log_costs(a.seconds, a.dir)
+    print(f"{n_columns} columns, {a.seconds} s at 100 Hz ({a.seconds * 100} rows, {size / 1e6:.1f} MB of CSV)")
     row_s = results["flush"][0] + results["sync"][0]
     print(
         f"append one row: median {1e6 * statistics.median(row_s):.0f} us, p99 {1e6 * np.percentile(row_s, 99):.0f} us"

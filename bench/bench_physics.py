@@ -45,6 +45,37 @@ def _time_steps(world: World, chunk: int, total: int, repeats: int) -> float:
     return min(costs)
 
 
+def physics_costs(ticks: int = 20_000, repeats: int = 3) -> dict[str, float]:
+    """Costs [us] of the physics tick (calm and gusty, per chunk size), of a full snapshot, of the
+    motion-capture pose snapshot, and of a tick with 120 Hz motion capture."""
+    out: dict[str, float] = {}
+    for gusts in (False, True):
+        world = _hovering_world(gusts)
+        for chunk in (1, 10, 1000):
+            cost = _time_steps(world, chunk, ticks, repeats)
+            out[f"{'gusts' if gusts else 'calm'}_step{chunk}_us"] = round(cost * 1e6, 2)
+        assert world.crash is None
+    world = _hovering_world(False)
+    n = 2000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        world.snapshot()
+    out["snapshot_us"] = round((time.perf_counter() - t0) / n * 1e6, 2)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        world.pose_snapshot()
+    out["pose_snapshot_us"] = round((time.perf_counter() - t0) / n * 1e6, 2)
+    mocap = MocapModel(seed=0)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        world.step(1)
+        if mocap.is_capture_tick(world.tick):
+            mocap.feed(world.pose_snapshot())
+        mocap.pop_available(world.t_s)
+    out["tick_with_mocap_us"] = round((time.perf_counter() - t0) / n * 1e6, 2)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ticks", type=int, default=20_000, help="ticks per measurement")
@@ -54,33 +85,17 @@ def main() -> None:
 
     rate = WorldParams().physics_rate_hz
     print(f"World.step, hover with the bar lifted, {rate:.0f} Hz physics")
-    for gusts in (False, True):
-        world = _hovering_world(gusts)
+    costs = physics_costs(args.ticks, args.repeats)
+    for gusts in ("calm", "gusts"):
         for chunk in (1, 10, 1000):
-            cost = _time_steps(world, chunk, args.ticks, args.repeats)
-            label = f"{'gusts' if gusts else 'calm '} step({chunk:>4})"
+            cost = costs[f"{gusts}_step{chunk}_us"] / 1e6
             print(
-                f"  {label}: {cost * 1e6:6.2f} us/tick  {1.0 / cost:9.0f} ticks/s  "
+                f"  {gusts:5s} step({chunk:>4}): {cost * 1e6:6.2f} us/tick  {1.0 / cost:9.0f} ticks/s  "
                 f"real-time factor {1.0 / (cost * rate):6.1f}x"
             )
-        assert world.crash is None
-    world = _hovering_world(False)
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        world.snapshot()
-    snap_cost = (time.perf_counter() - t0) / n
-    mocap = MocapModel(seed=0)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        world.step(1)
-        if mocap.is_capture_tick(world.tick):
-            mocap.feed(world.snapshot())
-        mocap.pop_available(world.t_s)
-    mocap_cost = (time.perf_counter() - t0) / n
     print(
-        f"  snapshot(): {snap_cost * 1e6:.1f} us; step(1) + 120 Hz mocap feed + pop, per tick: "
-        f"{mocap_cost * 1e6:.1f} us"
+        f"  snapshot(): {costs['snapshot_us']:.1f} us; pose_snapshot(): {costs['pose_snapshot_us']:.1f} us; "
+        f"step(1) + 120 Hz mocap feed + pop, per tick: {costs['tick_with_mocap_us']:.1f} us"
     )
 
     if args.identify:

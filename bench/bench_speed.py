@@ -1,5 +1,6 @@
 """Speed figures: control-core step cost, trajectory sampling cost, and how much faster than real
-time ``groundstation sim`` flies each paper task (issue 2 asks for at least 20x).
+time ``groundstation sim`` flies each paper task (issue 10 asks for at least 50x; ``bench/run.py``
+runs this with the other benchmarks).
 
     python bench/bench_speed.py            # all paper tasks, adaptive, default (Bebop, 30 Hz) config
     python bench/bench_speed.py --config configs/px4-pair.yaml --controller pid
@@ -52,6 +53,29 @@ def sample_cost_us(n: int = 5000) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
+def sim_rtf(
+    config: str | None,
+    controller: str = "adaptive",
+    tasks: list[str] | None = None,
+    seed: int = 0,
+    cpu: dict[str, float] | None = None,
+) -> dict[str, float]:
+    """``groundstation sim``'s real-time factor (simulated / wall time) per paper task; ``cpu``,
+    if given, receives simulated / CPU time of the process (less sensitive to a shared machine)."""
+    cfg = load_pair_config(config)
+    out: dict[str, float] = {}
+    for task in tasks or list(TASKS):
+        m = load_mission(ROOT / "missions" / "paper" / f"{task}.yaml")
+        setup = resolve_setup(cfg, load_controller(controller), m)
+        c0 = time.process_time()
+        r = run_simulation(setup, seed=seed, keep_series=False)
+        cpu_s = time.process_time() - c0
+        out[task] = round(r.metrics["sim_time_s"] / r.metrics["wall_time_s"], 1)
+        if cpu is not None:
+            cpu[task] = round(r.metrics["sim_time_s"] / cpu_s, 1)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=None)
@@ -64,15 +88,10 @@ def main() -> None:
         print(f"controller step ({preset:8s}): median {med:6.0f} us, p99 {p99:6.0f} us")
     print(f"trajectory sample (task 4, tangent yaw): {sample_cost_us():.1f} us")
     print(f"\ngroundstation sim, controller {args.controller}, config {cfg.name}, {cfg.control_rate_hz:g} Hz control")
-    print(f"{'task':12s} {'sim s':>7s} {'wall s':>7s} {'x real time':>12s}")
-    factors = []
-    for task in args.tasks:
-        m = load_mission(ROOT / "missions" / "paper" / f"{task}.yaml")
-        r = run_simulation(resolve_setup(cfg, load_controller(args.controller), m), seed=0)
-        f = r.metrics["sim_time_s"] / r.metrics["wall_time_s"]
-        factors.append(f)
-        print(f"{task:12s} {r.metrics['sim_time_s']:7.1f} {r.metrics['wall_time_s']:7.2f} {f:12.1f}")
-    print(f"slowest: {min(factors):.1f}x real time")
+    factors = sim_rtf(args.config, args.controller, args.tasks)
+    for task, f in factors.items():
+        print(f"{task:12s} {f:6.1f}x real time")
+    print(f"slowest: {min(factors.values()):.1f}x real time")
 
 
 if __name__ == "__main__":

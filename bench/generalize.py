@@ -6,9 +6,10 @@
 
 Each case is drawn by :func:`groundstation.mission.generate.generate_case` from its seed and scaled
 to the pair config (a mission file's text, checked with ``check_mission`` against the setup's
-limits, plus the case's mocap latency and noise), then flown with every preset by
-``groundstation.sim.runner.run_simulation(setup, seed=seed)``, exactly as ``groundstation sim``
-flies it.
+limits, plus the case's mocap latency and noise), then flown with every preset on the sweep
+engine (``groundstation/sweep``, as ``groundstation sweep`` flies a spec with
+``missions: [{generated: N}]``), which runs ``groundstation.sim.runner.run_simulation(setup,
+seed=seed)`` exactly as ``groundstation sim`` flies it.
 
 Two seed sets, never mixed: TUNING seeds 0-999 (``--set tune``, default first seed 0), for
 improving the controller, and HELD-OUT seeds 1000-1999 (``--set heldout``, default first seed
@@ -21,7 +22,7 @@ that did not crash), bar yaw and pitch RMS percentiles; the issue's targets for 
 preset; and which generator features go with the largest errors: for each feature the geometric
 mean of the payload RMS (each normalized by its config's median for that preset) with the feature
 over without it (numeric features: above over below their median), and the crash counts.
-Runs the cases in at most ``--jobs`` processes (default 2: the machine is shared).
+Runs the flights in at most ``--jobs`` processes (default 2: the machine is shared).
 """
 
 from __future__ import annotations
@@ -33,7 +34,6 @@ import math
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -54,54 +54,72 @@ TARGETS = {
 
 
 # ----------------------------------------------------------------------------------------------
-# one case (runs in a worker process)
+# the cases, flown on the sweep engine (groundstation/sweep)
 
 
-def fly_case(config: str, seed: int, presets: Sequence[str]) -> dict[str, Any]:
-    """Generate the case of ``seed`` for ``config`` and fly it with each preset; plain data."""
-    from groundstation.config import load_controller, load_pair_config
-    from groundstation.errors import InputError
-    from groundstation.mission.generate import generate_case
-    from groundstation.setup import resolve_setup
-    from groundstation.sim.metrics import flight_summary
-    from groundstation.sim.runner import run_simulation
-
-    t0 = time.perf_counter()
-    case = generate_case(seed, load_pair_config(config))
-    gen_s = time.perf_counter() - t0
-    flights = []
-    for preset in presets:
-        row: dict[str, Any] = {"preset": preset}
-        try:
-            setup = resolve_setup(case.pair, load_controller(preset), case.mission)
-        except (InputError, ValueError) as exc:
-            flights.append(row | {"refused": str(exc)})
-            continue
-        t1 = time.perf_counter()
-        try:
-            m = run_simulation(setup, seed=seed).metrics
-        except Exception as exc:  # a traceback here is a finding of the benchmark: record it, go on
-            flights.append(row | {"error": f"{type(exc).__name__}: {exc}"})
-            continue
-        row |= flight_summary(m) | {"wall_s": round(time.perf_counter() - t1, 2)}
-        flights.append(row)
-    return {
-        "config": config,
-        "seed": seed,
-        "mission": case.yaml_text,
-        "mocap": {
-            "latency_s": case.pair.simulation.mocap.latency_s,
-            "pos_noise_m": case.pair.simulation.mocap.pos_noise_m,
-            "att_noise_rad": case.pair.simulation.mocap.att_noise_rad,
-        },
-        "features": dict(case.features),
-        "attempts": case.attempts,
-        "rejections": list(case.rejections),
-        "warnings": list(case.warnings),
-        "duration_s": case.mission.duration_s,
-        "generate_s": round(gen_s, 2),
-        "flights": flights,
+def _flight(row: dict[str, Any]) -> dict[str, Any]:
+    """A sweep row as this benchmark's flight record (the keys of ``flight_summary``)."""
+    flight: dict[str, Any] = {"preset": row["preset"]}
+    if row["status"] == "refused":
+        return flight | {"refused": row["error"]}
+    if row["status"] not in ("ok", "crashed"):
+        return flight | {"error": row["error"]}
+    nan = math.nan
+    return flight | {
+        "crashed": bool(row["crashed"]),
+        "crash_reason": row["crash_reason"],
+        "covered": row["covered"],
+        "rms": nan if row["payload_rms_m"] is None else row["payload_rms_m"],
+        "p95": nan if row["payload_p95_m"] is None else row["payload_p95_m"],
+        "max": nan if row["payload_max_m"] is None else row["payload_max_m"],
+        "yaw_rms": nan if row["yaw_rms_deg"] is None else row["yaw_rms_deg"],
+        "yaw_max": nan if row["yaw_max_deg"] is None else row["yaw_max_deg"],
+        "pitch_rms": nan if row["pitch_rms_deg"] is None else row["pitch_rms_deg"],
+        "pitch_max": nan if row["pitch_max_deg"] is None else row["pitch_max_deg"],
+        "wall_s": row["wall_s"],
     }
+
+
+def fly_cases(configs: Sequence[str], seeds: Sequence[int], presets: Sequence[str], jobs: int) -> list[dict[str, Any]]:
+    """Generate the case of each seed for each config (here, in order) and fly it with each
+    preset on the sweep engine's process pool (``jobs`` workers); one plain record per case."""
+    from groundstation.config import load_pair_config
+    from groundstation.mission.generate import generate_case
+    from groundstation.sweep.engine import run_sweep
+    from groundstation.sweep.spec import generated_fields, make_run
+
+    cases: dict[tuple[str, int], dict[str, Any]] = {}
+    runs = []
+    for seed in seeds:
+        for config in configs:
+            t0 = time.perf_counter()
+            case = generate_case(seed, load_pair_config(config))
+            fields = generated_fields(case)
+            cases[(config, seed)] = {
+                "config": config,
+                "seed": seed,
+                "mission": case.yaml_text,
+                "mocap": {
+                    "latency_s": case.pair.simulation.mocap.latency_s,
+                    "pos_noise_m": case.pair.simulation.mocap.pos_noise_m,
+                    "att_noise_rad": case.pair.simulation.mocap.att_noise_rad,
+                },
+                "features": dict(case.features),
+                "attempts": case.attempts,
+                "rejections": list(case.rejections),
+                "warnings": list(case.warnings),
+                "duration_s": case.mission.duration_s,
+                "generate_s": round(time.perf_counter() - t0, 2),
+                "flights": [],
+            }
+            for preset in presets:  # seeded as groundstation sim --seed SEED flies it
+                runs.append(
+                    make_run(len(runs), mission=f"generated/{seed}", config=config, preset=preset, seed=seed, **fields)
+                )
+    outcome = run_sweep(runs, workers=max(1, jobs), progress=True)
+    for run, row in zip(runs, outcome.rows):
+        cases[(run.config, run.mission_seed or 0)]["flights"].append(_flight(row))
+    return list(cases.values())
 
 
 # ----------------------------------------------------------------------------------------------
@@ -314,17 +332,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: unknown preset(s) {', '.join(unknown)}; known: {', '.join(known)}", file=sys.stderr)
         return 2
 
-    jobs = [(config, seed, tuple(args.presets)) for seed in seeds for config in args.config]
+    n_cases = len(seeds) * len(args.config)
     t0 = time.perf_counter()
-    cases: list[dict[str, Any]] = []
-    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as ex:
-        futures = {ex.submit(fly_case, *job): job for job in jobs}
-        for fut in as_completed(futures):
-            config, seed, _ = futures[fut]
-            cases.append(fut.result())
-            print(
-                f"  [{len(cases)}/{len(jobs)}] {config} seed {seed} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr
-            )
+    cases = fly_cases(args.config, seeds, args.presets, args.jobs)
     cases.sort(key=lambda c: (args.config.index(c["config"]), c["seed"]))
 
     summary = summarize(cases, args.config, args.presets)
@@ -343,7 +353,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "cases": cases,
     }
     print_report(report)
-    print(f"\n{len(jobs)} cases x {len(args.presets)} presets in {report['wall_s']:.0f} s")
+    print(f"\n{n_cases} cases x {len(args.presets)} presets in {report['wall_s']:.0f} s")
     if args.dump is not None:
         args.dump.mkdir(parents=True, exist_ok=True)
         for c in cases:

@@ -3,6 +3,10 @@
     python bench/tune_pid.py              # the search as documented in docs/tuning.md (~5 min CPU, ~3 min wall with 2 jobs)
     python bench/tune_pid.py --jobs 1     # sequential
 
+Every candidate is a run of the sweep engine (``groundstation/sweep``, docs/sweeps.md): paper
+task 1, preset ``pid`` with the candidate's gains as preset overrides, flown as ``groundstation
+sim`` flies it.
+
 What is tuned (the PID shares the formation and kinematic layers, so their gains are tuned too):
 
     kp_xy, ki_xy, kd_xy   PID on the velocity error v, horizontal axes (x and y share the gains)
@@ -33,12 +37,9 @@ asks for a constant orientation, and the rejected candidates are the ones whose 
 from __future__ import annotations
 
 import argparse
-import sys
+import math
 import time
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from compare_presets import run_many
+from typing import Any
 
 MAX_ORIENTATION_DEG = 10.0
 
@@ -70,6 +71,49 @@ COARSE_KP = (0.0, 0.1, 0.2, 0.4, 0.8, 1.3, 2.7)
 COARSE_K1 = (2.5, 3.0, 4.0)
 COARSE_SHAPE = (0.5, 2.0)
 ORDER = ("kp_xy", "k1_xy", "ki_xy", "kd_xy", "k1_shape", "k1_beta", "kp_z", "ki_z", "kd_z", "k1_z")
+
+
+def _mission(task: str) -> str:
+    """A paper task by name (``task1``), else any mission path or shipped name."""
+    return task if "/" in task or task.endswith(".yaml") else f"paper/{task}"
+
+
+def _result(row: dict[str, Any]) -> dict[str, Any]:
+    """A sweep row as the search's result (a refused or failed flight counts as a crash)."""
+    flown = row["status"] in ("ok", "crashed")
+
+    def num(key: str) -> float:
+        return math.nan if row.get(key) is None else float(row[key])
+
+    return {
+        "crashed": bool(row["crashed"]) if flown else True,
+        "crash_reason": row["crash_reason"] if flown else f"{row['status']}: {row['error']}",
+        "covered": num("covered") if flown else 0.0,
+        "rms": num("payload_rms_m"),
+        "max": num("payload_max_m"),
+        "yaw_rms": num("yaw_rms_deg"),
+        "yaw_max": num("yaw_max_deg"),
+        "pitch_max": num("pitch_max_deg"),
+        "cpu_s": num("cpu_s") if row.get("cpu_s") is not None else 0.0,
+    }
+
+
+def run_many(jobs: list[tuple[str, str, int, dict]], n_proc: int = 2) -> list[dict[str, Any]]:
+    """Fly ``(task, preset, seed, overrides)`` for every tuple on the sweep engine (groundstation/sweep),
+    in at most ``n_proc`` processes; results in the order given."""
+    from groundstation.sweep.engine import run_sweep
+    from groundstation.sweep.spec import make_run
+
+    runs: dict[str, Any] = {}
+    ids = []
+    for task, preset, seed, ov in jobs:
+        run = make_run(len(runs), mission=_mission(task), preset=preset, seed=seed, overrides=ov)
+        runs.setdefault(run.run_id, run)
+        ids.append(run.run_id)
+    unique = list(runs.values())
+    rows = run_sweep(unique, workers=max(1, n_proc)).rows if unique else []
+    by_id = {r["run_id"]: _result(r) for r in rows}
+    return [by_id[i] for i in ids]
 
 
 def overrides(g: dict[str, float]) -> dict:

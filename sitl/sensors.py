@@ -178,7 +178,8 @@ class _SampledSensor(Generic[F]):
     def _noisy(self, x: np.ndarray, std: float) -> np.ndarray:
         if std <= 0.0:
             return np.array(x, dtype=float)
-        return np.asarray(x, dtype=float) + self._rng.normal(0.0, std, 3)
+        noisy: np.ndarray = np.asarray(x, dtype=float) + self._rng.normal(0.0, std, 3)
+        return noisy
 
 
 class MocapModel(_SampledSensor[MocapFrame]):
@@ -213,6 +214,8 @@ class MocapModel(_SampledSensor[MocapFrame]):
     def _measure(self, j: int, t_capture: float, t_available: float, snapshot: Any) -> MocapFrame:
         truth = [(name, v.pos_m, v.quat_wxyz) for name, v in zip(VEHICLE_BODIES, snapshot.vehicles)]
         truth.append((PAYLOAD_BODY, snapshot.bar.centre_m, snapshot.bar.quat_wxyz))
+        if self.dropout_probability == 0.0 and self.pos_noise_m > 0.0 and self.att_noise_rad > 0.0:
+            return self._measure_all(j, t_capture, t_available, truth)
         bodies = {}
         for name, pos, quat in truth:
             # draw every number whether the body is seen or not: the noise sequence does not
@@ -221,6 +224,24 @@ class MocapModel(_SampledSensor[MocapFrame]):
             q = self._noisy_quat(quat, self.att_noise_rad)
             if self.dropout_probability > 0.0 and self._rng.random() < self.dropout_probability:
                 continue
+            bodies[name] = BodyPose(pos_m=p, quat_wxyz=q)
+        return MocapFrame(frame_number=j, t_capture_s=t_capture, t_available_s=t_available, bodies=bodies)
+
+    def _measure_all(
+        self, j: int, t_capture: float, t_available: float, truth: list[tuple[str, Any, Any]]
+    ) -> MocapFrame:
+        """:meth:`_measure` without dropouts, the noise drawn in one call: the same numbers (a
+        generator's normal draws do not depend on how they are chunked) at a third of the cost."""
+        z = self._rng.standard_normal(6 * len(truth)).tolist()
+        sp, sa = self.pos_noise_m, self.att_noise_rad
+        bodies = {}
+        for k, (name, pos, quat) in enumerate(truth):
+            o = 6 * k
+            p = np.array(pos, dtype=float) + np.array((0.0 + sp * z[o], 0.0 + sp * z[o + 1], 0.0 + sp * z[o + 2]))
+            dq = quat_from_rotation_vector(0.0 + sa * z[o + 3], 0.0 + sa * z[o + 4], 0.0 + sa * z[o + 5])
+            qw, qx, qy, qz = quat_multiply([float(x) for x in quat], dq)  # body-frame perturbation
+            norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+            q = np.array((qw / norm, qx / norm, qy / norm, qz / norm))
             bodies[name] = BodyPose(pos_m=p, quat_wxyz=q)
         return MocapFrame(frame_number=j, t_capture_s=t_capture, t_available_s=t_available, bodies=bodies)
 

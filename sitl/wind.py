@@ -69,8 +69,9 @@ class Wind:
 
     def refill(self) -> list[float]:
         """A fresh block of standard normals (the tick loop restarts its index at 0)."""
-        self.noise = self._rng.standard_normal(NOISE_BLOCK).tolist()
-        return self.noise
+        noise: list[float] = self._rng.standard_normal(NOISE_BLOCK).tolist()
+        self.noise = noise
+        return noise
 
     def now_m_s(self) -> tuple[float, float, float]:
         """Wind now: constant + gust."""

@@ -41,14 +41,18 @@ AXIS_OF_PARAMETER = (0, 0, 1, 1, 2, 2, 0, 1, 2)
 
 def regressor(x_ddot_ref: np.ndarray, x_dot: np.ndarray, bias_terms: bool = False) -> np.ndarray:
     """Regressor ``G(x_ddot_ref, x_dot)`` of eq. (18): 3x6, or 3x9 with bias columns."""
-    n = 9 if bias_terms else 6
-    g = np.zeros((3, n))
-    for k in range(3):
-        g[k, 2 * k] = x_ddot_ref[k]  # eq. (18)
-        g[k, 2 * k + 1] = x_dot[k]
-        if bias_terms:
-            g[k, 6 + k] = 1.0
-    return g
+    a0, a1, a2 = np.asarray(x_ddot_ref, dtype=float).tolist()
+    d0, d1, d2 = np.asarray(x_dot, dtype=float).tolist()
+    rows = [  # eq. (18)
+        [a0, d0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, a1, d1, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, a2, d2],
+    ]
+    if bias_terms:
+        rows[0] += [1.0, 0.0, 0.0]
+        rows[1] += [0.0, 1.0, 0.0]
+        rows[2] += [0.0, 0.0, 1.0]
+    return np.array(rows)
 
 
 def virtual_command(theta: np.ndarray, g: np.ndarray, v: np.ndarray, kappa_d: np.ndarray) -> np.ndarray:
@@ -60,7 +64,8 @@ def virtual_command(theta: np.ndarray, g: np.ndarray, v: np.ndarray, kappa_d: np
 def world_to_body(w: np.ndarray, yaw_rad: float) -> np.ndarray:
     """``u = R_psi^{-1} w`` (eq. (16)): ``[c w_x + s w_y, s w_x - c w_y, w_z]``."""
     c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array([c * w[0] + s * w[1], s * w[0] - c * w[1], w[2]])
+    w0, w1, w2 = np.asarray(w, dtype=float).tolist()
+    return np.array([c * w0 + s * w1, s * w0 - c * w1, w2])
 
 
 def body_to_world(u: np.ndarray, yaw_rad: float) -> np.ndarray:
@@ -77,6 +82,21 @@ def initial_theta(vehicle: VehicleModel, params: ControllerParams) -> np.ndarray
     if params.bias_terms:
         theta += [0.0, 0.0, 0.0]
     return np.array(theta, dtype=float)
+
+
+_ARRAYS: dict[tuple[float, ...], np.ndarray] = {}
+
+
+def _array(values: tuple[float, ...]) -> np.ndarray:
+    """A config tuple as a read-only float array, converted once (not on every cycle)."""
+    arr = _ARRAYS.get(values)
+    if arr is None:
+        if len(_ARRAYS) > 256:  # bounded: configs are few
+            _ARRAYS.clear()
+        arr = np.array(values, dtype=float)
+        arr.flags.writeable = False
+        _ARRAYS[values] = arr
+    return arr
 
 
 def adapt(
@@ -112,13 +132,24 @@ def adapt(
     if dt_s <= 0.0:
         return theta
     step = dt_s if params.adaptation_time_base is AdaptationTimeBase.PER_SECOND else 1.0
-    kappa = np.asarray(params.kappa_theta, dtype=float)
+    if params.parameter_bounds is ParameterBounds.PROJECTION and not any(frozen_axes):
+        # The common case on plain floats (the same operations as below, element by element).
+        old = theta.tolist()
+        gtv = (g.T @ v).tolist()
+        lo, hi = params.theta_min, params.theta_max
+        out = []
+        for i, (th, kap, gv) in enumerate(zip(old, params.kappa_theta, gtv)):
+            x = th + step * kap * gv  # eq. (19)
+            x = x if x > lo[i] else lo[i]
+            out.append(x if x < hi[i] else hi[i])
+        return np.array(out)
+    kappa = _array(params.kappa_theta)
     new: np.ndarray = theta + step * kappa * (g.T @ v)  # eq. (19)
     if params.parameter_bounds is ParameterBounds.SIGMA:
         decay = math.exp(-params.sigma_per_s * step)
         new = theta_nominal + (new - theta_nominal) * decay
     elif params.parameter_bounds is ParameterBounds.PROJECTION:
-        new = np.minimum(np.maximum(new, np.asarray(params.theta_min)), np.asarray(params.theta_max))
+        new = np.minimum(np.maximum(new, _array(params.theta_min)), _array(params.theta_max))
     if any(frozen_axes):
         for i in range(new.shape[0]):
             if frozen_axes[AXIS_OF_PARAMETER[i]]:

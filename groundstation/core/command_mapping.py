@@ -126,7 +126,10 @@ def map_command(
         tilt_limit: per-axis limits only, or also the combined tilt (:class:`TiltLimit`).
     """
     u = np.asarray(u_raw, dtype=float)
-    if u.shape != (3,) or not np.all(np.isfinite(u)):
+    if u.shape != (3,):
+        raise NonFiniteInputError("u is not finite")
+    u0, u1, u2 = u.tolist()
+    if not (math.isfinite(u0) and math.isfinite(u1) and math.isfinite(u2)):
         raise NonFiniteInputError("u is not finite")
     for name, value in (("t_s", t_s), ("yaw_cmd_rad", yaw_cmd_rad), ("z_dot_m_s", z_dot_m_s), ("dt_s", dt_s)):
         if not math.isfinite(value):
@@ -135,11 +138,11 @@ def map_command(
     if not math.isfinite(t_hover):
         raise NonFiniteInputError("hover_thrust is not finite")
 
-    u_theta = _clip(float(u[0]), -1.0, 1.0)
-    u_phi = _clip(float(u[1]), -1.0, 1.0)
-    u_z = _clip(float(u[2]), -1.0, 1.0)
-    sat_xy = u_theta != float(u[0]) or u_phi != float(u[1])
-    sat_z = u_z != float(u[2])
+    u_theta = _clip(u0, -1.0, 1.0)
+    u_phi = _clip(u1, -1.0, 1.0)
+    u_z = _clip(u2, -1.0, 1.0)
+    sat_xy = u_theta != u0 or u_phi != u1
+    sat_z = u_z != u2
     max_tilt = vehicle.max_tilt_rad
     if tilt_limit is TiltLimit.COMBINED:
         roll, pitch, limited = limit_tilt(u_phi * max_tilt, u_theta * max_tilt, max_tilt)

@@ -26,11 +26,12 @@ attitude setpoint's roll/pitch are defined in the frame of the setpoint's yaw; f
 (Bebop-like) autopilots the measured ``VehicleState.yaw_rad``, because their roll/pitch
 commands act in the current body heading.
 
-Cost (2-core shared x86_64 machine, Python 3.11, numpy 2.4, median / p99 per step): 'paper'
-about 90 / 180-220 us, 'pid' about 110 / 230-330 us, 'adaptive' (shaping, 9 parameters) about
-130-145 / 270-300 us without delay compensation; the predictor adds about 50-150 us (more
-segments at higher control rates: ~290 us median at 250 Hz with thrust emulation);
-``tests/test_core_controller.py::test_step_cost`` prints it.
+Cost (2-core shared x86_64 machine, Python 3.11, numpy 2.4, median per step, 2026-12-21,
+``bench/run.py``): 'paper' about 71-81 us, 'pid' 87-95 us, 'adaptive' (shaping, 9 parameters,
+delay compensation at 100 Hz) 131-139 us, of which the predictor ~25-30 us (more segments at
+higher control rates). The hot paths run on plain floats (``formation_rates_f`` and the other
+``*_f`` helpers; the array functions wrap them): six-element numpy arrays cost more in call
+overhead than in arithmetic. ``bench/bench_speed.py`` prints the cost.
 """
 
 from __future__ import annotations
@@ -242,6 +243,18 @@ def _check_vectors(items: list[tuple[str, object]]) -> list[np.ndarray]:
     return arrs
 
 
+def _measured_vectors(vehicles: tuple[VehicleState, VehicleState]) -> np.ndarray | None:
+    """Positions and velocities of both vehicles as one (4, 3) array, or None when any is not a
+    finite 3-vector (then :func:`_check_vectors` names it)."""
+    try:
+        arr = np.array((vehicles[0].pos_m, vehicles[0].vel_m_s, vehicles[1].pos_m, vehicles[1].vel_m_s), dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if arr.shape != (4, 3) or not _all_finite(arr):
+        return None
+    return arr
+
+
 _REF_VECTORS = ("pos_m", "vel_m_s", "acc_m_s2", "jerk_m_s3", "snap_m_s4")
 _REF_SCALARS = (
     "t_s",
@@ -254,8 +267,22 @@ _REF_SCALARS = (
 )
 
 
+def _all_finite(values: np.ndarray) -> bool:
+    """True when the sum is finite: no NaN or infinity (a finite overflow also answers False,
+    and the caller then checks element by element)."""
+    return math.isfinite(float(values.sum()))
+
+
 def check_reference(reference: PayloadReference) -> None:
     """Raise :class:`NonFiniteInputError` naming the first non-finite field of ``reference``."""
+    # Fast path (every cycle): one conversion and one sum; the names only when something is wrong.
+    try:
+        scalars = [float(getattr(reference, name)) for name in _REF_SCALARS]
+        vectors = np.array([getattr(reference, name) for name in _REF_VECTORS], dtype=float)
+    except (TypeError, ValueError):
+        scalars, vectors = [math.nan], np.zeros(0)
+    if vectors.shape == (len(_REF_VECTORS), 3) and math.isfinite(sum(scalars)) and _all_finite(vectors):
+        return
     for name in _REF_SCALARS:
         _check_scalar(f"reference.{name}", getattr(reference, name))
     _check_vectors([(f"reference.{name}", getattr(reference, name)) for name in _REF_VECTORS])
@@ -364,14 +391,18 @@ class FormationController:
         for i, vs in enumerate(vehicles):
             _check_scalar(f"vehicles[{i}].t_s", vs.t_s)
             yaws.append(_check_scalar(f"vehicles[{i}].yaw_rad", vs.yaw_rad))
-        p0, v0, p1, v1 = _check_vectors(
-            [
-                ("vehicles[0].pos_m", vehicles[0].pos_m),
-                ("vehicles[0].vel_m_s", vehicles[0].vel_m_s),
-                ("vehicles[1].pos_m", vehicles[1].pos_m),
-                ("vehicles[1].vel_m_s", vehicles[1].vel_m_s),
-            ]
-        )
+        measured = _measured_vectors(vehicles)
+        if measured is not None:
+            p0, v0, p1, v1 = measured[0], measured[1], measured[2], measured[3]
+        else:  # something is wrong: find it and name it
+            p0, v0, p1, v1 = _check_vectors(
+                [
+                    ("vehicles[0].pos_m", vehicles[0].pos_m),
+                    ("vehicles[0].vel_m_s", vehicles[0].vel_m_s),
+                    ("vehicles[1].pos_m", vehicles[1].pos_m),
+                    ("vehicles[1].vel_m_s", vehicles[1].vel_m_s),
+                ]
+            )
         pos, vel = (p0, p1), (v0, v1)
         check_reference(reference)
         lift = _check_scalar("lift_offset_m", lift_offset_m)

@@ -64,14 +64,15 @@ class VelocityEstimatorState:
 
     Attributes:
         times_s: timestamps of the kept samples (linear fit), oldest first [s].
-        positions_m: the kept positions, shape (n, 3) [m].
+        position_rows: the kept positions, one (x, y, z) per sample [m] (plain floats: the
+            estimator runs for every frame of every body, and small arrays cost more than they save).
         pos_m: filtered position (alpha-beta) or latest position [m].
         vel_m_s: current velocity estimate [m/s].
         valid: whether ``vel_m_s`` is based on at least two samples.
     """
 
     times_s: tuple[float, ...] = ()
-    positions_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    position_rows: tuple[tuple[float, float, float], ...] = ()
     pos_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
     vel_m_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
     valid: bool = False
@@ -81,15 +82,25 @@ class VelocityEstimatorState:
         """Time of the latest accepted sample, or None."""
         return self.times_s[-1] if self.times_s else None
 
+    @property
+    def positions_m(self) -> np.ndarray:
+        """The kept positions as an array, shape (n, 3) [m]."""
+        return np.array(self.position_rows, dtype=float).reshape(len(self.position_rows), 3)
 
-def _linear_fit(times: tuple[float, ...], positions: np.ndarray) -> np.ndarray:
-    t = np.asarray(times)
-    tc = t - t.mean()
-    den = float(tc @ tc)
+
+def _linear_fit(times: tuple[float, ...], rows: tuple[tuple[float, float, float], ...]) -> np.ndarray:
+    """Least-squares slope of each coordinate over time (plain floats; n is small)."""
+    n = len(times)
+    t_mean = sum(times) / n
+    tc = [t - t_mean for t in times]
+    den = sum(c * c for c in tc)
     if den <= 0.0:
         return np.zeros(3)
-    slope: np.ndarray = (tc @ (positions - positions.mean(axis=0))) / den
-    return slope
+    slope = []
+    for k in range(3):
+        m = sum(r[k] for r in rows) / n
+        slope.append(sum(c * (r[k] - m) for c, r in zip(tc, rows)) / den)
+    return np.array(slope)
 
 
 def update_velocity(
@@ -107,47 +118,48 @@ def update_velocity(
     last one with ``fit=True`` to get the same result at a fraction of the cost.
     """
     p = np.array(pos_m, dtype=float).reshape(3)
+    px, py, pz = p.tolist()
     if not math.isfinite(t_s):
         raise NonFiniteInputError("t_s is not finite")
-    if not np.all(np.isfinite(p)):
+    if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
         raise NonFiniteInputError("pos_m is not finite")
     times = state.times_s
-    positions = state.positions_m
+    rows = state.position_rows
     last = state.t_s
     if last is not None:
         if t_s < last:
             return state.vel_m_s, state  # out of order: ignore
         if t_s - last > params.max_gap_s:
-            times, positions, last = (), np.zeros((0, 3)), None  # restart after a gap
+            times, rows, last = (), (), None  # restart after a gap
     if last is not None and t_s - last < _MIN_DT_S:
         if params.method is VelocityMethod.ALPHA_BETA:
             return state.vel_m_s, state  # duplicate: the filter already used this instant
         # Duplicate timestamp: the newer frame replaces the previous one.
         times = times[:-1]
-        positions = positions[:-1]
+        rows = rows[:-1]
 
     if params.method is VelocityMethod.LINEAR_FIT:
         times = times + (float(t_s),)
-        positions = np.vstack((positions, p))
+        rows = rows + ((px, py, pz),)
         t0 = float(t_s) - params.window_s
         first = 0
         while first < len(times) - 2 and (times[first] < t0 - 1e-12 or len(times) - first > params.max_samples):
             first += 1
         times = times[first:]
-        positions = positions[first:]
+        rows = rows[first:]
         if not fit:
-            new = VelocityEstimatorState(times, positions, p, state.vel_m_s, state.valid and len(times) >= 2)
+            new = VelocityEstimatorState(times, rows, p, state.vel_m_s, state.valid and len(times) >= 2)
             return state.vel_m_s, new
         if len(times) >= 2:
-            vel, valid = _linear_fit(times, positions), True
+            vel, valid = _linear_fit(times, rows), True
         else:
             vel, valid = np.zeros(3), False
-        new = VelocityEstimatorState(times, positions, p, vel, valid)
+        new = VelocityEstimatorState(times, rows, p, vel, valid)
         return vel, new
 
     # alpha-beta filter (keeps only the latest timestamp)
     if not times:
-        new = VelocityEstimatorState((float(t_s),), p.reshape(1, 3), p, np.zeros(3), False)
+        new = VelocityEstimatorState((float(t_s),), ((px, py, pz),), p, np.zeros(3), False)
         return new.vel_m_s, new
     dt = float(t_s) - times[-1]
     pred = state.pos_m + state.vel_m_s * dt
@@ -157,7 +169,7 @@ def update_velocity(
     if not state.valid:
         vel = (p - state.pos_m) / dt  # second sample: plain difference
         pos = p
-    new = VelocityEstimatorState((float(t_s),), p.reshape(1, 3), pos, vel, True)
+    new = VelocityEstimatorState((float(t_s),), ((px, py, pz),), pos, vel, True)
     return vel, new
 
 

@@ -27,6 +27,9 @@ from groundstation.core.types import PayloadReference
 if TYPE_CHECKING:  # pragma: no cover
     from groundstation.core.params import PayloadGeometry
 
+Row3 = tuple[float, float, float]
+"""One row of a 3x3 matrix of plain floats (the control step's fast path)."""
+
 MIN_RHO_M = 1e-3
 """Floor on ``rho`` [m] and on ``rho cos(beta)`` [m] in :func:`jacobian` (keeps it finite when
 the vehicles coincide or are vertically above each other; eq. (4) is singular there)."""
@@ -60,22 +63,25 @@ def formation_from_positions(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     Uses the two-argument ``atan2`` (the paper's ``atan2(a / b)`` is a typo, docs/design.md).
     ``alpha`` is in ``[-pi, pi]``, ``beta`` in ``[-pi/2, pi/2]``.
     """
-    x1 = np.asarray(x1, dtype=float)
-    x2 = np.asarray(x2, dtype=float)
-    dx = float(x2[0] - x1[0])
-    dy = float(x2[1] - x1[1])
-    dz = float(x2[2] - x1[2])
+    p1 = np.asarray(x1, dtype=float).tolist()
+    p2 = np.asarray(x2, dtype=float).tolist()
+    return np.array(formation_from_positions_f(p1, p2))
+
+
+def formation_from_positions_f(x1: list[float], x2: list[float]) -> list[float]:
+    """:func:`formation_from_positions` on plain floats (3 each in, 6 out; the control step's fast path)."""
+    dx = x2[0] - x1[0]
+    dy = x2[1] - x1[1]
+    dz = x2[2] - x1[2]
     horiz = math.hypot(dx, dy)
-    return np.array(
-        [
-            float(x1[0]),
-            float(x1[1]),
-            float(x1[2]),
-            math.atan2(dy, dx),  # eq. (4)
-            math.atan2(dz, horiz),  # eq. (4)
-            math.sqrt(horiz * horiz + dz * dz),  # eq. (4)
-        ]
-    )
+    return [
+        x1[0],
+        x1[1],
+        x1[2],
+        math.atan2(dy, dx),  # eq. (4)
+        math.atan2(dz, horiz),  # eq. (4)
+        math.sqrt(horiz * horiz + dz * dz),  # eq. (4)
+    ]
 
 
 def positions_from_formation(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -88,15 +94,17 @@ def positions_from_formation(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def inverse_jacobian_c(q: np.ndarray) -> np.ndarray:
     """``J_c^{-1}(q)`` of eq. (6) (3x3): ``d(x_2 - x_1) / d(alpha, beta, rho)``."""
-    a, b, r = float(q[3]), float(q[4]), float(q[5])
+    return np.array(inverse_jacobian_c_f(float(q[3]), float(q[4]), float(q[5])))
+
+
+def inverse_jacobian_c_f(a: float, b: float, r: float) -> tuple[Row3, Row3, Row3]:
+    """:func:`inverse_jacobian_c` of ``(alpha, beta, rho)`` as three row tuples (plain floats)."""
     ca, sa = math.cos(a), math.sin(a)
     cb, sb = math.cos(b), math.sin(b)
-    return np.array(
-        [  # eq. (6)
-            [-r * sa * cb, -r * ca * sb, ca * cb],
-            [r * ca * cb, -r * sa * sb, sa * cb],
-            [0.0, r * cb, sb],
-        ]
+    return (  # eq. (6)
+        (-r * sa * cb, -r * ca * sb, ca * cb),
+        (r * ca * cb, -r * sa * sb, sa * cb),
+        (0.0, r * cb, sb),
     )
 
 
@@ -116,19 +124,21 @@ def jacobian_c(q: np.ndarray) -> np.ndarray:
     are floored at :data:`MIN_RHO_M` so that the result stays finite (the formation is then
     ill defined anyway).
     """
-    a, b, r = float(q[3]), float(q[4]), float(q[5])
+    return np.array(jacobian_c_f(float(q[3]), float(q[4]), float(q[5])))
+
+
+def jacobian_c_f(a: float, b: float, r: float) -> tuple[Row3, Row3, Row3]:
+    """:func:`jacobian_c` of ``(alpha, beta, rho)`` as three row tuples (plain floats)."""
     ca, sa = math.cos(a), math.sin(a)
     cb, sb = math.cos(b), math.sin(b)
     r = max(r, MIN_RHO_M)
     rcb = r * cb
     if abs(rcb) < MIN_RHO_M:
         rcb = MIN_RHO_M if rcb >= 0.0 else -MIN_RHO_M
-    return np.array(
-        [
-            [-sa / rcb, ca / rcb, 0.0],
-            [-ca * sb / r, -sa * sb / r, cb / r],
-            [ca * cb, sa * cb, sb],
-        ]
+    return (
+        (-sa / rcb, ca / rcb, 0.0),
+        (-ca * sb / r, -sa * sb / r, cb / r),
+        (ca * cb, sa * cb, sb),
     )
 
 
@@ -144,8 +154,14 @@ def jacobian(q: np.ndarray) -> np.ndarray:
 
 def inverse_jacobian_c_dot(q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
     """Time derivative of ``J_c^{-1}(q)`` (eq. (6)) along ``q_dot`` (3x3)."""
-    a, b, r = float(q[3]), float(q[4]), float(q[5])
-    ad, bd, rd = float(q_dot[3]), float(q_dot[4]), float(q_dot[5])
+    rows = inverse_jacobian_c_dot_f(
+        float(q[3]), float(q[4]), float(q[5]), float(q_dot[3]), float(q_dot[4]), float(q_dot[5])
+    )
+    return np.array(rows)
+
+
+def inverse_jacobian_c_dot_f(a: float, b: float, r: float, ad: float, bd: float, rd: float) -> tuple[Row3, Row3, Row3]:
+    """:func:`inverse_jacobian_c_dot` of ``(alpha, beta, rho)`` and their rates, as row tuples."""
     ca, sa = math.cos(a), math.sin(a)
     cb, sb = math.cos(b), math.sin(b)
     # column 1: r cb [-sa, ca, 0]
@@ -159,7 +175,13 @@ def inverse_jacobian_c_dot(q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
     )
     # column 3: [ca cb, sa cb, sb]
     c3 = (-ad * sa * cb - bd * ca * sb, ad * ca * cb - bd * sa * sb, bd * cb)
-    return np.array([[c1[0], c2[0], c3[0]], [c1[1], c2[1], c3[1]], [c1[2], c2[2], c3[2]]])
+    return ((c1[0], c2[0], c3[0]), (c1[1], c2[1], c3[1]), (c1[2], c2[2], c3[2]))
+
+
+def matvec3(m: tuple[Row3, Row3, Row3], v: list[float]) -> list[float]:
+    """``m @ v`` for a 3x3 matrix of row tuples and a 3-vector (plain floats)."""
+    v0, v1, v2 = v[0], v[1], v[2]
+    return [r[0] * v0 + r[1] * v1 + r[2] * v2 for r in m]
 
 
 def inverse_jacobian_dot(q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
@@ -176,17 +198,27 @@ def formation_rates(x: np.ndarray, x_dot: np.ndarray, x_ddot: np.ndarray) -> tup
     ``x_ddot = J^{-1} q_ddot + (d/dt J^{-1}) q_dot``:
     ``q_c_ddot = J_c (d_ddot - (d/dt J_c^{-1}) q_c_dot)`` with ``d = x_2 - x_1``.
     """
-    x = np.asarray(x, dtype=float)
-    x_dot = np.asarray(x_dot, dtype=float)
-    x_ddot = np.asarray(x_ddot, dtype=float)
-    q = formation_from_positions(x[0:3], x[3:6])
-    jc = jacobian_c(q)
-    d_dot = x_dot[3:6] - x_dot[0:3]
-    d_ddot = x_ddot[3:6] - x_ddot[0:3]
-    qc_dot = jc @ d_dot
-    q_dot = np.concatenate((x_dot[0:3], qc_dot))
-    qc_ddot = jc @ (d_ddot - inverse_jacobian_c_dot(q, q_dot) @ qc_dot)
-    q_ddot = np.concatenate((x_ddot[0:3], qc_ddot))
+    q, q_dot, q_ddot = formation_rates_f(
+        np.asarray(x, dtype=float).tolist(),
+        np.asarray(x_dot, dtype=float).tolist(),
+        np.asarray(x_ddot, dtype=float).tolist(),
+    )
+    return np.array(q), np.array(q_dot), np.array(q_ddot)
+
+
+def formation_rates_f(
+    x: list[float], x_dot: list[float], x_ddot: list[float]
+) -> tuple[list[float], list[float], list[float]]:
+    """:func:`formation_rates` on plain floats (6 each in and out)."""
+    q = formation_from_positions_f(x[0:3], x[3:6])
+    jc = jacobian_c_f(q[3], q[4], q[5])
+    d_dot = [x_dot[3] - x_dot[0], x_dot[4] - x_dot[1], x_dot[5] - x_dot[2]]
+    d_ddot = [x_ddot[3] - x_ddot[0], x_ddot[4] - x_ddot[1], x_ddot[5] - x_ddot[2]]
+    qc_dot = matvec3(jc, d_dot)
+    q_dot = [x_dot[0], x_dot[1], x_dot[2], *qc_dot]
+    corr = matvec3(inverse_jacobian_c_dot_f(q[3], q[4], q[5], qc_dot[0], qc_dot[1], qc_dot[2]), qc_dot)
+    qc_ddot = matvec3(jc, [d_ddot[k] - corr[k] for k in range(3)])
+    q_ddot = [x_ddot[0], x_ddot[1], x_ddot[2], *qc_ddot]
     return q, q_dot, q_ddot
 
 

@@ -25,9 +25,10 @@ import numpy as np
 
 from groundstation.core.formation import (
     FormationReference,
-    inverse_jacobian_c,
-    inverse_jacobian_c_dot,
-    jacobian_c,
+    inverse_jacobian_c_dot_f,
+    inverse_jacobian_c_f,
+    jacobian_c_f,
+    matvec3,
 )
 from groundstation.core.geometry import angle_diff
 
@@ -98,30 +99,40 @@ def kinematic_reference(
         reference: ``q_des`` and its first two derivatives.
         kappa_1, kappa_2: diagonals (6,) of the positive-definite gains of eq. (3).
     """
-    x_dot = np.asarray(x_dot, dtype=float)
-    jc = jacobian_c(q)
-    jc_inv = inverse_jacobian_c(q)
-    q_dot = np.empty(6)
-    q_dot[0:3] = x_dot[0:3]
-    q_dot[3:6] = jc @ (x_dot[3:6] - x_dot[0:3])  # q_dot = J(q) x_dot
-    q_tilde = formation_error(reference.q_des, q)
-    q_ref_dot = kinematic_law(q_tilde, reference.q_des_dot, kappa_1, kappa_2)  # eq. (3)
-    q_tilde_dot = reference.q_des_dot - q_dot
-    q_ref_ddot = kinematic_law_dot(q_tilde, q_tilde_dot, reference.q_des_ddot, kappa_1, kappa_2)
-    x_ref_dot = np.empty(6)
-    x_ref_dot[0:3] = q_ref_dot[0:3]  # eq. (5)
-    x_ref_dot[3:6] = q_ref_dot[0:3] + jc_inv @ q_ref_dot[3:6]  # eqs. (5), (6)
-    jc_inv_dot = inverse_jacobian_c_dot(q, q_dot)
-    x_ddot_ref = np.empty(6)
-    x_ddot_ref[0:3] = q_ref_ddot[0:3]
-    x_ddot_ref[3:6] = q_ref_ddot[0:3] + jc_inv @ q_ref_ddot[3:6] + jc_inv_dot @ q_ref_dot[3:6]
+    # Plain floats (six-element numpy arrays cost more in overhead than in arithmetic).
+    qm = np.asarray(q, dtype=float).tolist()
+    xd = np.asarray(x_dot, dtype=float).tolist()
+    q_des = np.asarray(reference.q_des, dtype=float).tolist()
+    q_des_dot = np.asarray(reference.q_des_dot, dtype=float).tolist()
+    q_des_ddot = np.asarray(reference.q_des_ddot, dtype=float).tolist()
+    k1 = np.asarray(kappa_1, dtype=float).tolist()
+    k2 = np.asarray(kappa_2, dtype=float).tolist()
+    a, b, r = qm[3], qm[4], qm[5]
+    jc = jacobian_c_f(a, b, r)
+    jc_inv = inverse_jacobian_c_f(a, b, r)
+    q_dot = xd[0:3] + matvec3(jc, [xd[3] - xd[0], xd[4] - xd[1], xd[5] - xd[2]])  # q_dot = J(q) x_dot
+    q_tilde = [q_des[i] - qm[i] for i in range(6)]
+    for i in ANGLE_INDICES:
+        q_tilde[i] = angle_diff(q_des[i], qm[i])
+    tanh = math.tanh
+    th = [tanh(k2[i] * q_tilde[i]) for i in range(6)]
+    q_ref_dot = [q_des_dot[i] + k1[i] * th[i] for i in range(6)]  # eq. (3)
+    # time derivative of eq. (3): q_des_ddot + kappa_1 kappa_2 sech^2(kappa_2 q_tilde) q_tilde_dot
+    q_ref_ddot = [q_des_ddot[i] + k1[i] * k2[i] * (1.0 - th[i] * th[i]) * (q_des_dot[i] - q_dot[i]) for i in range(6)]
+    x_ref_dot = q_ref_dot[0:3] + [
+        q_ref_dot[k] + m for k, m in enumerate(matvec3(jc_inv, q_ref_dot[3:6]))
+    ]  # eqs. (5), (6)
+    jc_inv_dot = inverse_jacobian_c_dot_f(a, b, r, q_dot[3], q_dot[4], q_dot[5])
+    m1 = matvec3(jc_inv, q_ref_ddot[3:6])
+    m2 = matvec3(jc_inv_dot, q_ref_dot[3:6])
+    x_ddot_ref = q_ref_ddot[0:3] + [q_ref_ddot[k] + m1[k] + m2[k] for k in range(3)]
     return KinematicOutput(
-        q_tilde=q_tilde,
-        q_dot=q_dot,
-        q_ref_dot=q_ref_dot,
-        q_ref_ddot=q_ref_ddot,
-        x_ref_dot=x_ref_dot,
-        x_ddot_ref=x_ddot_ref,
+        q_tilde=np.array(q_tilde),
+        q_dot=np.array(q_dot),
+        q_ref_dot=np.array(q_ref_dot),
+        q_ref_ddot=np.array(q_ref_ddot),
+        x_ref_dot=np.array(x_ref_dot),
+        x_ddot_ref=np.array(x_ddot_ref),
     )
 
 

@@ -35,7 +35,7 @@ Everything here is pure: the command history is part of the controller state.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,18 +46,32 @@ from groundstation.core.types import PayloadReference
 class CommandHistory:
     """Commands sent, for the predictor (oldest first, times strictly increasing).
 
+    Rows are kept as tuples of floats (the predictor works on plain floats; small numpy arrays
+    cost more than they save here); :attr:`w` and :attr:`y` give them as arrays.
+
     Attributes:
         t_s: measurement time of the cycle that computed each command [s].
-        w: world-frame commands as sent, both vehicles stacked, shape (n, 6).
-        y: attitude-lag model state at each command's activation time ``t_s + latency``, (n, 6).
+        w_rows: world-frame commands as sent, both vehicles stacked, one 6-tuple per command.
+        y_rows: attitude-lag model state at each command's activation time ``t_s + latency``,
+            one 6-tuple per command.
     """
 
     t_s: tuple[float, ...] = ()
-    w: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
-    y: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    w_rows: tuple[tuple[float, ...], ...] = ()
+    y_rows: tuple[tuple[float, ...], ...] = ()
 
     def __len__(self) -> int:
         return len(self.t_s)
+
+    @property
+    def w(self) -> np.ndarray:
+        """The commands as an array, shape (n, 6)."""
+        return np.array(self.w_rows, dtype=float).reshape(len(self.w_rows), 6)
+
+    @property
+    def y(self) -> np.ndarray:
+        """The attitude-lag states as an array, shape (n, 6)."""
+        return np.array(self.y_rows, dtype=float).reshape(len(self.y_rows), 6)
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,14 +98,6 @@ class PendingRegressor:
     saturated: tuple[tuple[bool, bool, bool], tuple[bool, bool, bool]]
 
 
-def _lag_factor(dt: float, taus: np.ndarray) -> np.ndarray:
-    """``exp(-dt / tau)`` per axis, 0 where ``tau`` is 0 (no lag)."""
-    out = np.zeros(6)
-    pos = taus > 0.0
-    out[pos] = np.exp(-dt / taus[pos])
-    return out
-
-
 def lag_taus(attitude_tau_s: float, attitude_tau_1_s: float | None = None) -> np.ndarray:
     """Per-axis lag time constants, both vehicles stacked: the attitude lag on x, y; none on z.
 
@@ -110,24 +116,29 @@ def push_command(history: CommandHistory, t_s: float, w: np.ndarray, taus: np.nd
     new command's activation is propagated from the previous entry (the lag runs the same
     between activations as between the commands' times, the latency being constant).
     """
-    w = np.asarray(w, dtype=float).reshape(6)
+    w_new = tuple(np.asarray(w, dtype=float).reshape(6).tolist())
     times = list(history.t_s)
-    ws, ys = history.w, history.y
+    ws, ys = list(history.w_rows), list(history.y_rows)
     if times and t_s <= times[-1]:
         times, ws, ys = times[:-1], ws[:-1], ys[:-1]
     if times:
-        y_new = ws[-1] + (ys[-1] - ws[-1]) * _lag_factor(t_s - times[-1], taus)
-        y_new = np.where(taus > 0.0, y_new, w)
+        dt = t_s - times[-1]
+        w_last, y_last = ws[-1], ys[-1]
+        # y = w_last + (y_last - w_last) exp(-dt / tau) where tau > 0, else the new command
+        y_new = tuple(
+            wl + (yl - wl) * math.exp(-dt / tau) if tau > 0.0 else wn
+            for wl, yl, wn, tau in zip(w_last, y_last, w_new, taus.tolist())
+        )
     else:
-        y_new = w.copy()  # first command: the model starts settled on it
+        y_new = w_new  # first command: the model starts settled on it
     times.append(float(t_s))
-    ws = np.vstack((ws, w))
-    ys = np.vstack((ys, y_new))
+    ws.append(w_new)
+    ys.append(y_new)
     first = 0
     limit = t_s - keep_s
     while first < len(times) - 1 and times[first + 1] <= limit:
         first += 1
-    return CommandHistory(tuple(times[first:]), ws[first:], ys[first:])
+    return CommandHistory(tuple(times[first:]), tuple(ws[first:]), tuple(ys[first:]))
 
 
 def _segment(
@@ -198,12 +209,12 @@ def predict(
     """
     if len(history) == 0 or (horizon_s <= 0.0 and velocity_lag_s <= 0.0):
         return np.array(pos, dtype=float), np.array(vel, dtype=float)
-    xs = [float(q) for q in pos]
-    vs = [float(q) for q in vel]
-    ks = [1.0 / float(q) for q in a]
-    lams = [float(bb) * kk for bb, kk in zip(b, ks)]
-    cs = [float(q) for q in c]
-    mus = [1.0 / float(q) if q > 0.0 else 0.0 for q in taus]
+    xs = np.asarray(pos, dtype=float).tolist()
+    vs = np.asarray(vel, dtype=float).tolist()
+    ks = [1.0 / q for q in np.asarray(a, dtype=float).tolist()]
+    lams = [bb * kk for bb, kk in zip(np.asarray(b, dtype=float).tolist(), ks)]
+    cs = np.asarray(c, dtype=float).tolist()
+    mus = [1.0 / q if q > 0.0 else 0.0 for q in np.asarray(taus, dtype=float).tolist()]
     times = history.t_s
     n = len(times)
     s0 = t_s - velocity_lag_s
@@ -212,25 +223,88 @@ def predict(
     j = 0
     while j + 1 < n and times[j + 1] + latency_s <= s0:
         j += 1
-    ws = history.w[j].tolist()
-    ys = history.y[j].tolist()
+    j_start = j
     act = times[j] + latency_s
-    if s0 > act:
-        ys = [w + (y - w) * math.exp(-mu * (s0 - act)) if mu > 0.0 else w for w, y, mu in zip(ws, ys, mus)]
+    # The schedule (common to the six axes): (span, move_x, command index) per segment.
+    schedule: list[tuple[float, bool, int]] = []
     s = s0
     while s < s_end - 1e-12:
         nxt = times[j + 1] + latency_s if j + 1 < n else math.inf
         seg_end = min(nxt, s_end, t_s if s < t_s - 1e-12 else math.inf)
         span = seg_end - s
         if span > 1e-12:
-            move_x = s >= t_s - 1e-12  # before the measurement time only the velocity catches up
-            for i in range(6):
-                xs[i], vs[i], ys[i] = _segment(xs[i], vs[i], ys[i], ws[i], lams[i], ks[i], cs[i], mus[i], span, move_x)
+            schedule.append((span, s >= t_s - 1e-12, j))  # before t_s only the velocity catches up
         s = seg_end
         if j + 1 < n and s >= nxt - 1e-12:
             j += 1
-            ws = history.w[j].tolist()
-            ys = [y if mu > 0.0 else w for y, w, mu in zip(ys, ws, mus)]  # no lag: follows at once
+    w_rows = history.w_rows
+    y0_row = history.y_rows[j_start]
+    exp = math.exp
+    # exp(-mu t) and (1 - exp(-mu t)) / mu per segment, once per distinct lag (shared by the axes)
+    lag_terms: dict[float, list[tuple[float, float]]] = {}
+    for mu in mus:
+        if mu > 0.0 and mu not in lag_terms:
+            lag_terms[mu] = [(g, (1.0 - g) / mu) for g in (exp(-mu * t) for t, _, _ in schedule)]
+    for i in range(6):
+        # Axis i through the schedule: _segment() inlined (the same operations, in the same order;
+        # what does not change between segments is computed once).
+        x, v, lam, k, c_i, mu = xs[i], vs[i], lams[i], ks[i], cs[i], mus[i]
+        jj = j_start
+        w = w_rows[jj][i]
+        drive = k * (w - c_i)
+        y = y0_row[i]
+        if s0 > act:
+            y = w + (y - w) * exp(-mu * (s0 - act)) if mu > 0.0 else w
+        if mu > 0.0:
+            d = lam - mu
+            for (t, move_x, jn), (g, e_mu) in zip(schedule, lag_terms[mu]):
+                if jn != jj:
+                    jj = jn
+                    w = w_rows[jj][i]
+                    drive = k * (w - c_i)
+                lt = lam * t
+                if abs(lt) < 1e-6:
+                    e = 1.0 - lt
+                    big_e = t - 0.5 * lam * t * t
+                    big_f = 0.5 * t * t - lam * t**3 / 6.0
+                else:
+                    e = exp(-lt)
+                    big_e = (1.0 - e) / lam
+                    big_f = (t - big_e) / lam
+                v1 = v * e + drive * big_e
+                x1 = x + v * big_e + drive * big_f if move_x else x
+                if y != w:
+                    if abs(d * t) < 1e-9:  # lam == mu: the limits of the two quotients below
+                        big_d = t * g
+                        int_d = (1.0 - g * (1.0 + mu * t)) / (mu * mu)
+                    else:
+                        big_d = (g - e) / d
+                        int_d = (e_mu - big_e) / d
+                    amp = k * (y - w)
+                    v1 += amp * big_d
+                    if move_x:
+                        x1 += amp * int_d
+                    y = w + (y - w) * g
+                x, v = x1, v1
+        else:  # no lag: y follows w at once
+            for t, move_x, jn in schedule:
+                if jn != jj:
+                    jj = jn
+                    w = w_rows[jj][i]
+                    drive = k * (w - c_i)
+                lt = lam * t
+                if abs(lt) < 1e-6:
+                    e = 1.0 - lt
+                    big_e = t - 0.5 * lam * t * t
+                    big_f = 0.5 * t * t - lam * t**3 / 6.0
+                else:
+                    e = exp(-lt)
+                    big_e = (1.0 - e) / lam
+                    big_f = (t - big_e) / lam
+                if move_x:
+                    x = x + v * big_e + drive * big_f
+                v = v * e + drive * big_e
+        xs[i], vs[i] = x, v
     return np.array(xs), np.array(vs)
 
 
@@ -241,18 +315,20 @@ def advance_reference(ref: PayloadReference, h_s: float) -> PayloadReference:
         return ref
     h = float(h_s)
     h2, h3, h4 = h * h / 2.0, h**3 / 6.0, h**4 / 24.0
-    p = np.asarray(ref.pos_m, dtype=float)
-    v = np.asarray(ref.vel_m_s, dtype=float)
-    a = np.asarray(ref.acc_m_s2, dtype=float)
-    j = np.asarray(ref.jerk_m_s3, dtype=float)
-    s = np.asarray(ref.snap_m_s4, dtype=float)
+    # plain floats per axis: the same operations in the same order as on arrays, without their cost
+    p = np.asarray(ref.pos_m, dtype=float).tolist()
+    v = np.asarray(ref.vel_m_s, dtype=float).tolist()
+    a = np.asarray(ref.acc_m_s2, dtype=float).tolist()
+    j = np.asarray(ref.jerk_m_s3, dtype=float).tolist()
+    s = np.asarray(ref.snap_m_s4, dtype=float).tolist()
+    r = range(3)
     return PayloadReference(
         t_s=ref.t_s + h,
-        pos_m=p + v * h + a * h2 + j * h3 + s * h4,
-        vel_m_s=v + a * h + j * h2 + s * h3,
-        acc_m_s2=a + j * h + s * h2,
-        jerk_m_s3=j + s * h,
-        snap_m_s4=s.copy(),
+        pos_m=np.array([p[k] + v[k] * h + a[k] * h2 + j[k] * h3 + s[k] * h4 for k in r]),
+        vel_m_s=np.array([v[k] + a[k] * h + j[k] * h2 + s[k] * h3 for k in r]),
+        acc_m_s2=np.array([a[k] + j[k] * h + s[k] * h2 for k in r]),
+        jerk_m_s3=np.array([j[k] + s[k] * h for k in r]),
+        snap_m_s4=np.array(s),
         yaw_rad=ref.yaw_rad + ref.yaw_rate_rad_s * h + ref.yaw_acc_rad_s2 * h2,
         yaw_rate_rad_s=ref.yaw_rate_rad_s + ref.yaw_acc_rad_s2 * h,
         yaw_acc_rad_s2=ref.yaw_acc_rad_s2,

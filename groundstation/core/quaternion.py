@@ -37,7 +37,8 @@ def quat_normalize(quat_wxyz: np.ndarray) -> np.ndarray:
     if not math.isfinite(n) or n < _MIN_NORM:
         raise ValueError(f"quat_wxyz: {q.tolist()} must be finite and non-zero")
     q = q / n
-    return -q if q[0] < 0.0 else q
+    out: np.ndarray = -q if q[0] < 0.0 else q
+    return out
 
 
 def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:

@@ -142,4 +142,5 @@ def scaled_for_vehicle(params: ControllerParams, vehicle: VehicleModel) -> Contr
 
 def model_floor(params: ControllerParams, vehicle: VehicleModel, floor: float = 0.05) -> np.ndarray:
     """Lower bound of the predictor's ``a`` (x, y, z) for ``vehicle``: ``floor`` in reference units."""
-    return floor * np.array(command_scales(params.reference_limits, vehicle))
+    out: np.ndarray = floor * np.array(command_scales(params.reference_limits, vehicle))
+    return out

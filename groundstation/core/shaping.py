@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from groundstation.core.formation import FormationReference, formation_rates
+from groundstation.core.formation import FormationReference, formation_rates_f
 from groundstation.core.types import GRAVITY_M_S2, PayloadReference
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -68,6 +68,18 @@ def _jet_sin_cos(a: list[float]) -> tuple[list[float], list[float]]:
     return s, c
 
 
+def _jet_sin_cos_quadratic(a0: float, a1: float, a2: float) -> tuple[list[float], list[float]]:
+    """:func:`_jet_sin_cos` of ``[a0, a1, a2, 0, 0]`` (an angle with no third or fourth
+    derivative), unrolled: the same sums, without the loops and the zero terms."""
+    s0, c0 = math.sin(a0), math.cos(a0)
+    b2 = 2 * a2
+    s1, c1 = a1 * c0 / 1, -(a1 * s0) / 1
+    s2, c2 = (a1 * c1 + b2 * c0) / 2, -(a1 * s1 + b2 * s0) / 2
+    s3, c3 = (a1 * c2 + b2 * c1) / 3, -(a1 * s2 + b2 * s1) / 3
+    s4, c4 = (a1 * c3 + b2 * c2) / 4, -(a1 * s3 + b2 * s2) / 4
+    return [s0, s1, s2, s3, s4], [c0, c1, c2, c3, c4]
+
+
 def _jet_mul(f: list[float], g: list[float]) -> list[float]:
     """Cauchy product of two truncated Taylor series (order 4)."""
     f0, f1, f2, f3, f4 = f
@@ -88,18 +100,18 @@ def bar_direction_derivatives(
 
     Third and higher derivatives of yaw and pitch are taken as zero.
     """
-    a = [yaw, yaw_rate, 0.5 * yaw_acc, 0.0, 0.0]
-    b = [pitch, pitch_rate, 0.5 * pitch_acc, 0.0, 0.0]
-    sa, ca = _jet_sin_cos(a)
-    sb, cb = _jet_sin_cos(b)
+    return np.array(_bar_direction_derivatives_f(yaw, yaw_rate, yaw_acc, pitch, pitch_rate, pitch_acc))
+
+
+def _bar_direction_derivatives_f(
+    yaw: float, yaw_rate: float, yaw_acc: float, pitch: float, pitch_rate: float, pitch_acc: float
+) -> list[tuple[float, float, float]]:
+    """:func:`bar_direction_derivatives` as five 3-tuples of plain floats."""
+    sa, ca = _jet_sin_cos_quadratic(yaw, yaw_rate, 0.5 * yaw_acc)
+    sb, cb = _jet_sin_cos_quadratic(pitch, pitch_rate, 0.5 * pitch_acc)
     ux = _jet_mul(ca, cb)
     uy = _jet_mul(sa, cb)
-    out = np.empty((ORDER + 1, 3))
-    for k in range(ORDER + 1):
-        out[k, 0] = ux[k] * _FACT[k]
-        out[k, 1] = uy[k] * _FACT[k]
-        out[k, 2] = sb[k] * _FACT[k]
-    return out
+    return [(ux[k] * _FACT[k], uy[k] * _FACT[k], sb[k] * _FACT[k]) for k in range(ORDER + 1)]
 
 
 def _cable_direction_f(
@@ -152,16 +164,28 @@ def shaped_vehicle_references(
     gravity_m_s2: float = GRAVITY_M_S2,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Shaped vehicle positions, velocities, accelerations stacked (6,) each [m, m/s, m/s^2]."""
+    x, x_dot, x_ddot = _shaped_vehicle_references_f(ref, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
+    return np.array(x), np.array(x_dot), np.array(x_ddot)
+
+
+def _shaped_vehicle_references_f(
+    ref: PayloadReference,
+    geometry: PayloadGeometry,
+    lift_offset_m: float,
+    lift_offset_rate_m_s: float,
+    gravity_m_s2: float,
+) -> tuple[list[float], list[float], list[float]]:
+    """:func:`shaped_vehicle_references` as lists of plain floats."""
     half = 0.5 * float(geometry.bar_length_m)
     ell = float(geometry.cable_length_m)
-    du = bar_direction_derivatives(
+    du = _bar_direction_derivatives_f(
         float(ref.yaw_rad),
         float(ref.yaw_rate_rad_s),
         float(ref.yaw_acc_rad_s2),
         float(ref.pitch_rad),
         float(ref.pitch_rate_rad_s),
         float(ref.pitch_acc_rad_s2),
-    ).tolist()
+    )
     p = [
         np.asarray(ref.pos_m, dtype=float).tolist(),
         np.asarray(ref.vel_m_s, dtype=float).tolist(),
@@ -176,17 +200,18 @@ def shaped_vehicle_references(
     for sign in (-1.0, 1.0):  # vehicle 1 (index 0) at the minus end, eq. (2)
         sh = sign * half
         # attachment point e and its derivatives 0..4
-        e = [[p[k][j] + sh * du[k][j] for j in range(3)] for k in range(5)]
-        f = (e[2][0], e[2][1], e[2][2] + gravity_m_s2)
-        n, n1, n2 = _cable_direction_f(f, tuple(e[3]), tuple(e[4]), r_min)
-        x.extend(e[0][j] + ell * n[j] for j in range(3))
-        x_dot.extend(e[1][j] + ell * n1[j] for j in range(3))
-        x_ddot.extend(e[2][j] + ell * n2[j] for j in range(3))
+        e = [(pk[0] + sh * dk[0], pk[1] + sh * dk[1], pk[2] + sh * dk[2]) for pk, dk in zip(p, du)]
+        e0, e1, e2 = e[0], e[1], e[2]
+        f = (e2[0], e2[1], e2[2] + gravity_m_s2)
+        n, n1, n2 = _cable_direction_f(f, e[3], e[4], r_min)
+        x.extend((e0[0] + ell * n[0], e0[1] + ell * n[1], e0[2] + ell * n[2]))
+        x_dot.extend((e1[0] + ell * n1[0], e1[1] + ell * n1[1], e1[2] + ell * n1[2]))
+        x_ddot.extend((e2[0] + ell * n2[0], e2[1] + ell * n2[1], e2[2] + ell * n2[2]))
     x[2] += lift_offset_m
     x[5] += lift_offset_m
     x_dot[2] += lift_offset_rate_m_s
     x_dot[5] += lift_offset_rate_m_s
-    return np.array(x), np.array(x_dot), np.array(x_ddot)
+    return x, x_dot, x_ddot
 
 
 def shaped_formation_reference(
@@ -197,6 +222,6 @@ def shaped_formation_reference(
     gravity_m_s2: float = GRAVITY_M_S2,
 ) -> FormationReference:
     """Formation reference from the shaped vehicle references: ``q_des = f(x)`` (eq. (4)) etc."""
-    x, x_dot, x_ddot = shaped_vehicle_references(ref, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
-    q, q_dot, q_ddot = formation_rates(x, x_dot, x_ddot)
-    return FormationReference(q_des=q, q_des_dot=q_dot, q_des_ddot=q_ddot)
+    x, x_dot, x_ddot = _shaped_vehicle_references_f(ref, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
+    q, q_dot, q_ddot = formation_rates_f(x, x_dot, x_ddot)
+    return FormationReference(q_des=np.array(q), q_des_dot=np.array(q_dot), q_des_ddot=np.array(q_ddot))

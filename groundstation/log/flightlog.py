@@ -110,6 +110,7 @@ class FlightLog:
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
         self.columns = tuple(columns)
+        self._exact = tuple(c.exact for c in self.columns)
         self.rows = 0
         self._sync_period_s = float(sync_period_s)
         self._clock = clock
@@ -148,7 +149,10 @@ class FlightLog:
         given = list(values)
         if len(given) != len(self.columns):
             raise ValueError(f"log row has {len(given)} values for {len(self.columns)} columns")
-        row = [_format_exact(v) if c.exact else _format(v) for v, c in zip(given, self.columns)]
+        try:  # the common case, numbers only: one conversion per value, no call per value
+            row = [repr(float(v)) if exact else format(float(v), ".6g") for v, exact in zip(given, self._exact)]
+        except (TypeError, ValueError):  # a text value
+            row = [_format_exact(v) if c.exact else _format(v) for v, c in zip(given, self.columns)]
         self._csv.writerow(row)
         self.rows += 1
         if self._t_index is not None and math.isfinite(t := float(given[self._t_index])):

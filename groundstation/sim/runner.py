@@ -36,6 +36,7 @@ import json
 import math
 import threading
 import time
+from array import array
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -59,6 +60,7 @@ from groundstation.cycle import (
 from groundstation.log.flightlog import Column, FlightLog, LogSink
 from groundstation.log.records import BodyRecord, control_columns, control_row, plan_record
 from groundstation.mission import max_acceleration
+from groundstation.mission.checks import refuse_link_faults
 from groundstation.mission.flightplan import ActionOutcome, OperatorAction, PlanSample
 from groundstation.setup import FlightSetup
 from groundstation.sim import metrics as M
@@ -138,7 +140,8 @@ class SimulationResult:
 
     Attributes:
         metrics: the summary (the keys of ``--json``).
-        series: logged columns as arrays (name -> values per control cycle).
+        series: logged columns as arrays (name -> values per control cycle; with
+            ``keep_series=False`` only :data:`METRIC_COLUMNS`).
         log_dir: where the flight log was written, if asked.
     """
 
@@ -151,22 +154,40 @@ class SimulationResult:
         return bool(self.metrics["crashed"])
 
 
-class _Recorder:
-    """Rows in memory (for metrics) and, if asked, in a flight log on disk as the flight goes."""
+METRIC_COLUMNS = (
+    "mission_t_s",
+    "payload_error_norm_m",
+    "payload_yaw_rad",
+    "payload_des_yaw_rad",
+    "payload_pitch_rad",
+    "payload_des_pitch_rad",
+)
+"""The columns the metrics need (:func:`groundstation.sim.metrics.tracking_metrics`,
+``mass_event_recovery``): all that a run with ``keep_series=False`` keeps in memory."""
 
-    def __init__(self, columns: list[Column], log: FlightLog | None) -> None:
+
+class _Recorder:
+    """Rows in a flight log on disk as the flight goes (if asked) and in memory, packed as 8-byte
+    floats (a list of Python floats costs 4x that): every column, or only ``keep``."""
+
+    def __init__(self, columns: list[Column], log: FlightLog | None, keep: Sequence[str] | None = None) -> None:
         self.columns = columns
-        self.rows: list[list[float]] = []
+        names = [c.name for c in columns]
+        self._keep = None if keep is None else [names.index(n) for n in keep if n in names]
+        self._names = names if self._keep is None else [names[k] for k in self._keep]
+        self._data = array("d")
+        self.rows = 0
         self.log = log
 
     def append(self, row: list[float]) -> None:
-        self.rows.append(row)
+        self._data.extend(row if self._keep is None else [row[k] for k in self._keep])
+        self.rows += 1
         if self.log is not None:
             self.log.append(row)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        data = np.array(self.rows, dtype=float).reshape(-1, len(self.columns))
-        return {c.name: data[:, k] for k, c in enumerate(self.columns)}
+        data = np.frombuffer(self._data, dtype=float).reshape(-1, len(self._names))
+        return {name: data[:, k] for k, name in enumerate(self._names)}
 
 
 def run_simulation(
@@ -180,6 +201,7 @@ def run_simulation(
     on_cycle: Callable[[CycleSnapshot], None] | None = None,
     on_message: Callable[[str], None] | None = None,
     sink_factories: Sequence[Callable[[Sequence[Column]], LogSink]] = (),
+    keep_series: bool = True,
 ) -> SimulationResult:
     """Fly ``setup``'s mission in simulation and return its metrics (and write a log if asked).
 
@@ -187,6 +209,9 @@ def run_simulation(
     same flight, bit for bit. ``operator``, ``pace``, ``on_cycle``: see the module docstring;
     ``on_message``: what the operator is told (operator actions, phases); ``sink_factories``:
     further sinks of the flight log, made from its columns (``sim --realtime --foxglove``).
+    ``keep_series=False``: keep in memory only the columns the metrics need
+    (:data:`METRIC_COLUMNS`, 48 bytes per control cycle), the rest going only to the log:
+    ``SimulationResult.series`` then holds only those (long flights, sweeps).
     """
     wall_start = time.perf_counter()
     mission = setup.require_mission()
@@ -201,6 +226,8 @@ def run_simulation(
         room=room_params(setup.limits),
     )
     far_from_plan = far_from_plan_judge(setup.pair.simulation)
+    refuse_link_faults(mission)  # no MAVLink links here
+    faults = SimFaults(world)
     if mission.scenario is not None:
         mission.scenario.apply_start(world)
     rate = truth.world.physics_rate_hz
@@ -237,7 +264,7 @@ def run_simulation(
         if log_dir is not None
         else None
     )
-    recorder = _Recorder(columns, log)
+    recorder = _Recorder(columns, log, None if keep_series else METRIC_COLUMNS)
     if log is not None:
         _write_inputs(log, setup)
         log.write_file("plan.json", plan_record(plan))
@@ -304,7 +331,7 @@ def run_simulation(
         nonlocal next_event
         while events_held_tick is None and next_event < len(event_ticks) and event_ticks[next_event][0] <= tick:
             ev = event_ticks[next_event][1]
-            ev.apply(world)
+            ev.apply(faults)
             if log is not None:
                 log.event(world.t_s, f"event: {ev.describe()}")
             next_event += 1
@@ -317,7 +344,7 @@ def run_simulation(
             # --- control cycle at this tick --------------------------------------------------
             t = tick / rate
             apply_due(t)
-            tracker.update((f.t_capture_s, f.bodies) for f in mocap.pop_available(t))
+            tracker.update((f.t_capture_s, faults.visible(f.t_capture_s, f.bodies)) for f in mocap.pop_available(t))
             if pace is not None:
                 pace(t)
             if killed_tick is not None:
@@ -368,7 +395,8 @@ def run_simulation(
             # --- physics until the next control tick ------------------------------------------
             next_control = tick + control_ticks
             while tick < next_control and world.crash is None:
-                stop = min(next_control, mocap.next_capture_tick(tick + 1))
+                capture = mocap.next_capture_tick(tick + 1)  # no capture tick before this one
+                stop = min(next_control, capture)
                 due = delay.next_due_s()
                 if due is not None:
                     stop = min(stop, max(tick + 1, int(math.ceil(due * rate - 1e-9))))
@@ -378,9 +406,11 @@ def run_simulation(
                 tick = stop
                 apply_events(tick)
                 apply_due(tick / rate)
-                if mocap.is_capture_tick(tick) or tick == next_control:
-                    snapshot = world.snapshot()
+                if tick == next_control:
+                    snapshot = world.snapshot()  # the truth of the next control cycle
                     mocap.feed(snapshot)
+                elif tick == capture:
+                    mocap.feed(world.pose_snapshot())  # only what motion capture sees: cheaper
         crash = world.crash
         if crash is not None and log is not None:
             log.event(crash.t_s, f"CRASH ({crash.kind}): {crash.reason}")
@@ -502,3 +532,66 @@ def _metrics(
     if recoveries:
         result["mass_event_recovery"] = recoveries
     return result
+
+
+class SimFaults:
+    """What the mission's events and faults act on in ``groundstation sim``
+    (:class:`groundstation.mission.events.FaultTarget`): the physics world, and the motion capture
+    (a dropout withholds that body's frames). There are no MAVLink links or batteries here: link
+    faults are refused before the flight (:func:`groundstation.mission.checks.refuse_link_faults`)
+    and a battery sag costs only its thrust."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.mocap_lost: dict[str, tuple[float, float]] = {}
+        """Body name -> (from, until) [s; simulated time] motion capture does not see it."""
+
+    def add_point_mass(self, offset_m: float, mass_kg: float) -> None:
+        self.world.add_point_mass(offset_m, mass_kg)
+
+    def set_wind(self, velocity_m_s: tuple[float, float, float], gust_std_m_s: float = 0.0) -> None:
+        self.world.set_wind(velocity_m_s, gust_std_m_s)
+
+    def set_drag_plates(
+        self, enabled: bool, area_m2: float = 0.0625, drag_coefficient: float = 1.2, mass_kg: float = 0.06
+    ) -> None:
+        self.world.set_drag_plates(enabled, area_m2=area_m2, drag_coefficient=drag_coefficient, mass_kg=mass_kg)
+
+    def _no_link(self, *args: object) -> None:
+        raise ValueError("link faults need MAVLink links: groundstation sim has none")
+
+    set_packet_loss = _no_link
+    set_link_latency = _no_link
+    silence_link = _no_link
+
+    def drop_mocap(self, body: str, duration_s: float) -> None:
+        t = self.world.t_s
+        self.mocap_lost[body] = (t, t + duration_s)
+
+    def fail_motor(self, vehicle: int, motor: int, thrust_loss: float) -> None:
+        self.world.fail_motor(vehicle, motor, thrust_loss)
+
+    def add_gust(self, velocity_m_s: tuple[float, float, float], duration_s: float) -> None:
+        self.world.add_gust(velocity_m_s, duration_s)
+
+    def snap_cable(self, cable: int) -> None:
+        self.world.snap_cable(cable)
+
+    def snag_bar(self, end: int, duration_s: float | None, release_force_n: float | None, stiffness_n_m: float) -> None:
+        self.world.snag_bar(end, duration_s, release_force_n, stiffness_n_m)
+
+    def sag_battery(
+        self, vehicle: int, remaining_percent: float | None, voltage_drop_v: float, thrust_loss: float
+    ) -> None:
+        if thrust_loss:
+            self.world.derate_thrust(vehicle, thrust_loss)
+
+    def visible(self, t_capture_s: float, bodies: dict[str, Any]) -> dict[str, Any]:
+        """``bodies`` of a frame captured at ``t_capture_s`` without those lost to a dropout."""
+        if not self.mocap_lost:
+            return bodies
+        return {
+            name: pose
+            for name, pose in bodies.items()
+            if not (name in self.mocap_lost and self.mocap_lost[name][0] <= t_capture_s < self.mocap_lost[name][1])
+        }

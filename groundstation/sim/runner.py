@@ -65,6 +65,7 @@ from groundstation.mission.flightplan import ActionOutcome, OperatorAction, Plan
 from groundstation.setup import FlightSetup
 from groundstation.sim import metrics as M
 from groundstation.sim.judging import far_from_plan_judge, room_params
+from groundstation.sim.world_faults import WorldFaults
 from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
 
 LANDED_EXTRA_S = 1.0
@@ -534,7 +535,7 @@ def _metrics(
     return result
 
 
-class SimFaults:
+class SimFaults(WorldFaults):
     """What the mission's events and faults act on in ``groundstation sim``
     (:class:`groundstation.mission.events.FaultTarget`): the physics world, and the motion capture
     (a dropout withholds that body's frames). There are no MAVLink links or batteries here: link
@@ -546,17 +547,6 @@ class SimFaults:
         self.mocap_lost: dict[str, tuple[float, float]] = {}
         """Body name -> (from, until) [s; simulated time] motion capture does not see it."""
 
-    def add_point_mass(self, offset_m: float, mass_kg: float) -> None:
-        self.world.add_point_mass(offset_m, mass_kg)
-
-    def set_wind(self, velocity_m_s: tuple[float, float, float], gust_std_m_s: float = 0.0) -> None:
-        self.world.set_wind(velocity_m_s, gust_std_m_s)
-
-    def set_drag_plates(
-        self, enabled: bool, area_m2: float = 0.0625, drag_coefficient: float = 1.2, mass_kg: float = 0.06
-    ) -> None:
-        self.world.set_drag_plates(enabled, area_m2=area_m2, drag_coefficient=drag_coefficient, mass_kg=mass_kg)
-
     def _no_link(self, *args: object) -> None:
         raise ValueError("link faults need MAVLink links: groundstation sim has none")
 
@@ -567,18 +557,6 @@ class SimFaults:
     def drop_mocap(self, body: str, duration_s: float) -> None:
         t = self.world.t_s
         self.mocap_lost[body] = (t, t + duration_s)
-
-    def fail_motor(self, vehicle: int, motor: int, thrust_loss: float) -> None:
-        self.world.fail_motor(vehicle, motor, thrust_loss)
-
-    def add_gust(self, velocity_m_s: tuple[float, float, float], duration_s: float) -> None:
-        self.world.add_gust(velocity_m_s, duration_s)
-
-    def snap_cable(self, cable: int) -> None:
-        self.world.snap_cable(cable)
-
-    def snag_bar(self, end: int, duration_s: float | None, release_force_n: float | None, stiffness_n_m: float) -> None:
-        self.world.snag_bar(end, duration_s, release_force_n, stiffness_n_m)
 
     def sag_battery(
         self, vehicle: int, remaining_percent: float | None, voltage_drop_v: float, thrust_loss: float

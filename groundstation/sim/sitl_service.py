@@ -39,6 +39,7 @@ from groundstation.mission import Scenario, SimEvent
 from groundstation.mission.events import FAULT_TYPES
 from groundstation.setup import FlightSetup
 from groundstation.sim.judging import room_params
+from groundstation.sim.world_faults import WorldFaults
 from sitl.natnet_server import NatNetServer
 from sitl.px4.interfaces import SetpointInput
 from sitl.px4.server import SitlOptions, SitlServer
@@ -137,7 +138,7 @@ def sitl_options(opts: SitlServiceOptions) -> SitlOptions:
     )
 
 
-class SitlFaults:
+class SitlFaults(WorldFaults):
     """What the scenario events and faults act on in ``groundstation sitl``
     (:class:`groundstation.mission.events.FaultTarget`): the physics world, the vehicles' MAVLink
     links (:class:`sitl.px4.link_faults.LinkFaults`), the motion-capture stream and the vehicles'
@@ -149,19 +150,6 @@ class SitlFaults:
         self.mocap_lost_until: dict[str, float] = {}
         """Body name -> simulated time until which motion capture reports it untracked [s]."""
 
-    # the world's own events
-    def add_point_mass(self, offset_m: float, mass_kg: float) -> None:
-        self.world.add_point_mass(offset_m, mass_kg)
-
-    def set_wind(self, velocity_m_s: tuple[float, float, float], gust_std_m_s: float = 0.0) -> None:
-        self.world.set_wind(velocity_m_s, gust_std_m_s)
-
-    def set_drag_plates(
-        self, enabled: bool, area_m2: float = 0.0625, drag_coefficient: float = 1.2, mass_kg: float = 0.06
-    ) -> None:
-        self.world.set_drag_plates(enabled, area_m2=area_m2, drag_coefficient=drag_coefficient, mass_kg=mass_kg)
-
-    # faults
     def set_packet_loss(self, vehicle: int, direction: str, percent: float, duration_s: float | None) -> None:
         self.server.link_faults.set_loss(vehicle, direction, percent, self.world.t_s, duration_s)
 
@@ -175,18 +163,6 @@ class SitlFaults:
 
     def drop_mocap(self, body: str, duration_s: float) -> None:
         self.mocap_lost_until[body] = self.world.t_s + duration_s
-
-    def fail_motor(self, vehicle: int, motor: int, thrust_loss: float) -> None:
-        self.world.fail_motor(vehicle, motor, thrust_loss)
-
-    def add_gust(self, velocity_m_s: tuple[float, float, float], duration_s: float) -> None:
-        self.world.add_gust(velocity_m_s, duration_s)
-
-    def snap_cable(self, cable: int) -> None:
-        self.world.snap_cable(cable)
-
-    def snag_bar(self, end: int, duration_s: float | None, release_force_n: float | None, stiffness_n_m: float) -> None:
-        self.world.snag_bar(end, duration_s, release_force_n, stiffness_n_m)
 
     def sag_battery(
         self, vehicle: int, remaining_percent: float | None, voltage_drop_v: float, thrust_loss: float

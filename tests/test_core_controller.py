@@ -501,3 +501,36 @@ def test_tilt_is_rotated_into_the_body_frame_by_the_right_yaw(kind: AutopilotKin
         wrong = max_tilt * (math.cos(other) * wx + math.sin(other) * wy)
         assert abs(cmd.pitch_rad - wrong) > 1e-3  # the test tells the two yaws apart
         assert cmd.yaw_rad == pytest.approx(commanded)
+
+
+@pytest.mark.parametrize("preset", ["paper", "adaptive", "pid"])
+@pytest.mark.parametrize("kind", list(AutopilotKind))
+def test_every_record_the_step_builds_has_all_its_fields(
+    preset: str, kind: AutopilotKind, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``types.record`` skips the dataclass ``__init__`` (speed): each call must give exactly the
+    class's fields, and only for classes without validation (``__post_init__``)."""
+    import importlib
+
+    from groundstation.core import types as core_types
+
+    built: list[str] = []
+
+    def checked(cls: type, fields: dict) -> object:
+        names = {f.name for f in dataclasses.fields(cls)}
+        assert set(fields) == names, (cls.__name__, names ^ set(fields))
+        assert not hasattr(cls, "__post_init__"), cls.__name__
+        built.append(cls.__name__)
+        return core_types.record(cls, fields)
+
+    for name in ("adaptive", "command_mapping", "controller", "kinematic", "predictor", "shaping"):
+        module = importlib.import_module(f"groundstation.core.{name}")
+        if hasattr(module, "record"):
+            monkeypatch.setattr(module, "record", checked)
+    ctrl = FormationController(PRESETS[preset], _vehicles(kind), GEOM)
+    state = ctrl.initial_state()
+    for k in range(20):
+        x, xd = np.array([-0.7, 0, 1.4, 0.7, 0, 1.4]), np.full(6, 0.1)
+        out = ctrl.step(_states(0.01 * k, x, xd), _circle_ref(0.01 * k), state)
+        state = out.state
+    assert built  # the step does build its records this way

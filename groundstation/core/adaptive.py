@@ -34,25 +34,36 @@ from groundstation.core.params import (
     ParameterBounds,
     VehicleModel,
 )
+from groundstation.core.types import record
 
 AXIS_OF_PARAMETER = (0, 0, 1, 1, 2, 2, 0, 1, 2)
 """World axis (x=0, y=1, z=2) each parameter belongs to."""
+
+
+def _template(bias_terms: bool) -> np.ndarray:
+    g = np.zeros((3, 9 if bias_terms else 6))
+    if bias_terms:
+        g[0, 6] = g[1, 7] = g[2, 8] = 1.0
+    g.flags.writeable = False
+    return g
+
+
+_G_TEMPLATES = (_template(False), _template(True))
+"""The constant part of eq. (18) (zeros, and the bias columns' identity), copied per call."""
 
 
 def regressor(x_ddot_ref: np.ndarray, x_dot: np.ndarray, bias_terms: bool = False) -> np.ndarray:
     """Regressor ``G(x_ddot_ref, x_dot)`` of eq. (18): 3x6, or 3x9 with bias columns."""
     a0, a1, a2 = np.asarray(x_ddot_ref, dtype=float).tolist()
     d0, d1, d2 = np.asarray(x_dot, dtype=float).tolist()
-    rows = [  # eq. (18)
-        [a0, d0, 0.0, 0.0, 0.0, 0.0],
-        [0.0, 0.0, a1, d1, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, a2, d2],
-    ]
-    if bias_terms:
-        rows[0] += [1.0, 0.0, 0.0]
-        rows[1] += [0.0, 1.0, 0.0]
-        rows[2] += [0.0, 0.0, 1.0]
-    return np.array(rows)
+    g = _G_TEMPLATES[bias_terms].copy()  # eq. (18): rows [a0, d0, 0 ...], [0, 0, a1, d1, ...], ...
+    g[0, 0] = a0
+    g[0, 1] = d0
+    g[1, 2] = a1
+    g[1, 3] = d1
+    g[2, 4] = a2
+    g[2, 5] = d2
+    return g
 
 
 def virtual_command(theta: np.ndarray, g: np.ndarray, v: np.ndarray, kappa_d: np.ndarray) -> np.ndarray:
@@ -99,6 +110,17 @@ def _array(values: tuple[float, ...]) -> np.ndarray:
     return arr
 
 
+def _gtv(g: np.ndarray, v: np.ndarray) -> list[float]:
+    """``G^T v`` of eq. (19) on plain floats: ``[a0 v0, d0 v0, a1 v1, d1 v1, a2 v2, d2 v2 (, v0, v1, v2)]``
+    (one non-zero entry of ``G`` per column, eq. (18))."""
+    r0, r1, r2 = g.tolist()
+    v0, v1, v2 = v.tolist()
+    out = [r0[0] * v0, r0[1] * v0, r1[2] * v1, r1[3] * v1, r2[4] * v2, r2[5] * v2]
+    if len(r0) > 6:
+        out += [r0[6] * v0, r1[7] * v1, r2[8] * v2]
+    return out
+
+
 def adapt(
     theta: np.ndarray,
     g: np.ndarray,
@@ -135,7 +157,7 @@ def adapt(
     if params.parameter_bounds is ParameterBounds.PROJECTION and not any(frozen_axes):
         # The common case on plain floats (the same operations as below, element by element).
         old = theta.tolist()
-        gtv = (g.T @ v).tolist()
+        gtv = _gtv(g, v)
         lo, hi = params.theta_min, params.theta_max
         out = []
         for i, (th, kap, gv) in enumerate(zip(old, params.kappa_theta, gtv)):
@@ -190,9 +212,14 @@ class AdaptiveCompensator:
     def __init__(self, params: ControllerParams, vehicle: VehicleModel, vehicle_index: int) -> None:
         self._params = params
         self._kd = np.array(params.kappa_d, dtype=float)
+        self._kd_f: tuple[float, float, float] = (self._kd[0].item(), self._kd[1].item(), self._kd[2].item())
         self._theta_initial = initial_theta(vehicle, params)
         dc = params.delay_compensation
         self._delayed = dc.enabled and dc.delayed_adaptation
+        # the common case of eq. (19) on plain floats: projection bounds (adapt() does the rest)
+        self._projection = params.parameter_bounds is ParameterBounds.PROJECTION
+        self._per_second = params.adaptation_time_base is AdaptationTimeBase.PER_SECOND
+        self._kappa_lo_hi = tuple(zip(params.kappa_theta, params.theta_min, params.theta_max))
         if params.parameter_bounds is ParameterBounds.PROJECTION:
             th = self._theta_initial
             lo, hi = np.array(params.theta_min), np.array(params.theta_max)
@@ -225,11 +252,34 @@ class AdaptiveCompensator:
         c = th[6:9] if self._params.bias_terms else np.zeros(3)
         return th[0:6:2], th[1:6:2], c
 
+    def model_f(self, state: AdaptiveState) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`model` as lists of plain floats."""
+        th = state.theta.tolist()
+        return th[0:6:2], th[1:6:2], th[6:9] if self._params.bias_terms else [0.0, 0.0, 0.0]
+
     def step(self, state: AdaptiveState, sample: CompensatorInput) -> CompensatorOutput[AdaptiveState]:
         """Adapt (eq. (19)), then ``w`` (eq. (17))."""
         p = self._params
         g = regressor(sample.x_ddot_ref_m_s2, sample.x_dot_m_s, p.bias_terms)  # eq. (18)
-        if self._delayed:
+        a0, a1, a2 = sample.x_ddot_ref_m_s2.tolist()
+        d0, d1, d2 = sample.x_dot_m_s.tolist()
+        v0, v1, v2 = sample.v_m_s.tolist()
+        dt = sample.dt_s
+        frozen_now = sample.saturated_axes if p.freeze_adaptation_when_saturated else NO_FROZEN_AXES
+        if not self._delayed and self._projection and dt > 0.0 and not any(frozen_now):
+            # eq. (19) with projection, as adapt() on plain floats: G^T v has one non-zero
+            # entry per column of G (eq. (18))
+            gtv = [a0 * v0, d0 * v0, a1 * v1, d1 * v1, a2 * v2, d2 * v2]
+            if p.bias_terms:
+                gtv += [1.0 * v0, 1.0 * v1, 1.0 * v2]
+            step = dt if self._per_second else 1.0
+            out = []
+            for th_i, gv, (kap, lo, hi) in zip(state.theta.tolist(), gtv, self._kappa_lo_hi):
+                x = th_i + step * kap * gv  # eq. (19)
+                x = x if x > lo else lo
+                out.append(x if x < hi else hi)
+            theta = np.array(out)
+        elif self._delayed:
             due = sample.delayed
             if due is not None:
                 frozen = due.saturated_axes if p.freeze_adaptation_when_saturated else NO_FROZEN_AXES
@@ -239,8 +289,20 @@ class AdaptiveCompensator:
             else:
                 theta = state.theta
         else:
-            frozen = sample.saturated_axes if p.freeze_adaptation_when_saturated else NO_FROZEN_AXES
-            theta = adapt(state.theta, g, sample.v_m_s, sample.dt_s, p, state.theta_nominal, frozen)  # eq. (19)
-        w = virtual_command(theta, g, sample.v_m_s, self._kd)  # eq. (17)
-        new_state = state if theta is state.theta else AdaptiveState(theta=theta, theta_nominal=state.theta_nominal)
-        return CompensatorOutput(w=w, state=new_state, theta=theta, regressor=g)
+            theta = adapt(state.theta, g, sample.v_m_s, dt, p, state.theta_nominal, frozen_now)  # eq. (19)
+        # eq. (17), w = G Theta_hat + kappa_D v, row by row on plain floats (G of eq. (18) has two
+        # non-zero entries per row, plus the bias column)
+        th = theta.tolist()
+        k0, k1, k2 = self._kd_f
+        w0 = a0 * th[0] + d0 * th[1]
+        w1 = a1 * th[2] + d1 * th[3]
+        w2 = a2 * th[4] + d2 * th[5]
+        if p.bias_terms:
+            w0, w1, w2 = w0 + th[6], w1 + th[7], w2 + th[8]
+        w = np.array([w0 + k0 * v0, w1 + k1 * v1, w2 + k2 * v2])  # eq. (17)
+        new_state = (
+            state
+            if theta is state.theta
+            else record(AdaptiveState, {"theta": theta, "theta_nominal": state.theta_nominal})
+        )
+        return record(CompensatorOutput, {"w": w, "state": new_state, "theta": theta, "regressor": g})

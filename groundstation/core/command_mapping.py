@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from groundstation.core.params import ThrustEmulation, TiltLimit, VehicleModel
-from groundstation.core.types import GRAVITY_M_S2, AutopilotKind, NonFiniteInputError, VehicleCommand
+from groundstation.core.types import GRAVITY_M_S2, AutopilotKind, NonFiniteInputError, VehicleCommand, record
 
 _TILT_MARGIN = 1.0 - 1e-12
 
@@ -46,6 +46,20 @@ class MappedCommand:
     saturated_axes: tuple[bool, bool, bool]
     thrust_saturation: int
     hover_thrust: float
+
+
+def _mapped(
+    command: VehicleCommand, saturated_axes: tuple[bool, bool, bool], thrust_saturation: int, hover_thrust: float
+) -> MappedCommand:
+    return record(
+        MappedCommand,
+        {
+            "command": command,
+            "saturated_axes": saturated_axes,
+            "thrust_saturation": thrust_saturation,
+            "hover_thrust": hover_thrust,
+        },
+    )
 
 
 def limit_tilt(roll_rad: float, pitch_rad: float, max_tilt_rad: float) -> tuple[float, float, bool]:
@@ -135,38 +149,86 @@ def map_command(
         if not math.isfinite(value):
             raise NonFiniteInputError(f"{name} is not finite")
     t_hover = vehicle.hover_thrust if hover_thrust is None else float(hover_thrust)
+    yaw = math.atan2(math.sin(yaw_cmd_rad), math.cos(yaw_cmd_rad))
+    return map_command_f(
+        u0,
+        u1,
+        u2,
+        vehicle,
+        thrust_params,
+        t_s=float(t_s),
+        yaw_wrapped_rad=yaw,
+        max_tilt_rad=vehicle.max_tilt_rad,
+        z_dot_m_s=float(z_dot_m_s),
+        hover_thrust=t_hover,
+        dt_s=dt_s,
+        previous_thrust_saturation=previous_thrust_saturation,
+        gravity_m_s2=gravity_m_s2,
+        tilt_limit=tilt_limit,
+    )
+
+
+def map_command_f(
+    u0: float,
+    u1: float,
+    u2: float,
+    vehicle: VehicleModel,
+    thrust_params: ThrustEmulation,
+    *,
+    t_s: float,
+    yaw_wrapped_rad: float,
+    max_tilt_rad: float,
+    z_dot_m_s: float,
+    hover_thrust: float,
+    dt_s: float,
+    previous_thrust_saturation: int,
+    gravity_m_s2: float,
+    tilt_limit: TiltLimit,
+) -> MappedCommand:
+    """:func:`map_command` on plain floats, for callers that have checked the inputs already.
+
+    ``u0, u1, u2`` are ``[u_theta, u_phi, u_z]`` before clipping (checked finite here: they come
+    from adapted parameters); ``yaw_wrapped_rad`` is the commanded heading already wrapped to
+    ``[-pi, pi]``; ``max_tilt_rad`` is ``vehicle.max_tilt_rad``; the other inputs must be finite
+    floats.
+    """
+    if not (math.isfinite(u0) and math.isfinite(u1) and math.isfinite(u2)):
+        raise NonFiniteInputError("u is not finite")
+    t_hover = hover_thrust
     if not math.isfinite(t_hover):
         raise NonFiniteInputError("hover_thrust is not finite")
-
     u_theta = _clip(u0, -1.0, 1.0)
     u_phi = _clip(u1, -1.0, 1.0)
     u_z = _clip(u2, -1.0, 1.0)
     sat_xy = u_theta != u0 or u_phi != u1
     sat_z = u_z != u2
-    max_tilt = vehicle.max_tilt_rad
+    max_tilt = max_tilt_rad
     if tilt_limit is TiltLimit.COMBINED:
         roll, pitch, limited = limit_tilt(u_phi * max_tilt, u_theta * max_tilt, max_tilt)
         sat_xy = sat_xy or limited
     else:
         roll, pitch = u_phi * max_tilt, u_theta * max_tilt
     u_eff = np.array([pitch / max_tilt, roll / max_tilt, u_z])
-    yaw = math.atan2(math.sin(yaw_cmd_rad), math.cos(yaw_cmd_rad))
+    yaw = yaw_wrapped_rad
     climb = u_z * vehicle.max_climb_rate_m_s
 
     if vehicle.autopilot is AutopilotKind.CLIMB_RATE:
-        cmd = VehicleCommand(
-            t_s=float(t_s),
-            roll_rad=roll,
-            pitch_rad=pitch,
-            yaw_rad=yaw,
-            climb_rate_m_s=climb,
-            thrust=None,
-            u_normalized=u_eff,
+        cmd = record(
+            VehicleCommand,
+            {
+                "t_s": t_s,
+                "roll_rad": roll,
+                "pitch_rad": pitch,
+                "yaw_rad": yaw,
+                "climb_rate_m_s": climb,
+                "thrust": None,
+                "u_normalized": u_eff,
+            },
         )
-        return MappedCommand(cmd, (sat_xy, sat_xy, sat_z), 0, t_hover)
+        return _mapped(cmd, (sat_xy, sat_xy, sat_z), 0, t_hover)
 
     # THRUST autopilot: ground-station climb-rate loop with adapted hover thrust.
-    err = climb - float(z_dot_m_s)
+    err = climb - z_dot_m_s
     t_hover = update_hover_thrust(t_hover, err, dt_s, thrust_params, previous_thrust_saturation)
     a_max = thrust_params.max_vertical_acc_m_s2
     a_z = _clip(err / thrust_params.tau_z_s, -a_max, a_max)
@@ -174,13 +236,16 @@ def map_command(
     thrust_raw = t_hover * (gravity_m_s2 + a_z) / (gravity_m_s2 * tilt_cos)
     thrust = _clip(thrust_raw, vehicle.min_thrust, vehicle.max_thrust)
     t_sat = 1 if thrust_raw > vehicle.max_thrust else -1 if thrust_raw < vehicle.min_thrust else 0
-    cmd = VehicleCommand(
-        t_s=float(t_s),
-        roll_rad=roll,
-        pitch_rad=pitch,
-        yaw_rad=yaw,
-        climb_rate_m_s=None,
-        thrust=thrust,
-        u_normalized=u_eff,
+    cmd = record(
+        VehicleCommand,
+        {
+            "t_s": t_s,
+            "roll_rad": roll,
+            "pitch_rad": pitch,
+            "yaw_rad": yaw,
+            "climb_rate_m_s": None,
+            "thrust": thrust,
+            "u_normalized": u_eff,
+        },
     )
-    return MappedCommand(cmd, (sat_xy, sat_xy, sat_z or t_sat != 0), t_sat, t_hover)
+    return _mapped(cmd, (sat_xy, sat_xy, sat_z or t_sat != 0), t_sat, t_hover)

@@ -114,6 +114,10 @@ class Compensator(Protocol[StateT]):
         delay-compensation predictor."""
         ...
 
+    def model_f(self, state: StateT) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`model` as lists of plain floats (the predictor's fast path)."""
+        ...
+
     def step(self, state: StateT, sample: CompensatorInput) -> CompensatorOutput[StateT]:
         """One cycle: the world command and the new state."""
         ...

@@ -27,11 +27,13 @@ attitude setpoint's roll/pitch are defined in the frame of the setpoint's yaw; f
 commands act in the current body heading.
 
 Cost (2-core shared x86_64 machine, Python 3.11, numpy 2.4, median per step, 2026-12-21,
-``bench/run.py``): 'paper' about 71-81 us, 'pid' 87-95 us, 'adaptive' (shaping, 9 parameters,
-delay compensation at 100 Hz) 131-139 us, of which the predictor ~25-30 us (more segments at
-higher control rates). The hot paths run on plain floats (``formation_rates_f`` and the other
-``*_f`` helpers; the array functions wrap them): six-element numpy arrays cost more in call
-overhead than in arithmetic. ``bench/bench_speed.py`` prints the cost.
+``bench/run.py``, load ~1): 'paper' about 52-53 us, 'pid' 71-72 us, 'adaptive' (shaping, 9
+parameters, delay compensation at 100 Hz) 98-99 us, of which the predictor ~20-25 us (more
+segments at higher control rates). The hot paths run on plain floats (``formation_rates_f``,
+``predict_f``, ``map_command_f`` and the other ``*_f`` helpers; the array functions wrap them):
+six-element numpy arrays cost more in call overhead than in arithmetic; the step's own records
+are built with ``types.record`` (no per-field frozen ``__setattr__``); inputs are checked once,
+at the top of :meth:`FormationController.step`. ``bench/bench_speed.py`` prints the cost.
 """
 
 from __future__ import annotations
@@ -42,14 +44,14 @@ from typing import Any
 
 import numpy as np
 
-from groundstation.core.adaptive import AdaptiveCompensator, AdaptiveState, body_to_world, world_to_body
-from groundstation.core.command_mapping import map_command
+from groundstation.core.adaptive import AdaptiveCompensator, AdaptiveState
+from groundstation.core.command_mapping import map_command_f
 from groundstation.core.compensator import Compensator, CompensatorInput, DelayedSample
 from groundstation.core.formation import (
     FormationReference,
-    formation_from_positions,
+    formation_from_positions_f,
     formation_reference,
-    payload_from_formation,
+    payload_from_formation_f,
 )
 from groundstation.core.kinematic import DifferenceFilterState, filtered_difference, kinematic_reference
 from groundstation.core.params import (
@@ -65,18 +67,21 @@ from groundstation.core.predictor import (
     CommandHistory,
     PendingRegressor,
     advance_reference,
+    advance_reference_f,
     lag_taus,
-    predict,
+    predict_f,
     push_command,
 )
 from groundstation.core.scaling import model_floor, scaled_for_vehicle
-from groundstation.core.shaping import shaped_formation_reference
+from groundstation.core.shaping import shaped_formation_reference, shaped_formation_reference_f
 from groundstation.core.types import (
+    GRAVITY_M_S2,
     AutopilotKind,
     NonFiniteInputError,
     PayloadReference,
     VehicleCommand,
     VehicleState,
+    record,
 )
 
 __all__ = [
@@ -243,6 +248,24 @@ def _check_vectors(items: list[tuple[str, object]]) -> list[np.ndarray]:
     return arrs
 
 
+_F64 = np.dtype(float)
+
+
+def _finite_lists(values: list[object]) -> list[list[float]] | None:
+    """Float64 3-vectors as lists of floats when every one is finite, else None (also for any
+    other type or shape: the caller then takes the general path). One ``tolist`` and one sum
+    each: cheaper than stacking them into an array."""
+    out = []
+    total = 0.0
+    for v in values:
+        if type(v) is not np.ndarray or v.dtype is not _F64 or v.shape != (3,):
+            return None
+        xs = v.tolist()
+        total += xs[0] + xs[1] + xs[2]
+        out.append(xs)
+    return out if math.isfinite(total) else None
+
+
 def _measured_vectors(vehicles: tuple[VehicleState, VehicleState]) -> np.ndarray | None:
     """Positions and velocities of both vehicles as one (4, 3) array, or None when any is not a
     finite 3-vector (then :func:`_check_vectors` names it)."""
@@ -267,10 +290,13 @@ _REF_SCALARS = (
 )
 
 
+_add_reduce = np.add.reduce
+
+
 def _all_finite(values: np.ndarray) -> bool:
     """True when the sum is finite: no NaN or infinity (a finite overflow also answers False,
     and the caller then checks element by element)."""
-    return math.isfinite(float(values.sum()))
+    return math.isfinite(_add_reduce(values, None))  # values.sum() without its Python wrapper
 
 
 def check_reference(reference: PayloadReference) -> None:
@@ -278,10 +304,16 @@ def check_reference(reference: PayloadReference) -> None:
     # Fast path (every cycle): one conversion and one sum; the names only when something is wrong.
     try:
         scalars = [float(getattr(reference, name)) for name in _REF_SCALARS]
+    except (TypeError, ValueError):
+        scalars = [math.nan]
+    scalars_ok = math.isfinite(sum(scalars))
+    if scalars_ok and _finite_lists([getattr(reference, name) for name in _REF_VECTORS]) is not None:
+        return
+    try:  # vectors of another type or dtype (lists, float32 arrays...)
         vectors = np.array([getattr(reference, name) for name in _REF_VECTORS], dtype=float)
     except (TypeError, ValueError):
-        scalars, vectors = [math.nan], np.zeros(0)
-    if vectors.shape == (len(_REF_VECTORS), 3) and math.isfinite(sum(scalars)) and _all_finite(vectors):
+        vectors = np.zeros(0)
+    if vectors.shape == (len(_REF_VECTORS), 3) and scalars_ok and _all_finite(vectors):
         return
     for name in _REF_SCALARS:
         _check_scalar(f"reference.{name}", getattr(reference, name))
@@ -311,7 +343,16 @@ class FormationController:
         self.payload = payload
         self._k1 = np.array(params.kappa_1, dtype=float)
         self._k2 = np.array(params.kappa_2, dtype=float)
+        self._k1_f: list[float] = self._k1.tolist()
+        self._k2_f: list[float] = self._k2.tolist()
+        self._shaped = params.shaping is ReferenceShaping.CABLE_FLATNESS
         self._thrust_any = any(v.autopilot is AutopilotKind.THRUST for v in self.vehicles)
+        # per-vehicle constants of the command mapping: THRUST autopilot, commanded heading (as
+        # given and wrapped to [-pi, pi]), tilt limit [rad]
+        self._thrust_kind = tuple(v.autopilot is AutopilotKind.THRUST for v in self.vehicles)
+        self._yaw_cmd = tuple(v.yaw_rad for v in self.vehicles)
+        self._yaw_wrapped = tuple(math.atan2(math.sin(y), math.cos(y)) for y in self._yaw_cmd)
+        self._max_tilt = tuple(v.max_tilt_rad for v in self.vehicles)
         # The preset converted to each vehicle's limits (scaling.py; unchanged without reference_limits).
         self.vehicle_params = (
             scaled_for_vehicle(params, self.vehicles[0]),
@@ -319,7 +360,9 @@ class FormationController:
         )
         tau = params.delay_compensation.attitude_tau_s
         self._lag_taus = lag_taus(*(tau if v.attitude_tau_s is None else v.attitude_tau_s for v in self.vehicles))
+        self._lag_taus_f: list[float] = self._lag_taus.tolist()
         self._a_floor = np.concatenate([model_floor(params, v) for v in self.vehicles])
+        self._a_floor_f: list[float] = self._a_floor.tolist()
         # One compensator per vehicle, chosen once; its state type is opaque to the step.
         kind = _COMPENSATORS[params.compensator]
         c0: Compensator[Any] = kind(self.vehicle_params[0], self.vehicles[0], 0)
@@ -328,19 +371,19 @@ class FormationController:
         self._delayed_regressors = c0.delayed_regressors
         self.theta_names: tuple[str, ...] = c0.theta_names + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
 
-    def _model_vectors(self, state: ControllerState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The compensators' current model eq. (15), both vehicles stacked: ``a``, ``b``, ``c`` (6,).
+    def _model_vectors(self, state: ControllerState) -> tuple[list[float], list[float], list[float]]:
+        """The compensators' current model eq. (15), both vehicles stacked: ``a``, ``b``, ``c`` (6 floats).
 
         Adaptive: the adapted ``Theta`` (bias terms as ``c``, else 0); PID: the fixed nominal
         A, B and no bias. ``a`` is floored at 0.05 in the preset's reference units (a prediction
         divides by it).
         """
-        a = np.empty(6)
-        b = np.empty(6)
-        c = np.zeros(6)
-        for i, (comp, vs) in enumerate(zip(self._compensators, state.vehicles)):
-            a[3 * i : 3 * i + 3], b[3 * i : 3 * i + 3], c[3 * i : 3 * i + 3] = comp.model(vs.compensator)
-        return np.maximum(a, self._a_floor), b, c
+        a0, b0, c0 = self._compensators[0].model_f(state.vehicles[0].compensator)
+        a1, b1, c1 = self._compensators[1].model_f(state.vehicles[1].compensator)
+        a, b, c = a0 + a1, b0 + b1, c0 + c1
+        # np.maximum(a, floor): the larger, NaN propagated (a NaN parameter must not be hidden)
+        a = [x if x >= f or x != x else f for x, f in zip(a, self._a_floor_f)]
+        return a, b, c
 
     def initial_state(self) -> ControllerState:
         """State before the first measurement: identified parameters, empty filters."""
@@ -387,34 +430,52 @@ class FormationController:
         p = self.params
         if len(vehicles) != 2:
             raise ValueError("vehicles: need exactly two vehicle states")
-        yaws = []
-        for i, vs in enumerate(vehicles):
-            _check_scalar(f"vehicles[{i}].t_s", vs.t_s)
-            yaws.append(_check_scalar(f"vehicles[{i}].yaw_rad", vs.yaw_rad))
-        measured = _measured_vectors(vehicles)
-        if measured is not None:
-            p0, v0, p1, v1 = measured[0], measured[1], measured[2], measured[3]
-        else:  # something is wrong: find it and name it
-            p0, v0, p1, v1 = _check_vectors(
-                [
-                    ("vehicles[0].pos_m", vehicles[0].pos_m),
-                    ("vehicles[0].vel_m_s", vehicles[0].vel_m_s),
-                    ("vehicles[1].pos_m", vehicles[1].pos_m),
-                    ("vehicles[1].vel_m_s", vehicles[1].vel_m_s),
-                ]
-            )
-        pos, vel = (p0, p1), (v0, v1)
+        # fast path: one conversion each and one sum; the names only when something is wrong
+        try:
+            scalars = [float(vehicles[0].t_s), float(vehicles[1].t_s), float(vehicles[0].yaw_rad)]
+            scalars += [float(vehicles[1].yaw_rad), float(lift_offset_m), float(lift_offset_rate_m_s)]
+        except (TypeError, ValueError):
+            scalars = [math.nan]
+        scalars_ok = math.isfinite(sum(scalars))
+        if scalars_ok:
+            yaws = scalars[2:4]
+        else:
+            yaws = []
+            for i, vs in enumerate(vehicles):
+                _check_scalar(f"vehicles[{i}].t_s", vs.t_s)
+                yaws.append(_check_scalar(f"vehicles[{i}].yaw_rad", vs.yaw_rad))
+        fast = _finite_lists([vehicles[0].pos_m, vehicles[0].vel_m_s, vehicles[1].pos_m, vehicles[1].vel_m_s])
+        if fast is not None:
+            pos_f, vel_f = fast[0] + fast[2], fast[1] + fast[3]
+        else:
+            measured = _measured_vectors(vehicles)
+            if measured is not None:
+                p0, v0, p1, v1 = measured
+            else:  # something is wrong: find it and name it
+                p0, v0, p1, v1 = _check_vectors(
+                    [
+                        ("vehicles[0].pos_m", vehicles[0].pos_m),
+                        ("vehicles[0].vel_m_s", vehicles[0].vel_m_s),
+                        ("vehicles[1].pos_m", vehicles[1].pos_m),
+                        ("vehicles[1].vel_m_s", vehicles[1].vel_m_s),
+                    ]
+                )
+            pos_f, vel_f = p0.tolist() + p1.tolist(), v0.tolist() + v1.tolist()
         check_reference(reference)
-        lift = _check_scalar("lift_offset_m", lift_offset_m)
-        lift_rate = _check_scalar("lift_offset_rate_m_s", lift_offset_rate_m_s)
+        if scalars_ok:
+            lift, lift_rate = scalars[4], scalars[5]
+        else:
+            lift = _check_scalar("lift_offset_m", lift_offset_m)
+            lift_rate = _check_scalar("lift_offset_rate_m_s", lift_offset_rate_m_s)
 
         t = float(vehicles[0].t_s)
         dt = 0.0 if state.t_s is None else t - state.t_s
         dt_int = dt if 0.0 < dt <= p.max_dt_s and not hold_adaptation else 0.0
 
-        x_dot = np.concatenate((vel[0], vel[1]))
+        x_dot = np.array(vel_f)
         x_dot_measured = x_dot
-        q = formation_from_positions(pos[0], pos[1])  # eq. (4)
+        q_f = formation_from_positions_f(pos_f[:3], pos_f[3:])  # eq. (4)
+        q = np.array(q_f)
         dc = p.delay_compensation
         delayed_adaptation = self._delayed_regressors
         # Delayed-regressor adaptation: the regressor and velocity reference of the cycle whose
@@ -434,28 +495,39 @@ class FormationController:
             # Delay compensation (not in the paper): act on the state the vehicles will have when
             # this command takes effect, predicted through the commands already sent.
             a_m, b_m, c_m = self._model_vectors(state)
-            x_pred, v_pred = predict(
+            xp, vp = predict_f(
                 state.history,
                 t,
-                np.concatenate((pos[0], pos[1])),
-                x_dot,
+                pos_f,
+                vel_f,
                 a_m,
                 b_m,
                 c_m,
                 latency_s=dc.latency_s,
                 horizon_s=dc.horizon_s,
                 velocity_lag_s=dc.velocity_lag_s,
-                taus=self._lag_taus,
+                taus=self._lag_taus_f,
             )
-            predicted = (x_pred, v_pred)
-            x_dot = v_pred
-            q_ctrl = formation_from_positions(x_pred[:3], x_pred[3:])
-            reference = advance_reference(reference, dc.horizon_s)
+            x_pred, x_dot = np.array(xp), np.array(vp)
+            predicted = (x_pred, x_dot)
+            q_ctrl: np.ndarray | list[float] = formation_from_positions_f(xp[:3], xp[3:])  # eq. (4)
             lift = lift + lift_rate * dc.horizon_s
+            if self._shaped and dc.horizon_s != 0.0:
+                # the advanced reference as plain floats, straight into the shaping
+                vectors, angles = advance_reference_f(reference, dc.horizon_s)
+                fref = shaped_formation_reference_f(vectors, angles, self.payload, lift, lift_rate)
+                reference_pos = np.array(vectors[0])
+            else:
+                reference = advance_reference(reference, dc.horizon_s)
+                fref = self.formation_reference(reference, lift, lift_rate)
+                reference_pos = np.asarray(reference.pos_m, dtype=float)
         else:
             q_ctrl = q
-        fref = self.formation_reference(reference, lift, lift_rate)
-        kin = kinematic_reference(q_ctrl, x_dot, fref, self._k1, self._k2)  # eqs. (3), (5)
+            fref = self.formation_reference(reference, lift, lift_rate)
+            reference_pos = np.asarray(reference.pos_m, dtype=float)
+        kin = kinematic_reference(
+            q_ctrl, vel_f if predicted is None else vp, fref, self._k1_f, self._k2_f
+        )  # eqs. (3), (5)
         accel_state = state.accel_filter
         if p.acceleration_reference is AccelerationReference.FILTERED_DIFFERENCE:
             x_ddot_ref, accel_state = filtered_difference(
@@ -472,7 +544,7 @@ class FormationController:
         ws = []
         sats = []
         hovers: list[float | None] = []
-        w_sent = np.zeros(6)
+        w_sent: list[float] = []
         gs: list[np.ndarray] = []
         for i in range(2):
             model = self.vehicles[i]
@@ -484,47 +556,60 @@ class FormationController:
                 delayed = DelayedSample(due.g[i], due.x_ref_dot[sl] - x_dot_measured[sl], due.saturated[i])
             comp = self._compensators[i].step(
                 mem.compensator,
-                CompensatorInput(
-                    x_ddot_ref_m_s2=xdd,
-                    x_dot_m_s=xd,
-                    v_m_s=v,
-                    t_s=t,
-                    dt_s=dt_int,
-                    saturated_axes=mem.saturated_axes,
-                    last_w=mem.last_w,
-                    delayed=delayed,
+                record(
+                    CompensatorInput,
+                    {
+                        "x_ddot_ref_m_s2": xdd,
+                        "x_dot_m_s": xd,
+                        "v_m_s": v,
+                        "t_s": t,
+                        "dt_s": dt_int,
+                        "saturated_axes": mem.saturated_axes,
+                        "last_w": mem.last_w,
+                        "delayed": delayed,
+                    },
                 ),
             )
             w = comp.w
             theta_tel = comp.theta
             if comp.regressor is not None:
                 gs.append(comp.regressor)
-            thrust_kind = model.autopilot is AutopilotKind.THRUST
-            yaw_tilt = model.yaw_rad if thrust_kind else yaws[i]
-            u_raw = world_to_body(w, yaw_tilt)  # eq. (16): R_psi^{-1}
-            mapped = map_command(
-                u_raw,
+            thrust_kind = self._thrust_kind[i]
+            yaw_tilt = self._yaw_cmd[i] if thrust_kind else yaws[i]
+            # u = R_psi^{-1} w (eq. (16), as adaptive.world_to_body, on floats)
+            c_psi, s_psi = math.cos(yaw_tilt), math.sin(yaw_tilt)
+            w0, w1, w2 = w.tolist()
+            mapped = map_command_f(
+                c_psi * w0 + s_psi * w1,
+                s_psi * w0 - c_psi * w1,
+                w2,
                 model,
                 self.vehicle_params[i].thrust,
                 t_s=t,
-                yaw_cmd_rad=model.yaw_rad,
+                yaw_wrapped_rad=self._yaw_wrapped[i],
+                max_tilt_rad=self._max_tilt[i],
                 z_dot_m_s=float(xd[2]),
-                hover_thrust=mem.hover_thrust,
+                hover_thrust=float(mem.hover_thrust),
                 dt_s=dt_int,
                 previous_thrust_saturation=mem.thrust_saturation,
+                gravity_m_s2=GRAVITY_M_S2,
                 tilt_limit=p.tilt_limit,
             )
             if self._thrust_any:
                 theta_tel = np.concatenate((theta_tel, [mapped.hover_thrust if thrust_kind else math.nan]))
             commands.append(mapped.command)
-            w_sent[3 * i : 3 * i + 3] = body_to_world(mapped.command.u_normalized, yaw_tilt)
+            ue0, ue1, ue2 = mapped.command.u_normalized.tolist()
+            w_sent += (c_psi * ue0 + s_psi * ue1, s_psi * ue0 - c_psi * ue1, ue2)  # R_psi u as sent
             new_vs.append(
-                VehicleControllerState(
-                    compensator=comp.state,
-                    hover_thrust=mapped.hover_thrust,
-                    saturated_axes=mapped.saturated_axes,
-                    thrust_saturation=mapped.thrust_saturation,
-                    last_w=w,
+                record(
+                    VehicleControllerState,
+                    {
+                        "compensator": comp.state,
+                        "hover_thrust": mapped.hover_thrust,
+                        "saturated_axes": mapped.saturated_axes,
+                        "thrust_saturation": mapped.thrust_saturation,
+                        "last_w": w,
+                    },
                 )
             )
             thetas.append(theta_tel)
@@ -537,42 +622,62 @@ class FormationController:
         t_clock = t if state.t_s is None or t > state.t_s else state.t_s
         history = state.history
         if dc.enabled:
-            history = push_command(history, t, w_sent, self._lag_taus, keep_s=dc.latency_s + dc.velocity_lag_s + 0.05)
+            history = push_command(history, t, w_sent, self._lag_taus_f, keep_s=dc.latency_s + dc.velocity_lag_s + 0.05)
         if delayed_adaptation:
             sat = (new_vs[0].saturated_axes, new_vs[1].saturated_axes)
-            pending = pending + (PendingRegressor(t + dc.horizon_s, (gs[0], gs[1]), kin.x_ref_dot, sat),)
+            pending = pending + (
+                record(
+                    PendingRegressor,
+                    {
+                        "target_t_s": t + dc.horizon_s,
+                        "g": (gs[0], gs[1]),
+                        "x_ref_dot": kin.x_ref_dot,
+                        "saturated": sat,
+                    },
+                ),
+            )
             if len(pending) > 64:  # never grows without bound (e.g. a clock running backwards)
                 pending = pending[-64:]
-        new_state = ControllerState(
-            t_s=t_clock,
-            cycle=state.cycle + 1,
-            vehicles=(new_vs[0], new_vs[1]),
-            accel_filter=accel_state,
-            history=history,
-            pending_regressors=pending,
+        new_state = record(
+            ControllerState,
+            {
+                "t_s": t_clock,
+                "cycle": state.cycle + 1,
+                "vehicles": (new_vs[0], new_vs[1]),
+                "accel_filter": accel_state,
+                "history": history,
+                "pending_regressors": pending,
+            },
         )
-        telemetry = ControlTelemetry(
-            t_s=t,
-            q=q,
-            q_des=fref.q_des,
-            q_des_dot=fref.q_des_dot,
-            q_ref_dot=kin.q_ref_dot,
-            x_ref_dot=kin.x_ref_dot,
-            x_ddot_ref=x_ddot_ref,
-            velocity_error=v_all,
-            theta=(thetas[0], thetas[1]),
-            theta_names=self.theta_names,
-            u=(us[0], us[1]),
-            payload_estimate_pos_m=payload_from_formation(q, self.payload.cable_length_m),  # eq. (2)
-            q_tilde=kin.q_tilde,
-            q_des_ddot=fref.q_des_ddot,
-            payload_reference_pos_m=np.asarray(reference.pos_m, dtype=float),
-            w=(ws[0], ws[1]),
-            saturated=(sats[0], sats[1]),
-            hover_thrust=(hovers[0], hovers[1]),
-            dt_s=dt_int,
-            predicted_pos_m=None if predicted is None else predicted[0],
-            predicted_vel_m_s=None if predicted is None else predicted[1],
-            horizon_s=0.0 if predicted is None else float(dc.horizon_s),
+        telemetry = record(
+            ControlTelemetry,
+            {
+                "t_s": t,
+                "q": q,
+                "q_des": fref.q_des,
+                "q_des_dot": fref.q_des_dot,
+                "q_ref_dot": kin.q_ref_dot,
+                "x_ref_dot": kin.x_ref_dot,
+                "x_ddot_ref": x_ddot_ref,
+                "velocity_error": v_all,
+                "theta": (thetas[0], thetas[1]),
+                "theta_names": self.theta_names,
+                "u": (us[0], us[1]),
+                "payload_estimate_pos_m": np.array(
+                    payload_from_formation_f(q_f, self.payload.cable_length_m)
+                ),  # eq. (2)
+                "q_tilde": kin.q_tilde,
+                "q_des_ddot": fref.q_des_ddot,
+                "payload_reference_pos_m": reference_pos,
+                "w": (ws[0], ws[1]),
+                "saturated": (sats[0], sats[1]),
+                "hover_thrust": (hovers[0], hovers[1]),
+                "dt_s": dt_int,
+                "predicted_pos_m": None if predicted is None else predicted[0],
+                "predicted_vel_m_s": None if predicted is None else predicted[1],
+                "horizon_s": 0.0 if predicted is None else float(dc.horizon_s),
+            },
         )
-        return ControlOutput(commands=(commands[0], commands[1]), state=new_state, telemetry=telemetry)
+        return record(
+            ControlOutput, {"commands": (commands[0], commands[1]), "state": new_state, "telemetry": telemetry}
+        )

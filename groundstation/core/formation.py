@@ -181,7 +181,12 @@ def inverse_jacobian_c_dot_f(a: float, b: float, r: float, ad: float, bd: float,
 def matvec3(m: tuple[Row3, Row3, Row3], v: list[float]) -> list[float]:
     """``m @ v`` for a 3x3 matrix of row tuples and a 3-vector (plain floats)."""
     v0, v1, v2 = v[0], v[1], v[2]
-    return [r[0] * v0 + r[1] * v1 + r[2] * v2 for r in m]
+    r0, r1, r2 = m
+    return [
+        r0[0] * v0 + r0[1] * v1 + r0[2] * v2,
+        r1[0] * v0 + r1[1] * v1 + r1[2] * v2,
+        r2[0] * v0 + r2[1] * v1 + r2[2] * v2,
+    ]
 
 
 def inverse_jacobian_dot(q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
@@ -228,6 +233,14 @@ def payload_offset(alpha_rad: float, beta_rad: float, rho_m: float, cable_length
     cb, sb = math.cos(beta_rad), math.sin(beta_rad)
     h = 0.5 * rho_m
     return np.array([h * ca * cb, h * sa * cb, h * sb - cable_length_m])  # eq. (2)
+
+
+def payload_from_formation_f(q: list[float], cable_length_m: float) -> list[float]:
+    """:func:`payload_from_formation` on plain floats (the same operations)."""
+    ca, sa = math.cos(q[3]), math.sin(q[3])
+    cb, sb = math.cos(q[4]), math.sin(q[4])
+    h = 0.5 * q[5]
+    return [q[0] + h * ca * cb, q[1] + h * sa * cb, q[2] + (h * sb - cable_length_m)]  # eq. (2)
 
 
 def payload_from_formation(q: np.ndarray, cable_length_m: float) -> np.ndarray:

@@ -31,6 +31,7 @@ from groundstation.core.formation import (
     matvec3,
 )
 from groundstation.core.geometry import angle_diff
+from groundstation.core.types import floats, record
 
 ANGLE_INDICES = (3, 4)
 """Components of ``q`` that are angles (alpha_F, beta_F): errors are wrapped to [-pi, pi)."""
@@ -85,11 +86,11 @@ def kinematic_law_dot(
 
 
 def kinematic_reference(
-    q: np.ndarray,
-    x_dot: np.ndarray,
+    q: np.ndarray | list[float],
+    x_dot: np.ndarray | list[float],
     reference: FormationReference,
-    kappa_1: np.ndarray,
-    kappa_2: np.ndarray,
+    kappa_1: np.ndarray | list[float],
+    kappa_2: np.ndarray | list[float],
 ) -> KinematicOutput:
     """Evaluate eq. (3), its derivative and the robot-space references eq. (5).
 
@@ -100,13 +101,13 @@ def kinematic_reference(
         kappa_1, kappa_2: diagonals (6,) of the positive-definite gains of eq. (3).
     """
     # Plain floats (six-element numpy arrays cost more in overhead than in arithmetic).
-    qm = np.asarray(q, dtype=float).tolist()
-    xd = np.asarray(x_dot, dtype=float).tolist()
-    q_des = np.asarray(reference.q_des, dtype=float).tolist()
-    q_des_dot = np.asarray(reference.q_des_dot, dtype=float).tolist()
-    q_des_ddot = np.asarray(reference.q_des_ddot, dtype=float).tolist()
-    k1 = np.asarray(kappa_1, dtype=float).tolist()
-    k2 = np.asarray(kappa_2, dtype=float).tolist()
+    qm = floats(q)
+    xd = floats(x_dot)
+    q_des = floats(reference.q_des)
+    q_des_dot = floats(reference.q_des_dot)
+    q_des_ddot = floats(reference.q_des_ddot)
+    k1 = floats(kappa_1)
+    k2 = floats(kappa_2)
     a, b, r = qm[3], qm[4], qm[5]
     jc = jacobian_c_f(a, b, r)
     jc_inv = inverse_jacobian_c_f(a, b, r)
@@ -126,13 +127,16 @@ def kinematic_reference(
     m1 = matvec3(jc_inv, q_ref_ddot[3:6])
     m2 = matvec3(jc_inv_dot, q_ref_dot[3:6])
     x_ddot_ref = q_ref_ddot[0:3] + [q_ref_ddot[k] + m1[k] + m2[k] for k in range(3)]
-    return KinematicOutput(
-        q_tilde=np.array(q_tilde),
-        q_dot=np.array(q_dot),
-        q_ref_dot=np.array(q_ref_dot),
-        q_ref_ddot=np.array(q_ref_ddot),
-        x_ref_dot=np.array(x_ref_dot),
-        x_ddot_ref=np.array(x_ddot_ref),
+    return record(
+        KinematicOutput,
+        {
+            "q_tilde": np.array(q_tilde),
+            "q_dot": np.array(q_dot),
+            "q_ref_dot": np.array(q_ref_dot),
+            "q_ref_ddot": np.array(q_ref_ddot),
+            "x_ref_dot": np.array(x_ref_dot),
+            "x_ddot_ref": np.array(x_ddot_ref),
+        },
     )
 
 

@@ -137,6 +137,12 @@ class PidCompensator:
         th = self._theta_nominal
         return th[0:6:2], th[1:6:2], np.zeros(3)
 
+    def model_f(self, state: PidState) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`model` as lists of plain floats."""
+        del state  # the model is fixed
+        th = self._theta_nominal.tolist()
+        return th[0:6:2], th[1:6:2], [0.0, 0.0, 0.0]
+
     def step(self, state: PidState, sample: CompensatorInput) -> CompensatorOutput[PidState]:
         """The PID command (:func:`pid_command`) and the telemetry."""
         p = self._params

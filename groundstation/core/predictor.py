@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groundstation.core.types import PayloadReference
+from groundstation.core.types import PayloadReference, floats, record
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,7 +107,9 @@ def lag_taus(attitude_tau_s: float, attitude_tau_1_s: float | None = None) -> np
     return np.array([attitude_tau_s, attitude_tau_s, 0.0, t1, t1, 0.0])
 
 
-def push_command(history: CommandHistory, t_s: float, w: np.ndarray, taus: np.ndarray, keep_s: float) -> CommandHistory:
+def push_command(
+    history: CommandHistory, t_s: float, w: np.ndarray | list[float], taus: np.ndarray | list[float], keep_s: float
+) -> CommandHistory:
     """Append the command computed at measurement time ``t_s``; drop entries no longer needed.
 
     A command whose time is not later than the last one replaces it (a repeated measurement
@@ -116,9 +118,10 @@ def push_command(history: CommandHistory, t_s: float, w: np.ndarray, taus: np.nd
     new command's activation is propagated from the previous entry (the lag runs the same
     between activations as between the commands' times, the latency being constant).
     """
-    w_new = tuple(np.asarray(w, dtype=float).reshape(6).tolist())
-    times = list(history.t_s)
-    ws, ys = list(history.w_rows), list(history.y_rows)
+    w_new = tuple(floats(w))
+    if len(w_new) != 6:
+        raise ValueError(f"w: need 6 values, got {len(w_new)}")
+    times, ws, ys = history.t_s, history.w_rows, history.y_rows
     if times and t_s <= times[-1]:
         times, ws, ys = times[:-1], ws[:-1], ys[:-1]
     if times:
@@ -126,19 +129,23 @@ def push_command(history: CommandHistory, t_s: float, w: np.ndarray, taus: np.nd
         w_last, y_last = ws[-1], ys[-1]
         # y = w_last + (y_last - w_last) exp(-dt / tau) where tau > 0, else the new command
         y_new = tuple(
-            wl + (yl - wl) * math.exp(-dt / tau) if tau > 0.0 else wn
-            for wl, yl, wn, tau in zip(w_last, y_last, w_new, taus.tolist())
+            [
+                wl + (yl - wl) * math.exp(-dt / tau) if tau > 0.0 else wn
+                for wl, yl, wn, tau in zip(w_last, y_last, w_new, floats(taus))
+            ]
         )
     else:
         y_new = w_new  # first command: the model starts settled on it
-    times.append(float(t_s))
-    ws.append(w_new)
-    ys.append(y_new)
+    times = (*times, float(t_s))
+    ws = (*ws, w_new)
+    ys = (*ys, y_new)
     first = 0
     limit = t_s - keep_s
     while first < len(times) - 1 and times[first + 1] <= limit:
         first += 1
-    return CommandHistory(tuple(times[first:]), tuple(ws[first:]), tuple(ys[first:]))
+    if first:
+        times, ws, ys = times[first:], ws[first:], ys[first:]
+    return record(CommandHistory, {"t_s": times, "w_rows": ws, "y_rows": ys})
 
 
 def _segment(
@@ -180,18 +187,49 @@ def _segment(
 def predict(
     history: CommandHistory,
     t_s: float,
-    pos: np.ndarray,
-    vel: np.ndarray,
-    a: np.ndarray,
-    b: np.ndarray,
-    c: np.ndarray,
+    pos: np.ndarray | list[float],
+    vel: np.ndarray | list[float],
+    a: np.ndarray | list[float],
+    b: np.ndarray | list[float],
+    c: np.ndarray | list[float],
     *,
     latency_s: float,
     horizon_s: float,
     velocity_lag_s: float,
-    taus: np.ndarray,
+    taus: np.ndarray | list[float],
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Predicted positions and velocities (6,) at ``t_s + horizon_s``.
+    """Predicted positions and velocities (6,) at ``t_s + horizon_s`` (:func:`predict_f` as arrays)."""
+    xs, vs = predict_f(
+        history,
+        t_s,
+        pos,
+        vel,
+        a,
+        b,
+        c,
+        latency_s=latency_s,
+        horizon_s=horizon_s,
+        velocity_lag_s=velocity_lag_s,
+        taus=taus,
+    )
+    return np.array(xs), np.array(vs)
+
+
+def predict_f(
+    history: CommandHistory,
+    t_s: float,
+    pos: np.ndarray | list[float],
+    vel: np.ndarray | list[float],
+    a: np.ndarray | list[float],
+    b: np.ndarray | list[float],
+    c: np.ndarray | list[float],
+    *,
+    latency_s: float,
+    horizon_s: float,
+    velocity_lag_s: float,
+    taus: np.ndarray | list[float],
+) -> tuple[list[float], list[float]]:
+    """Predicted positions and velocities (6 floats each) at ``t_s + horizon_s``.
 
     Integrated exactly, command segment by command segment (each axis is linear with a
     piecewise-constant input).
@@ -208,13 +246,13 @@ def predict(
         taus: per-axis lag time constants (6,) (:func:`lag_taus`).
     """
     if len(history) == 0 or (horizon_s <= 0.0 and velocity_lag_s <= 0.0):
-        return np.array(pos, dtype=float), np.array(vel, dtype=float)
-    xs = np.asarray(pos, dtype=float).tolist()
-    vs = np.asarray(vel, dtype=float).tolist()
-    ks = [1.0 / q for q in np.asarray(a, dtype=float).tolist()]
-    lams = [bb * kk for bb, kk in zip(np.asarray(b, dtype=float).tolist(), ks)]
-    cs = np.asarray(c, dtype=float).tolist()
-    mus = [1.0 / q if q > 0.0 else 0.0 for q in np.asarray(taus, dtype=float).tolist()]
+        return floats(pos), floats(vel)
+    xs = floats(pos)
+    vs = floats(vel)
+    ks = [1.0 / q for q in floats(a)]
+    lams = [bb * kk for bb, kk in zip(floats(b), ks)]
+    cs = floats(c)
+    mus = [1.0 / q if q > 0.0 else 0.0 for q in floats(taus)]
     times = history.t_s
     n = len(times)
     s0 = t_s - velocity_lag_s
@@ -225,45 +263,44 @@ def predict(
         j += 1
     j_start = j
     act = times[j] + latency_s
-    # The schedule (common to the six axes): (span, move_x, command index) per segment.
-    schedule: list[tuple[float, bool, int]] = []
+    # The schedule (common to the six axes): (span, move_x, command row in force) per segment.
+    w_rows = history.w_rows
+    schedule: list[tuple[float, bool, tuple[float, ...]]] = []
     s = s0
     while s < s_end - 1e-12:
         nxt = times[j + 1] + latency_s if j + 1 < n else math.inf
         seg_end = min(nxt, s_end, t_s if s < t_s - 1e-12 else math.inf)
         span = seg_end - s
         if span > 1e-12:
-            schedule.append((span, s >= t_s - 1e-12, j))  # before t_s only the velocity catches up
+            schedule.append((span, s >= t_s - 1e-12, w_rows[j]))  # before t_s only the velocity catches up
         s = seg_end
         if j + 1 < n and s >= nxt - 1e-12:
             j += 1
-    w_rows = history.w_rows
     y0_row = history.y_rows[j_start]
     exp = math.exp
-    # exp(-mu t) and (1 - exp(-mu t)) / mu per segment, once per distinct lag (shared by the axes)
-    lag_terms: dict[float, list[tuple[float, float]]] = {}
+    # the schedule with exp(-mu t) and (1 - exp(-mu t)) / mu per segment, once per distinct lag
+    # (shared by the axes)
+    lag_schedules: dict[float, list[tuple[float, bool, tuple[float, ...], float, float]]] = {}
     for mu in mus:
-        if mu > 0.0 and mu not in lag_terms:
-            lag_terms[mu] = [(g, (1.0 - g) / mu) for g in (exp(-mu * t) for t, _, _ in schedule)]
+        if mu > 0.0 and mu not in lag_schedules:
+            lag_schedules[mu] = [
+                (t, mx, row, g, (1.0 - g) / mu) for t, mx, row, g in ((*seg, exp(-mu * seg[0])) for seg in schedule)
+            ]
     for i in range(6):
         # Axis i through the schedule: _segment() inlined (the same operations, in the same order;
         # what does not change between segments is computed once).
         x, v, lam, k, c_i, mu = xs[i], vs[i], lams[i], ks[i], cs[i], mus[i]
-        jj = j_start
-        w = w_rows[jj][i]
-        drive = k * (w - c_i)
+        w = w_rows[j_start][i]
         y = y0_row[i]
         if s0 > act:
             y = w + (y - w) * exp(-mu * (s0 - act)) if mu > 0.0 else w
         if mu > 0.0:
             d = lam - mu
-            for (t, move_x, jn), (g, e_mu) in zip(schedule, lag_terms[mu]):
-                if jn != jj:
-                    jj = jn
-                    w = w_rows[jj][i]
-                    drive = k * (w - c_i)
+            for t, move_x, row, g, e_mu in lag_schedules[mu]:
+                w = row[i]
+                drive = k * (w - c_i)
                 lt = lam * t
-                if abs(lt) < 1e-6:
+                if -1e-6 < lt < 1e-6:  # abs(lt) < 1e-6 without the call
                     e = 1.0 - lt
                     big_e = t - 0.5 * lam * t * t
                     big_f = 0.5 * t * t - lam * t**3 / 6.0
@@ -274,7 +311,7 @@ def predict(
                 v1 = v * e + drive * big_e
                 x1 = x + v * big_e + drive * big_f if move_x else x
                 if y != w:
-                    if abs(d * t) < 1e-9:  # lam == mu: the limits of the two quotients below
+                    if -1e-9 < d * t < 1e-9:  # lam == mu: the limits of the two quotients below
                         big_d = t * g
                         int_d = (1.0 - g * (1.0 + mu * t)) / (mu * mu)
                     else:
@@ -287,13 +324,11 @@ def predict(
                     y = w + (y - w) * g
                 x, v = x1, v1
         else:  # no lag: y follows w at once
-            for t, move_x, jn in schedule:
-                if jn != jj:
-                    jj = jn
-                    w = w_rows[jj][i]
-                    drive = k * (w - c_i)
+            for t, move_x, row in schedule:
+                w = row[i]
+                drive = k * (w - c_i)
                 lt = lam * t
-                if abs(lt) < 1e-6:
+                if -1e-6 < lt < 1e-6:  # abs(lt) < 1e-6 without the call
                     e = 1.0 - lt
                     big_e = t - 0.5 * lam * t * t
                     big_f = 0.5 * t * t - lam * t**3 / 6.0
@@ -305,7 +340,12 @@ def predict(
                     x = x + v * big_e + drive * big_f
                 v = v * e + drive * big_e
         xs[i], vs[i] = x, v
-    return np.array(xs), np.array(vs)
+    return xs, vs
+
+
+ReferenceFloats = tuple[list[list[float]], tuple[float, float, float, float, float, float]]
+"""A payload reference as plain floats: ``[pos, vel, acc, jerk, snap]`` (3 floats each) and
+``(yaw, yaw_rate, yaw_acc, pitch, pitch_rate, pitch_acc)``."""
 
 
 def advance_reference(ref: PayloadReference, h_s: float) -> PayloadReference:
@@ -313,6 +353,29 @@ def advance_reference(ref: PayloadReference, h_s: float) -> PayloadReference:
     through their second derivative). Exact for quartic positions and quadratic angles."""
     if h_s == 0.0:
         return ref
+    (p, v, a, j, s), angles = advance_reference_f(ref, h_s)
+    return record(
+        PayloadReference,
+        {
+            "t_s": ref.t_s + float(h_s),
+            "pos_m": np.array(p),
+            "vel_m_s": np.array(v),
+            "acc_m_s2": np.array(a),
+            "jerk_m_s3": np.array(j),
+            "snap_m_s4": np.array(s),
+            "yaw_rad": angles[0],
+            "yaw_rate_rad_s": angles[1],
+            "yaw_acc_rad_s2": angles[2],
+            "pitch_rad": angles[3],
+            "pitch_rate_rad_s": angles[4],
+            "pitch_acc_rad_s2": angles[5],
+        },
+    )
+
+
+def advance_reference_f(ref: PayloadReference, h_s: float) -> ReferenceFloats:
+    """:func:`advance_reference` as plain floats (:data:`ReferenceFloats`), the control step's
+    fast path with reference shaping."""
     h = float(h_s)
     h2, h3, h4 = h * h / 2.0, h**3 / 6.0, h**4 / 24.0
     # plain floats per axis: the same operations in the same order as on arrays, without their cost
@@ -322,17 +385,19 @@ def advance_reference(ref: PayloadReference, h_s: float) -> PayloadReference:
     j = np.asarray(ref.jerk_m_s3, dtype=float).tolist()
     s = np.asarray(ref.snap_m_s4, dtype=float).tolist()
     r = range(3)
-    return PayloadReference(
-        t_s=ref.t_s + h,
-        pos_m=np.array([p[k] + v[k] * h + a[k] * h2 + j[k] * h3 + s[k] * h4 for k in r]),
-        vel_m_s=np.array([v[k] + a[k] * h + j[k] * h2 + s[k] * h3 for k in r]),
-        acc_m_s2=np.array([a[k] + j[k] * h + s[k] * h2 for k in r]),
-        jerk_m_s3=np.array([j[k] + s[k] * h for k in r]),
-        snap_m_s4=np.array(s),
-        yaw_rad=ref.yaw_rad + ref.yaw_rate_rad_s * h + ref.yaw_acc_rad_s2 * h2,
-        yaw_rate_rad_s=ref.yaw_rate_rad_s + ref.yaw_acc_rad_s2 * h,
-        yaw_acc_rad_s2=ref.yaw_acc_rad_s2,
-        pitch_rad=ref.pitch_rad + ref.pitch_rate_rad_s * h + ref.pitch_acc_rad_s2 * h2,
-        pitch_rate_rad_s=ref.pitch_rate_rad_s + ref.pitch_acc_rad_s2 * h,
-        pitch_acc_rad_s2=ref.pitch_acc_rad_s2,
+    vectors = [
+        [p[k] + v[k] * h + a[k] * h2 + j[k] * h3 + s[k] * h4 for k in r],
+        [v[k] + a[k] * h + j[k] * h2 + s[k] * h3 for k in r],
+        [a[k] + j[k] * h + s[k] * h2 for k in r],
+        [j[k] + s[k] * h for k in r],
+        s,
+    ]
+    angles = (
+        ref.yaw_rad + ref.yaw_rate_rad_s * h + ref.yaw_acc_rad_s2 * h2,
+        ref.yaw_rate_rad_s + ref.yaw_acc_rad_s2 * h,
+        ref.yaw_acc_rad_s2,
+        ref.pitch_rad + ref.pitch_rate_rad_s * h + ref.pitch_acc_rad_s2 * h2,
+        ref.pitch_rate_rad_s + ref.pitch_acc_rad_s2 * h,
+        ref.pitch_acc_rad_s2,
     )
+    return vectors, angles

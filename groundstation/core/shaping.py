@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from groundstation.core.formation import FormationReference, formation_rates_f
-from groundstation.core.types import GRAVITY_M_S2, PayloadReference
+from groundstation.core.types import GRAVITY_M_S2, PayloadReference, record
 
 if TYPE_CHECKING:  # pragma: no cover
     from groundstation.core.params import PayloadGeometry
@@ -176,16 +176,6 @@ def _shaped_vehicle_references_f(
     gravity_m_s2: float,
 ) -> tuple[list[float], list[float], list[float]]:
     """:func:`shaped_vehicle_references` as lists of plain floats."""
-    half = 0.5 * float(geometry.bar_length_m)
-    ell = float(geometry.cable_length_m)
-    du = _bar_direction_derivatives_f(
-        float(ref.yaw_rad),
-        float(ref.yaw_rate_rad_s),
-        float(ref.yaw_acc_rad_s2),
-        float(ref.pitch_rad),
-        float(ref.pitch_rate_rad_s),
-        float(ref.pitch_acc_rad_s2),
-    )
     p = [
         np.asarray(ref.pos_m, dtype=float).tolist(),
         np.asarray(ref.vel_m_s, dtype=float).tolist(),
@@ -193,6 +183,34 @@ def _shaped_vehicle_references_f(
         np.asarray(ref.jerk_m_s3, dtype=float).tolist(),
         np.asarray(ref.snap_m_s4, dtype=float).tolist(),
     ]
+    angles = (
+        ref.yaw_rad,
+        ref.yaw_rate_rad_s,
+        ref.yaw_acc_rad_s2,
+        ref.pitch_rad,
+        ref.pitch_rate_rad_s,
+        ref.pitch_acc_rad_s2,
+    )
+    return _shaped_from_floats(p, angles, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
+
+
+def _shaped_from_floats(
+    p: list[list[float]],
+    angles: tuple[float, float, float, float, float, float],
+    geometry: PayloadGeometry,
+    lift_offset_m: float,
+    lift_offset_rate_m_s: float,
+    gravity_m_s2: float,
+) -> tuple[list[float], list[float], list[float]]:
+    """:func:`shaped_vehicle_references` of a reference given as plain floats: ``p`` = position,
+    velocity, acceleration, jerk, snap (3 each), ``angles`` = yaw, its rate and acceleration,
+    pitch, its rate and acceleration."""
+    half = 0.5 * float(geometry.bar_length_m)
+    ell = float(geometry.cable_length_m)
+    yaw, yaw_rate, yaw_acc, pitch, pitch_rate, pitch_acc = angles
+    du = _bar_direction_derivatives_f(
+        float(yaw), float(yaw_rate), float(yaw_acc), float(pitch), float(pitch_rate), float(pitch_acc)
+    )
     r_min = MIN_SPECIFIC_FORCE_FRACTION * gravity_m_s2
     x: list[float] = []
     x_dot: list[float] = []
@@ -224,4 +242,23 @@ def shaped_formation_reference(
     """Formation reference from the shaped vehicle references: ``q_des = f(x)`` (eq. (4)) etc."""
     x, x_dot, x_ddot = _shaped_vehicle_references_f(ref, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
     q, q_dot, q_ddot = formation_rates_f(x, x_dot, x_ddot)
-    return FormationReference(q_des=np.array(q), q_des_dot=np.array(q_dot), q_des_ddot=np.array(q_ddot))
+    return record(
+        FormationReference, {"q_des": np.array(q), "q_des_dot": np.array(q_dot), "q_des_ddot": np.array(q_ddot)}
+    )
+
+
+def shaped_formation_reference_f(
+    p: list[list[float]],
+    angles: tuple[float, float, float, float, float, float],
+    geometry: PayloadGeometry,
+    lift_offset_m: float = 0.0,
+    lift_offset_rate_m_s: float = 0.0,
+    gravity_m_s2: float = GRAVITY_M_S2,
+) -> FormationReference:
+    """:func:`shaped_formation_reference` of a reference given as plain floats
+    (``predictor.ReferenceFloats``: ``p`` position through snap, ``angles`` yaw and pitch jets)."""
+    x, x_dot, x_ddot = _shaped_from_floats(p, angles, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
+    q, q_dot, q_ddot = formation_rates_f(x, x_dot, x_ddot)
+    return record(
+        FormationReference, {"q_des": np.array(q), "q_des_dot": np.array(q_dot), "q_des_ddot": np.array(q_ddot)}
+    )

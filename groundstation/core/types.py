@@ -16,11 +16,36 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Any, TypeVar
 
 import numpy as np
 
+_T = TypeVar("_T")
+
 GRAVITY_M_S2 = 9.81
 """Gravity acceleration [m/s^2] used by the control core and the simulator."""
+
+
+def record(cls: type[_T], fields: dict[str, Any]) -> _T:
+    """An instance of the frozen dataclass ``cls`` built without running its ``__init__``.
+
+    For the control step's own records (about 20 a cycle): a frozen ``__init__`` sets each field
+    through ``object.__setattr__`` (~0.1 us a field); this fills the instance dict at once. Only
+    for classes with no ``__post_init__`` (no validation is skipped) and no ``__slots__``; every
+    field must be given (defaults are not applied). The result is an ordinary instance: equal,
+    printable and ``dataclasses.replace``-able like one built by ``cls(**fields)``.
+    """
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
+
+
+def floats(values: np.ndarray | list[float]) -> list[float]:
+    """A vector as a new list of plain floats (a list is copied as it is: the control step's
+    internal lists hold floats already)."""
+    if type(values) is list:
+        return values[:]
+    return np.asarray(values, dtype=float).tolist()  # type: ignore[no-any-return]
 
 
 class AutopilotKind(str, Enum):

@@ -20,7 +20,7 @@ latency is below the control period.
 
     python bench/bench_live.py [--rates 250 500 1000] [--seconds 8]
 
-Loopback ports 27610-27699. The config is px4-pair with ``control_rate_hz`` and the mocap rate
+Loopback ports 45610-45699. The config is px4-pair with ``control_rate_hz`` and the mocap rate
 set to the rate measured.
 """
 
@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-PORTS = {"api": 27680, "api_remote": 27640, "gcs": 27690, "gcs_remote": 27650, "natnet": 27610}
+PORTS = {"api": 45680, "api_remote": 45640, "gcs": 45690, "gcs_remote": 45650, "natnet": 45610}
 
 MISSION = """\
 name: live-hold

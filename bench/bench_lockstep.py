@@ -1,6 +1,6 @@
 """Lockstep over MAVLink: the live ground station (``fly``) against the lockstep simulator
 (``sitl --lockstep``) in one process, over real UDP on 127.0.0.1 (PX4 SITL's ports shifted to
-27500-27699), NatNet motion capture included. The simulator advances only with the ground
+45500-45699, away from the tests), NatNet motion capture included. The simulator advances only with the ground
 station's setpoints, so the real-time factor is what the whole MAVLink loop sustains.
 
     python bench/bench_lockstep.py [--tasks task1 task2]
@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
-PORTS = {"api": 27580, "api_remote": 27540, "gcs": 27590, "gcs_remote": 27550, "natnet": 27510}
-"""Loopback ports of the lockstep flight (27500-27699, away from the tests' 23xxx)."""
+PORTS = {"api": 45580, "api_remote": 45540, "gcs": 45590, "gcs_remote": 45550, "natnet": 45510}
+"""Loopback ports of the lockstep flight (45500-45699, away from the tests)."""
 
 
 async def _fly_lockstep(task: str, log_dir: Path) -> tuple[float, float, str]:

@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 
-ECHO_PORT = 27600
-"""Loopback port of the echo process (27500-27699)."""
+ECHO_PORT = 45600
+"""Loopback port of the echo process (45500-45699, away from the tests)."""
 
 
 def _echo(port: int) -> None:

@@ -551,8 +551,9 @@ def test_downlink_lost_on_mocap_still_lands_that_vehicle(tmp_path: Path) -> None
     """Flying on motion capture, uav2's telemetry stops (radio downlink dead, uplink fine): the
     ground station declares the link lost after the heartbeat timeout and must still command
     AUTO.LAND to uav2 (it may hear us), not leave it to PX4's offboard-loss action (Hold by default:
-    hovering until the battery runs out)."""
-    mission = _mission(tmp_path)
+    hovering until the battery runs out). The link timeout runs on the wall clock and lockstep
+    is several times faster: a long hold, which the failsafe cuts short."""
+    mission = _mission(tmp_path, TINY_MISSION.replace("duration_s: 2.0", "duration_s: 90.0"))
     trigger: dict[str, float] = {}
     messages: list[str] = []
 

@@ -163,14 +163,24 @@ class MavConnection:
         With ``target_system`` the packet goes to the peer that system was last heard from (if
         known), otherwise to every peer. Returns False if the transport dropped it.
         """
+        return self.transmit(self.encode(msg), target_system=target_system)
+
+    def encode(self, msg: Message) -> bytes:
+        """``msg`` as the MAVLink 2 packet :meth:`send` sends (signed, next sequence number);
+        :meth:`transmit` sends it. Encoding several packets before sending any puts them on the
+        wire back to back (the two setpoints of a control cycle)."""
         if self.signing is not None:
             try:
                 self.signing.before_send()
             except OSError as exc:  # the timestamp file: the packet still goes out, signed
                 log.warning("%s: signing timestamp not saved: %s", self.transport.spec, exc)
-        buf = msg.pack(self._encoder)
+        buf: bytes = msg.pack(self._encoder)
         self._encoder.seq = (self._encoder.seq + 1) % 256
         self.stats.tx_messages += 1
+        return buf
+
+    def transmit(self, buf: bytes, *, target_system: int | None = None) -> bool:
+        """Send a packet from :meth:`encode` (routed as :meth:`send` routes)."""
         peer = self._routes.get(target_system) if target_system else None
         return self.transport.send(buf, peer)
 

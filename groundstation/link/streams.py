@@ -54,17 +54,27 @@ class SetpointStreams:
         Raises :class:`SetpointError` (and sends nothing) for non-finite or out-of-range commands.
         Returns the encoded fields (for logs).
         """
+        target, packet = self.prepare_attitude_setpoint(cmd, autopilot)
+        self.send_prepared(packet)
+        return target
+
+    def prepare_attitude_setpoint(self, cmd: VehicleCommand, autopilot: AutopilotKind) -> tuple[AttitudeTarget, bytes]:
+        """:meth:`send_attitude_setpoint` up to the wire: the checked fields and the encoded packet
+        (:meth:`send_prepared` sends it). Raises :class:`SetpointError` as that does."""
         try:
             target = attitude_target(cmd, autopilot, self.config.limits, who=self.who)
         except Exception:
             self.stats.setpoints_refused += 1
             raise
-        self.connection.send(
-            set_attitude_target_msg(target, self.time_boot_ms(), self.config.system_id, self.config.component_id),
-            target_system=self.config.system_id,
+        packet = self.connection.encode(
+            set_attitude_target_msg(target, self.time_boot_ms(), self.config.system_id, self.config.component_id)
         )
+        return target, packet
+
+    def send_prepared(self, packet: bytes) -> None:
+        """Send a setpoint packet from :meth:`prepare_attitude_setpoint`."""
+        self.connection.transmit(packet, target_system=self.config.system_id)
         self.stats.setpoints_sent += 1
-        return target
 
     def send_vision_pose(
         self, t_s: float, pos_enu: ArrayLike, quat_enu_flu: ArrayLike, *, vel_enu: ArrayLike | None = None

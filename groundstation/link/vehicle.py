@@ -353,6 +353,15 @@ class VehicleLink:
         """
         return self._streams.send_attitude_setpoint(cmd, autopilot)
 
+    def prepare_attitude_setpoint(self, cmd: VehicleCommand, autopilot: AutopilotKind) -> tuple[AttitudeTarget, bytes]:
+        """:meth:`send_attitude_setpoint` without the send: the fields and the encoded packet, for
+        :meth:`send_prepared_setpoint` (a cycle encodes both vehicles' setpoints, then sends both)."""
+        return self._streams.prepare_attitude_setpoint(cmd, autopilot)
+
+    def send_prepared_setpoint(self, packet: bytes) -> None:
+        """Send a packet from :meth:`prepare_attitude_setpoint`."""
+        self._streams.send_prepared(packet)
+
     def send_vision_pose(
         self, t_s: float, pos_enu: ArrayLike, quat_enu_flu: ArrayLike, *, vel_enu: ArrayLike | None = None
     ) -> None:

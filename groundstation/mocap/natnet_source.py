@@ -133,6 +133,102 @@ def parse_server_info(payload: bytes) -> ServerDetails:
     )
 
 
+_U32 = struct.Struct("<I")
+_U32_PAIR = struct.Struct("<II")
+_RIGID_BODY = struct.Struct("<I7ffH")  # NatNet >= 3.0: id, pos, rot (x y z w), marker error, params
+_SUFFIX = struct.Struct("<IIdQQQH")  # NatNet >= 3.0: timecode, sub, timestamp, 3 hi-res stamps, params
+_LABELED_MARKER_SIZE = 26  # NatNet >= 3.0: id, pos, size, params, residual
+_ASSET_MARKER_SIZE = 26  # id, pos, size, params, residual
+
+
+@dataclass(frozen=True)
+class DirectFrame:
+    """What the flight uses of a NAT_FRAMEOFDATA (:func:`parse_frame_direct`)."""
+
+    frame_number: int
+    rigid_bodies: tuple[tuple[int, float, float, float, float, float, float, float, bool], ...]
+    timestamp: float
+    stamp_camera_mid_exposure: int
+    stamp_transmit: int
+
+
+def _skip(data: bytes, p: int, size: int) -> int:
+    p += size
+    if size < 0 or p > len(data):
+        raise ValueError("section past the end of the packet")
+    return p
+
+
+def _skip_channels(data: bytes, p: int) -> int:
+    """One force plate or device: id, channel count, per channel a count and the floats."""
+    _id, channels = _U32_PAIR.unpack_from(data, p)
+    p += 8
+    for _ in range(channels):  # each turn reads 4 bytes at least: bounded by the packet's length
+        (n,) = _U32.unpack_from(data, p)
+        p = _skip(data, p + 4, 4 * n)
+    return p
+
+
+def parse_frame_direct(data: bytes, version: tuple[int, int]) -> DirectFrame:
+    """A NAT_FRAMEOFDATA packet (message header included) of NatNet >= 3.0, parsed with ``struct``.
+
+    The layout natnet's ``DataFrame`` parser reads (natnet 0.3.0), for the fields the flight uses:
+    the frame number, the rigid bodies and the suffix; the other sections are stepped over with
+    the same bounds. Raises (``struct.error``, ``ValueError``, ``UnicodeDecodeError``) for the
+    packets that parser refuses: a read past the end, a marker-set name that is no UTF-8. Every
+    loop advances by a few bytes at least, so a hostile count ends the parse within the packet.
+    """
+    if version < (3, 0):
+        raise ValueError(f"direct parser: NatNet {version} < 3.0")
+    sized = version >= (4, 1)  # each section's count is followed by its size in bytes
+    head = 8 if sized else 4
+    (frame_number,) = _U32.unpack_from(data, 4)
+    p = 8
+    # marker sets: name, count, positions
+    (count,) = _U32.unpack_from(data, p)
+    p += head
+    for _ in range(count):
+        end = data.index(b"\0", p)  # ValueError: no terminator, the name runs past the end
+        data[p:end].decode("utf-8")
+        (n,) = _U32.unpack_from(data, end + 1)
+        p = _skip(data, end + 5, 12 * n)
+    # unlabeled markers
+    (count,) = _U32.unpack_from(data, p)
+    p = _skip(data, p + head, 12 * count)
+    # rigid bodies
+    (count,) = _U32.unpack_from(data, p)
+    p += head
+    end = _skip(data, p, _RIGID_BODY.size * count)
+    bodies = []
+    for id_num, x, y, z, qx, qy, qz, qw, _error, param in _RIGID_BODY.iter_unpack(data[p:end]):
+        bodies.append((id_num, x, y, z, qx, qy, qz, qw, bool(param & 0x01)))
+    p = end
+    # skeletons: id, rigid bodies
+    (count,) = _U32.unpack_from(data, p)
+    p += head
+    for _ in range(count):
+        _id, n = _U32_PAIR.unpack_from(data, p)
+        p = _skip(data, p + 8, _RIGID_BODY.size * n)
+    if sized:  # assets (4.1): id, rigid bodies, markers
+        (count,) = _U32.unpack_from(data, p)
+        p += head
+        for _ in range(count):
+            _id, n = _U32_PAIR.unpack_from(data, p)
+            p = _skip(data, p + 8, _RIGID_BODY.size * n)
+            (n,) = _U32.unpack_from(data, p)
+            p = _skip(data, p + 4, _ASSET_MARKER_SIZE * n)
+    # labeled markers
+    (count,) = _U32.unpack_from(data, p)
+    p = _skip(data, p + head, _LABELED_MARKER_SIZE * count)
+    for _section in ("force plates", "devices"):
+        (count,) = _U32.unpack_from(data, p)
+        p += head
+        for _ in range(count):
+            p = _skip_channels(data, p)
+    _tc, _sub, timestamp, stamp_mid, _stamp_rx, stamp_tx, _param = _SUFFIX.unpack_from(data, p)
+    return DirectFrame(frame_number, tuple(bodies), timestamp, stamp_mid, stamp_tx)
+
+
 class CaptureClock:
     """A server's frame timestamps [s] mapped onto the local clock [s], queueing excluded.
 
@@ -329,7 +425,11 @@ class NatNetSource(QueuedSource):
             elif message_id == NAT_FRAMEOFDATA:
                 if self.server is None:
                     return  # cannot parse without the protocol version
-                frame = _natnet().DataFrame.read_from_buffer(_packet_buffer(data, 4), self.server.nat_net_version)
+                version = self.server.nat_net_version
+                if (version.major, version.minor) >= (3, 0):  # the direct parser (NatNet 3.0-4.x)
+                    self._publish(self._convert_direct(parse_frame_direct(data, (version.major, version.minor)), t_rx))
+                    return
+                frame = _natnet().DataFrame.read_from_buffer(_packet_buffer(data, 4), version)
                 self._publish(self._convert(frame, t_rx))
             elif message_id == NAT_MODELDEF and self.server is not None:
                 desc = _natnet().DataDescriptions.read_from_buffer(_packet_buffer(data, 4), self.server.nat_net_version)
@@ -364,6 +464,57 @@ class NatNetSource(QueuedSource):
         server_s = getattr(sfx, "timestamp", None)
         if isinstance(server_s, (int, float)) and math.isfinite(server_s):
             return self.capture_clock.local_time(float(server_s), t_capture)
+        return t_capture
+
+    def _convert_direct(self, frame: DirectFrame, t_rx: float) -> MocapFrame:
+        """:meth:`_convert` of a :func:`parse_frame_direct` frame (the same checks and results)."""
+        bodies: dict[str, BodyPose] = {}
+        untracked: list[str] = []
+        isfinite = math.isfinite
+        for id_num, x, y, z, qx, qy, qz, qw, valid in frame.rigid_bodies:
+            cfg = self.bodies.get(id_num)
+            if cfg is None:
+                if len(self.stats.unknown_ids) < 64:  # bounded: a hostile stream may name millions
+                    self.stats.unknown_ids.add(id_num)
+                continue
+            ok = (
+                valid
+                and isfinite(x)
+                and isfinite(y)
+                and isfinite(z)
+                and isfinite(qx)
+                and isfinite(qy)
+                and isfinite(qz)
+                and isfinite(qw)
+                and math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz) > 0.5
+            )
+            if not ok:
+                untracked.append(cfg.name)
+                continue
+            bodies[cfg.name] = self.transform.pose(
+                np.array((x, y, z), dtype=float),
+                np.array((qw, qx, qy, qz), dtype=float),
+                math.radians(cfg.yaw_offset_deg),
+            )
+        return MocapFrame(
+            t_s=self._stamp(frame.timestamp, frame.stamp_camera_mid_exposure, frame.stamp_transmit, t_rx),
+            bodies=bodies,
+            frame_number=frame.frame_number,
+            untracked=tuple(untracked),
+        )
+
+    def _stamp(self, timestamp: Any, stamp_mid: int | None, stamp_transmit: int | None, t_rx: float) -> float:
+        """:meth:`_frame_time` from the suffix's fields."""
+        if self.config.timestamps == MocapTimestamps.SERVER:
+            return float(timestamp)
+        freq = self.server.clock_frequency_hz if self.server is not None else None
+        t_capture = t_rx
+        if freq and stamp_transmit is not None and stamp_mid is not None:
+            latency: float = (stamp_transmit - stamp_mid) / freq  # [s]
+            if 0.0 <= latency < 1.0:
+                t_capture = t_rx - latency
+        if isinstance(timestamp, (int, float)) and math.isfinite(timestamp):
+            return self.capture_clock.local_time(float(timestamp), t_capture)
         return t_capture
 
     def _convert(self, frame: DataFrame, t_rx: float) -> MocapFrame:
@@ -410,6 +561,7 @@ __all__ = [
     "NatNetConfig",
     "NatNetSource",
     "ServerDetails",
+    "parse_frame_direct",
     "parse_server_info",
     "request_packet",
 ]

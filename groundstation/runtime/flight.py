@@ -299,10 +299,26 @@ class LiveFlight:
         return (cmds[0], cmds[1])
 
     def _send(self, cmds: tuple[VehicleCommand, VehicleCommand]) -> None:
+        """Both setpoints, encoded first and then sent back to back (what goes out is as if sent
+        one after the other: a refused second command still lets the first go, then raises)."""
         assert self.links is not None
-        for i, link in enumerate(self.links):
-            cmd = command_to_vehicle(self.source, i, cmds[i])
-            link.send_attitude_setpoint(cmd, self.cfg.vehicles[i].model.autopilot)
+        link0, link1 = self.links
+        vehicles = self.cfg.vehicles
+        cmd0 = command_to_vehicle(self.source, 0, cmds[0])
+        prepare0 = getattr(link0, "prepare_attitude_setpoint", None)
+        prepare1 = getattr(link1, "prepare_attitude_setpoint", None)
+        if prepare0 is None or prepare1 is None:  # a link that only sends (a test's stand-in)
+            link0.send_attitude_setpoint(cmd0, vehicles[0].model.autopilot)
+            link1.send_attitude_setpoint(command_to_vehicle(self.source, 1, cmds[1]), vehicles[1].model.autopilot)
+            return
+        _, packet0 = prepare0(cmd0, vehicles[0].model.autopilot)
+        try:
+            _, packet1 = prepare1(command_to_vehicle(self.source, 1, cmds[1]), vehicles[1].model.autopilot)
+        except BaseException:
+            link0.send_prepared_setpoint(packet0)
+            raise
+        link0.send_prepared_setpoint(packet0)
+        link1.send_prepared_setpoint(packet1)
 
     async def _stream_idle(self, duration_s: float) -> None:
         end = time.monotonic() + duration_s

@@ -261,11 +261,11 @@ class FailsafeConfig:
         hold_timeout_s: a hold whose cause is still active after this long -> coordinated landing [s].
         formation_tolerance_m: vehicle distance off the bar length by more -> hold [m].
         formation_limit_m: off by more -> coordinated landing [m].
-        payload_offset_limit_m, payload_drop_limit_m: while the cables are taut, the measured
-            payload centre farther than the first sideways, or lower than the second, from where
-            both cables hold it (below the vehicles' midpoint at the cable length, eq. 2) ->
-            coordinated landing: a snapped cable, a caught bar [m]. A swing moves it sideways by
-            about cable length x swing angle (0.26 m for 1 m at 15 deg) but never lower.
+        payload_drop_limit_m: while the cables are taut, the measured payload centre lower than
+            this below where both cables hold it (the vehicles' midpoint lowered by the cable
+            length, eq. 2) -> coordinated landing: a snapped cable, a propped bar [m]. A swing
+            moves it sideways and up, never lower. (Sideways is not judged: a bar caught low
+            moves it sideways, and the formation check holds for that.)
         tilt_margin_deg: measured tilt above a vehicle's ``max_tilt_deg`` by more -> landing [deg].
         speed_factor: measured speed above ``limits.max_speed_m_s`` times this -> hold.
         geofence_margin_m: a vehicle beyond the room (``limits.room_*``, ceiling) by more -> landing [m].
@@ -285,7 +285,6 @@ class FailsafeConfig:
     hold_timeout_s: float = positive(10.0)
     formation_tolerance_m: float = positive(0.35)
     formation_limit_m: float = positive(0.8)
-    payload_offset_limit_m: float = positive(0.45)
     payload_drop_limit_m: float = positive(0.2)
     tilt_margin_deg: float = non_negative(15.0, le=60.0)
     speed_factor: float = number(1.5, ge=1.0)

@@ -145,6 +145,8 @@ def test_a_payload_hanging_away_from_both_cables_lands_the_pair() -> None:
     held = (0.0, 0.0, 1.5 - 1.0)
     assert m.observe(_obs(0.0, payload_pos_m=held, cables_taut=True, cable_length_m=1.0)) == []
     swung = (0.25, 0.0, 0.5 + 0.03)  # a 15 deg swing: not a fault
+    caught = (0.6, 0.0, 0.5 + 0.1)  # held back sideways: the formation check's business
+    assert _monitor().observe(_obs(0.05, payload_pos_m=caught, cables_taut=True, cable_length_m=1.0)) == []
     assert m.observe(_obs(0.1, payload_pos_m=swung, cables_taut=True, cable_length_m=1.0)) == []
     propped = (0.0, 0.0, 0.5 - 0.3)  # one end on the floor: straight below, but lower
     events = m.observe(_obs(0.15, payload_pos_m=propped, cables_taut=True, cable_length_m=1.0))

@@ -301,17 +301,10 @@ class FailsafeMonitor:
                 faults.append(Fault(FaultClass.FORMATION, Action.HOLD, cause))
         if obs.cables_taut and obs.payload_pos_m is not None and len(positions) == 2:
             held_at = 0.5 * (positions[0] + positions[1]) - np.array([0.0, 0.0, obs.cable_length_m])  # eq. (2)
-            off = np.asarray(obs.payload_pos_m, dtype=float) - held_at
-            sideways, drop = float(np.hypot(off[0], off[1])), float(-off[2])
-            if not (sideways <= c.payload_offset_limit_m and drop <= c.payload_drop_limit_m):
-                where = f"{sideways:.2f} m aside and {drop:.2f} m below"
-                faults.append(
-                    Fault(
-                        FaultClass.HANG,
-                        Action.LAND,
-                        f"payload {where} where the cables hold it (a cable lost or the bar caught?)",
-                    )
-                )
+            drop = float(held_at[2] - np.asarray(obs.payload_pos_m, dtype=float)[2])
+            if not drop <= c.payload_drop_limit_m:  # a swing never lowers it: a lost cable or a prop does
+                cause = f"payload {drop:.2f} m below where the cables hold it (a cable lost, or the bar propped?)"
+                faults.append(Fault(FaultClass.HANG, Action.LAND, cause))
         return faults
 
     def _timing(self, obs: Observation) -> list[Fault]:

@@ -31,19 +31,18 @@ Set ``FAULT_TABLE_OUT=file.jsonl`` to append each flight's measured detection (t
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import dataclasses
 import json
 import math
 import os
 import time
-from collections.abc import AsyncIterator, Callable
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from loopback import Ports, fly_options, natnet_mocap, run_bounded
+from loopback import Ports, fly_options, lockstep_sitl, natnet_mocap, run_bounded
 
 from groundstation.config import DEFAULT_LIVE_CONFIG, load_controller, load_pair_config
 from groundstation.cycle import OperatorInbox
@@ -53,7 +52,7 @@ from groundstation.mission.events import FAULT_TYPES
 from groundstation.mission.flightplan import OperatorAction
 from groundstation.runtime.flight import FlightReport, fly
 from groundstation.setup import resolve_setup
-from groundstation.sim.sitl_service import AppliedEvent, SitlServiceOptions, serve_sitl
+from groundstation.sim.sitl_service import AppliedEvent
 from sitl.px4.modes import FlightMode
 
 pytestmark = pytest.mark.mavlink
@@ -142,32 +141,6 @@ class Flight:
         return next((m for m in self.messages if m[2].startswith(prefix)), None)
 
 
-@contextlib.asynccontextmanager
-async def _simulator(setup: Any, ports: Ports, speed: float) -> AsyncIterator[Any]:
-    opts = SitlServiceOptions(
-        setup=setup,
-        lockstep=True,
-        speed=speed,
-        natnet_ports=(ports.natnet, ports.natnet + 1),
-        api_base_port=ports.api_bind,
-        api_remote_base_port=ports.api_remote,
-        gcs_base_port=ports.gcs_bind,
-        gcs_remote_port=ports.gcs_remote,
-    )
-    servers: list[Any] = []
-    sim = asyncio.create_task(serve_sitl(opts, on_ready=servers.append))
-    try:
-        while not servers:
-            if sim.done():
-                sim.result()
-            await asyncio.sleep(0.01)
-        yield servers[0]
-    finally:
-        sim.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await sim
-
-
 def _watch_setpoints(server: Any) -> list[list[tuple[tuple[float, ...], float]]]:
     seen: list[list[tuple[tuple[float, ...], float]]] = [[], []]
     for i, vehicle in enumerate(server.vehicles):
@@ -219,7 +192,7 @@ def _fly(
     inbox = OperatorInbox()
 
     async def main() -> Flight:
-        async with _simulator(resolve_setup(config, CONTROLLER, m), ports, speed) as server:
+        async with lockstep_sitl(resolve_setup(config, CONTROLLER, m), ports, speed=speed) as server:
             setpoints = _watch_setpoints(server)
             far = [0.0]
             ticker = server.on_tick

@@ -77,9 +77,15 @@ class FakeLink:
     async def close(self) -> None:
         pass
 
-    def send_attitude_setpoint(self, cmd: Any, autopilot: Any) -> None:
+    def prepare_attitude_setpoint(self, cmd: Any, autopilot: Any) -> tuple[None, bytes]:
         assert all(math.isfinite(x) for x in (cmd.roll_rad, cmd.pitch_rad, cmd.yaw_rad))
+        return None, b""
+
+    def send_prepared_setpoint(self, packet: bytes) -> None:
         self.sent.append(time.monotonic())
+
+    def send_attitude_setpoint(self, cmd: Any, autopilot: Any) -> None:
+        self.send_prepared_setpoint(self.prepare_attitude_setpoint(cmd, autopilot)[1])
 
 
 class Mocap:

@@ -304,16 +304,13 @@ class LiveFlight:
         assert self.links is not None
         link0, link1 = self.links
         vehicles = self.cfg.vehicles
-        cmd0 = command_to_vehicle(self.source, 0, cmds[0])
-        prepare0 = getattr(link0, "prepare_attitude_setpoint", None)
-        prepare1 = getattr(link1, "prepare_attitude_setpoint", None)
-        if prepare0 is None or prepare1 is None:  # a link that only sends (a test's stand-in)
-            link0.send_attitude_setpoint(cmd0, vehicles[0].model.autopilot)
-            link1.send_attitude_setpoint(command_to_vehicle(self.source, 1, cmds[1]), vehicles[1].model.autopilot)
-            return
-        _, packet0 = prepare0(cmd0, vehicles[0].model.autopilot)
+        _, packet0 = link0.prepare_attitude_setpoint(
+            command_to_vehicle(self.source, 0, cmds[0]), vehicles[0].model.autopilot
+        )
         try:
-            _, packet1 = prepare1(command_to_vehicle(self.source, 1, cmds[1]), vehicles[1].model.autopilot)
+            _, packet1 = link1.prepare_attitude_setpoint(
+                command_to_vehicle(self.source, 1, cmds[1]), vehicles[1].model.autopilot
+            )
         except BaseException:
             link0.send_prepared_setpoint(packet0)
             raise

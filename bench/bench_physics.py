@@ -15,7 +15,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sitl import AttitudeSetpoint, MocapModel, World, WorldParams
+from sitl import AttitudeSetpoint, MocapModel, StepMark, World, WorldParams
 from sitl.identification import identify_vehicle
 from sitl.params import BEBOP_VEHICLE_0, BEBOP_VEHICLE_1
 from sitl.rigs import hover_with_payload
@@ -73,6 +73,34 @@ def physics_costs(ticks: int = 20_000, repeats: int = 3) -> dict[str, float]:
             mocap.feed(world.pose_snapshot())
         mocap.pop_available(world.t_s)
     out["tick_with_mocap_us"] = round((time.perf_counter() - t0) / n * 1e6, 2)
+    # a 100 Hz control period (10 ticks) with its 120 Hz capture ticks and a setpoint arrival:
+    # stepping from stop to stop (what the runner did) against one call with marks
+    sp = AttitudeSetpoint(0.0, 0.0, 0.0, climb_rate_m_s=0.0)
+    periods = 300
+    for key, marked in (("period_stop_to_stop_us", False), ("period_marks_us", True)):
+        world = _hovering_world(False)
+        mocap = MocapModel(seed=0)
+        t0 = time.perf_counter()
+        for _ in range(periods):
+            start = world.tick
+            stops = sorted({mocap.next_capture_tick(start + 1), start + 4} - {start + 10})
+            stops = [k for k in stops if k < start + 10]
+            if marked:
+                marks = [
+                    StepMark(k, capture=mocap.is_capture_tick(k), setpoints=((0, sp),) if k == start + 4 else ())
+                    for k in stops
+                ]
+                for pose in world.step(10, marks):
+                    mocap.feed(pose)
+            else:
+                for k in stops:
+                    world.step(k - world.tick)
+                    if mocap.is_capture_tick(k):
+                        mocap.feed(world.pose_snapshot())
+                    if k == start + 4:
+                        world.set_setpoint(0, sp)
+                world.step(start + 10 - world.tick)
+        out[key] = round((time.perf_counter() - t0) / periods * 1e6, 2)
     return out
 
 
@@ -96,6 +124,10 @@ def main() -> None:
     print(
         f"  snapshot(): {costs['snapshot_us']:.1f} us; pose_snapshot(): {costs['pose_snapshot_us']:.1f} us; "
         f"step(1) + 120 Hz mocap feed + pop, per tick: {costs['tick_with_mocap_us']:.1f} us"
+    )
+    print(
+        f"  a 10-tick control period with its capture ticks and a setpoint arrival: stepped stop to stop "
+        f"{costs['period_stop_to_stop_us']:.0f} us, one call with marks {costs['period_marks_us']:.0f} us"
     )
 
     if args.identify:

@@ -38,7 +38,7 @@ from .state import (
     VehicleSnapshot,
     WorldSnapshot,
 )
-from .world import World
+from .world import BarTruth, PoseSnapshot, StepMark, World
 
 __all__ = [
     "BEBOP_VEHICLE_0",
@@ -48,6 +48,7 @@ __all__ = [
     "AutopilotKind",
     "BarParams",
     "BarSnapshot",
+    "BarTruth",
     "BodyOdometry",
     "BodyPose",
     "CableParams",
@@ -60,8 +61,10 @@ __all__ = [
     "MocapModel",
     "OdometryFrame",
     "OdometryModel",
+    "PoseSnapshot",
     "QuadrotorParams",
     "RoomParams",
+    "StepMark",
     "VehicleSnapshot",
     "World",
     "WorldParams",

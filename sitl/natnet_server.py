@@ -76,45 +76,72 @@ def enu_to_mocap_matrix(up_axis: str, east_axis: str) -> np.ndarray:
     return np.column_stack([east, north, up])
 
 
-def _matrix_from_quat(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array(
-        [
-            [w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z],
-        ]
+Matrix3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+"""A 3 x 3 matrix as rows of plain floats (the frame encoder's arithmetic, ~10x cheaper than
+numpy on 3 x 3 arrays)."""
+
+
+def _matrix_from_quat(w: float, x: float, y: float, z: float) -> Matrix3:
+    """Rotation matrix of the quaternion (w, x, y, z) [1] (normalised here)."""
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return (
+        (w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z),
     )
 
 
-def _quat_xyzw_from_matrix(m: np.ndarray) -> tuple[float, float, float, float]:
+def _mat_mul(a: Matrix3, b: Matrix3) -> Matrix3:
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = b
+    return (
+        (a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22),
+        (a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22),
+        (a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22),
+    )
+
+
+def _transpose(a: Matrix3) -> Matrix3:
+    return ((a[0][0], a[1][0], a[2][0]), (a[0][1], a[1][1], a[2][1]), (a[0][2], a[1][2], a[2][2]))
+
+
+def _quat_xyzw_from_matrix(m: Matrix3) -> tuple[float, float, float, float]:
     # Largest-component method, written out independently of groundstation.link.quat.
-    k = int(np.argmax([m[0, 0] + m[1, 1] + m[2, 2], m[0, 0], m[1, 1], m[2, 2]]))
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
+    candidates = (m00 + m11 + m22, m00, m11, m22)
+    k = candidates.index(max(candidates))  # the first largest, as numpy's argmax
     if k == 0:
-        w = 0.5 * math.sqrt(max(0.0, 1 + m[0, 0] + m[1, 1] + m[2, 2]))
-        x, y, z = (m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w), (m[1, 0] - m[0, 1]) / (4 * w)
+        w = 0.5 * math.sqrt(max(0.0, 1 + m00 + m11 + m22))
+        x, y, z = (m21 - m12) / (4 * w), (m02 - m20) / (4 * w), (m10 - m01) / (4 * w)
     elif k == 1:
-        x = 0.5 * math.sqrt(max(0.0, 1 + m[0, 0] - m[1, 1] - m[2, 2]))
-        w, y, z = (m[2, 1] - m[1, 2]) / (4 * x), (m[0, 1] + m[1, 0]) / (4 * x), (m[0, 2] + m[2, 0]) / (4 * x)
+        x = 0.5 * math.sqrt(max(0.0, 1 + m00 - m11 - m22))
+        w, y, z = (m21 - m12) / (4 * x), (m01 + m10) / (4 * x), (m02 + m20) / (4 * x)
     elif k == 2:
-        y = 0.5 * math.sqrt(max(0.0, 1 - m[0, 0] + m[1, 1] - m[2, 2]))
-        w, x, z = (m[0, 2] - m[2, 0]) / (4 * y), (m[0, 1] + m[1, 0]) / (4 * y), (m[1, 2] + m[2, 1]) / (4 * y)
+        y = 0.5 * math.sqrt(max(0.0, 1 - m00 + m11 - m22))
+        w, x, z = (m02 - m20) / (4 * y), (m01 + m10) / (4 * y), (m12 + m21) / (4 * y)
     else:
-        z = 0.5 * math.sqrt(max(0.0, 1 - m[0, 0] - m[1, 1] + m[2, 2]))
-        w, x, y = (m[1, 0] - m[0, 1]) / (4 * z), (m[0, 2] + m[2, 0]) / (4 * z), (m[1, 2] + m[2, 1]) / (4 * z)
+        z = 0.5 * math.sqrt(max(0.0, 1 - m00 - m11 + m22))
+        w, x, y = (m10 - m01) / (4 * z), (m02 + m20) / (4 * z), (m12 + m21) / (4 * z)
     if w < 0:
         w, x, y, z = -w, -x, -y, -z
     return float(x), float(y), float(z), float(w)
 
 
-def _small_rotation(rotvec: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(rotvec))
+def _small_rotation(rx: float, ry: float, rz: float) -> Matrix3:
+    """Rotation matrix of the rotation vector (rx, ry, rz) [rad] (Rodrigues)."""
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     if angle < 1e-12:
-        return np.eye(3)
-    k = rotvec / angle
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    r: np.ndarray = np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
-    return r
+        return ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    kx, ky, kz = rx / angle, ry / angle, rz / angle
+    k: Matrix3 = ((0.0, -kz, ky), (kz, 0.0, -kx), (-ky, kx, 0.0))
+    k2 = _mat_mul(k, k)
+    s, c = math.sin(angle), 1 - math.cos(angle)
+    return (
+        (1.0 + s * k[0][0] + c * k2[0][0], s * k[0][1] + c * k2[0][1], s * k[0][2] + c * k2[0][2]),
+        (s * k[1][0] + c * k2[1][0], 1.0 + s * k[1][1] + c * k2[1][1], s * k[1][2] + c * k2[1][2]),
+        (s * k[2][0] + c * k2[2][0], s * k[2][1] + c * k2[2][1], 1.0 + s * k[2][2] + c * k2[2][2]),
+    )
 
 
 @dataclass(frozen=True)
@@ -249,6 +276,7 @@ class NatNetServer:
         self.client_timeout_s = client_timeout_s
         self.clock = clock
         self.enu_to_mocap = enu_to_mocap_matrix(up_axis, east_axis)
+        self._rows_cache: tuple[np.ndarray, Matrix3] | None = None
         self._rng = np.random.default_rng(seed)
         self._clients: dict[tuple[str, int], float] = {}
         self._latest: _Sample | None = None
@@ -371,26 +399,45 @@ class NatNetServer:
     def _to_mocap(
         self, pose: Pose | None
     ) -> tuple[tuple[float, float, float], tuple[float, float, float, float], bool]:
+        invalid = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), False
         if pose is None:
-            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), False
-        pos = np.asarray(pose[0], dtype=float)
-        q = np.asarray(pose[1], dtype=float)
-        if (
-            pos.shape != (3,)
-            or q.shape != (4,)
-            or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(q)))
-            or np.linalg.norm(q) < 0.5
-        ):
-            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), False
-        r_enu = _matrix_from_quat(q)
+            return invalid
+        try:
+            px, py, pz = (float(c) for c in pose[0])
+            qw, qx, qy, qz = (float(c) for c in pose[1])
+        except (TypeError, ValueError):  # not a 3-vector and a quaternion
+            return invalid
+        finite = math.isfinite
+        if not all(finite(c) for c in (px, py, pz, qw, qx, qy, qz)) or qw * qw + qx * qx + qy * qy + qz * qz < 0.25:
+            return invalid
+        r_enu = _matrix_from_quat(qw, qx, qy, qz)
         if self.pos_noise_m > 0:
-            pos = pos + self._rng.normal(0.0, self.pos_noise_m, 3)
+            nx, ny, nz = self._rng.normal(0.0, self.pos_noise_m, 3).tolist()
+            px, py, pz = px + nx, py + ny, pz + nz
         if self.att_noise_rad > 0:
-            r_enu = _small_rotation(self._rng.normal(0.0, self.att_noise_rad, 3)) @ r_enu
+            rx, ry, rz = self._rng.normal(0.0, self.att_noise_rad, 3).tolist()
+            r_enu = _mat_mul(_small_rotation(rx, ry, rz), r_enu)
+        a = self._enu_to_mocap_rows()
+        p_m = tuple(row[0] * px + row[1] * py + row[2] * pz for row in a)
+        r_m = _mat_mul(_mat_mul(a, r_enu), _transpose(a))  # the rigid body's axes were the mocap axes at creation
+        return (p_m[0], p_m[1], p_m[2]), _quat_xyzw_from_matrix(r_m), True
+
+    def _enu_to_mocap_rows(self) -> Matrix3:
+        """:attr:`enu_to_mocap` as rows of floats (cached while it is the same array)."""
         a = self.enu_to_mocap
-        p_m = a @ pos
-        r_m = a @ r_enu @ a.T  # the rigid body's axes were the mocap axes at creation
-        return (float(p_m[0]), float(p_m[1]), float(p_m[2])), _quat_xyzw_from_matrix(r_m), True
+        cached = self._rows_cache
+        if cached is None or cached[0] is not a:
+            rows = a.tolist()
+            cached = (
+                a,
+                (
+                    (rows[0][0], rows[0][1], rows[0][2]),
+                    (rows[1][0], rows[1][1], rows[1][2]),
+                    (rows[2][0], rows[2][1], rows[2][2]),
+                ),
+            )
+            self._rows_cache = cached
+        return cached[1]
 
     def _frame_bytes(self, sample: _Sample) -> bytes:
         now = self.clock()

@@ -40,11 +40,11 @@ def euler_from_quat(q_wxyz: Sequence[float] | np.ndarray) -> tuple[float, float,
     Raises:
         ValueError: ``"quaternion: ..."`` for a zero or non-finite quaternion.
     """
-    q = np.asarray(q_wxyz, dtype=float)
-    n = float(np.linalg.norm(q))
+    w, x, y, z = (float(c) for c in q_wxyz)  # on floats: a call per telemetry message and setpoint
+    n = math.sqrt(w * w + x * x + y * y + z * z)
     if not math.isfinite(n) or n < 1e-9:
         raise ValueError("quaternion: zero or not finite")
-    w, x, y, z = (float(c) for c in q / n)
+    w, x, y, z = w / n, x / n, y / n, z / n
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

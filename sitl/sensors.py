@@ -235,15 +235,33 @@ class MocapModel(_SampledSensor[MocapFrame]):
         z = self._rng.standard_normal(6 * len(truth)).tolist()
         sp, sa = self.pos_noise_m, self.att_noise_rad
         bodies = {}
-        for k, (name, pos, quat) in enumerate(truth):
-            o = 6 * k
-            p = np.array(pos, dtype=float) + np.array((0.0 + sp * z[o], 0.0 + sp * z[o + 1], 0.0 + sp * z[o + 2]))
-            dq = quat_from_rotation_vector(0.0 + sa * z[o + 3], 0.0 + sa * z[o + 4], 0.0 + sa * z[o + 5])
-            qw, qx, qy, qz = quat_multiply([float(x) for x in quat], dq)  # body-frame perturbation
-            norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-            q = np.array((qw / norm, qx / norm, qy / norm, qz / norm))
-            bodies[name] = BodyPose(pos_m=p, quat_wxyz=q)
-        return MocapFrame(frame_number=j, t_capture_s=t_capture, t_available_s=t_available, bodies=bodies)
+        sqrt, sin, cos, array, new = math.sqrt, math.sin, math.cos, np.array, object.__new__
+        o = 0
+        for name, pos, quat in truth:
+            # the arithmetic of the array version, on floats: position + noise, then the noise
+            # rotation (quat_from_rotation_vector) applied in the body frame (quat_multiply)
+            px, py, pz = pos  # floats, or numpy float64s (the same arithmetic)
+            p = array((px + (0.0 + sp * z[o]), py + (0.0 + sp * z[o + 1]), pz + (0.0 + sp * z[o + 2])))
+            rx, ry, rz = 0.0 + sa * z[o + 3], 0.0 + sa * z[o + 4], 0.0 + sa * z[o + 5]
+            angle = sqrt(rx * rx + ry * ry + rz * rz)
+            if angle < 1e-12:
+                bw, bx, by, bz = 1.0, 0.5 * rx, 0.5 * ry, 0.5 * rz
+            else:
+                f = sin(0.5 * angle) / angle
+                bw, bx, by, bz = cos(0.5 * angle), rx * f, ry * f, rz * f
+            aw, ax, ay, az = quat
+            qw = aw * bw - ax * bx - ay * by - az * bz
+            qx = aw * bx + ax * bw + ay * bz - az * by
+            qy = aw * by - ax * bz + ay * bw + az * bx
+            qz = aw * bz + ax * by - ay * bx + az * bw
+            norm = sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+            pose = new(BodyPose)  # the frozen dataclass without its per-field __setattr__
+            pose.__dict__.update(pos_m=p, quat_wxyz=array((qw / norm, qx / norm, qy / norm, qz / norm)))
+            bodies[name] = pose
+            o += 6
+        frame = new(MocapFrame)
+        frame.__dict__.update(frame_number=j, t_capture_s=t_capture, t_available_s=t_available, bodies=bodies)
+        return frame
 
 
 class OdometryModel(_SampledSensor[OdometryFrame]):
@@ -324,6 +342,14 @@ class DelayLine(Generic[T]):
         while q and q[0][0] <= t_s + _EPS_S:
             out.append(q.popleft()[1])
         return out
+
+    def due_times(self) -> list[float]:
+        """Delivery times of the queued items, oldest first [s] (nothing is removed)."""
+        return [due for due, _ in self._queue]
+
+    def peek(self, k: int) -> T:
+        """The ``k``-th queued item (0: the oldest), left in the queue."""
+        return self._queue[k][1]
 
     def next_due_s(self) -> float | None:
         """Delivery time of the oldest queued item, or None when empty."""

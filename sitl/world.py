@@ -50,6 +50,8 @@ the physics (the runner's flight plan) may end the flight with :meth:`World.decl
 from __future__ import annotations
 
 import math
+from collections import deque
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -367,25 +369,55 @@ class World:
 
     # ------------------------------------------------------------------ stepping
 
-    def step(self, n: int = 1) -> None:
-        """Advance ``n`` physics ticks (nothing happens once crashed)."""
+    def step(self, n: int = 1, marks: Sequence[StepMark] = ()) -> list[PoseSnapshot]:
+        """Advance ``n`` physics ticks (nothing happens once crashed).
+
+        ``marks``: things to do between ticks without leaving the loop, in tick order, each at an
+        absolute tick after ``tick`` and at most ``tick + n``: after that tick's physics, the poses
+        motion capture sees are recorded (``capture``, as :meth:`pose_snapshot`) and then the
+        setpoints are given (as :meth:`set_setpoint`, in order). The same flight, bit for bit, as
+        stepping to each mark, doing that, and stepping on; one call pays the loop's set-up once
+        (the simulator's runner: the capture ticks and setpoint arrivals between two control
+        ticks). Marks after a crash are dropped. Returns the recorded poses, in order.
+        """
         if isinstance(n, bool) or not isinstance(n, int) or n < 0:
             raise ValueError(f"n: must be a non-negative int, got {n!r}")
+        poses: list[PoseSnapshot] = []
         if self._crash is not None or n == 0:
-            return
-        if self._gusts or self._gust_offset != (0.0, 0.0, 0.0):
-            while n > 0 and self._crash is None:
+            return poses
+        end = self._tick + n
+        pending: deque[StepMark] | None = None
+        if marks:
+            pending = deque(marks)
+            last = self._tick
+            for m in pending:
+                if not last < m.tick <= end:
+                    raise ValueError(f"marks: ticks must increase within ({self._tick}, {end}], got {m.tick}")
+                last = m.tick
+        if not (self._gusts or self._gust_offset != (0.0, 0.0, 0.0)):
+            self._step(n, pending, poses)
+            return poses
+        # A gust blows: its wind update restarts at each mark, as when stepping mark to mark.
+        stops = [m.tick for m in marks if m.tick < end] + [end]
+        for stop in stops:
+            k = stop - self._tick
+            if self._crash is not None:
+                break
+            if not (self._gusts or self._gust_offset != (0.0, 0.0, 0.0)):
+                self._step(k, pending, poses)
+                continue
+            while k > 0 and self._crash is None:
                 self._update_gusts()
-                k = min(n, GUST_UPDATE_TICKS)
-                self._step(k)
-                n -= k
+                c = min(k, GUST_UPDATE_TICKS)
+                self._step(c, pending, poses)
+                k -= c
             if not self._gusts:
                 self._update_gusts()  # back to the wind alone
-            return
-        self._step(n)
+        return poses
 
-    def _step(self, n: int) -> None:
-        """``n`` ticks of the coupled physics (the hot loop)."""
+    def _step(self, n: int, marks: deque[StepMark] | None = None, poses: list[PoseSnapshot] | None = None) -> None:
+        """``n`` ticks of the coupled physics (the hot loop); ``marks`` (consumed) and ``poses``
+        (appended to): see :meth:`step`."""
         dt = self.dt_s
         g = self._g
         v0, v1 = self._vehicles
@@ -429,6 +461,9 @@ class World:
         x0lo, x0hi, y0lo, y0hi, z0hi, x1lo, x1hi, y1lo, y1hi, z1hi, xblo, xbhi, yblo, ybhi, zbhi = box
         reach0 = (arm + rv0) ** 2  # a vehicle closer than this to the CoM may touch the bar
         reach1 = (arm + rv1) ** 2
+        arm_lo, arm_hi = min(l0, l1), max(l0, l1)
+        touch0 = (rv0 + radius) ** 2 * (1.0 + 1e-9)  # contact when the axis is closer (with margin)
+        touch1 = (rv1 + radius) ** 2 * (1.0 + 1e-9)
         bar_up = True  # no end on the floor
         # wind
         wind = self._wind
@@ -456,6 +491,7 @@ class World:
             s_release = snag.release_force_n
             s_until = snag.until_tick if snag.until_tick is not None else 2**62
 
+        next_mark = marks[0].tick if marks else -1
         for _ in range(n):
             # --- wind
             if gusting:
@@ -652,16 +688,36 @@ class World:
                 uy = v1.py - cy
                 uz = v1.pz - cz
                 if dx * dx + dy * dy + dz * dz < reach0 or ux * ux + uy * uy + uz * uz < reach1:
-                    bodies = [(v.px, v.py, v.pz, r) for v, r in ((v0, rv0), (v1, rv1))]
-                    out = crashes.bar_contacts(bodies, (cx, cy, cz), (ex, ey, ez), (l0, l1), radius)
-                    if out is not None:
-                        crash = ("vehicle_bar_contact", out[1], out[0])
-                        break
+                    # distance to the bar's axis segment on floats, with a margin; the exact
+                    # check (crashes.bar_contacts) only when a vehicle may touch
+                    touch = False
+                    for qx, qy, qz, t2 in ((dx, dy, dz, touch0), (ux, uy, uz, touch1)):
+                        s = qx * ex + qy * ey + qz * ez
+                        s = arm_lo if s < arm_lo else arm_hi if s > arm_hi else s
+                        qx -= s * ex
+                        qy -= s * ey
+                        qz -= s * ez
+                        if qx * qx + qy * qy + qz * qz < t2:
+                            touch = True
+                    if touch:
+                        bodies = [(v.px, v.py, v.pz, r) for v, r in ((v0, rv0), (v1, rv1))]
+                        out = crashes.bar_contacts(bodies, (cx, cy, cz), (ex, ey, ez), (l0, l1), radius)
+                        if out is not None:
+                            crash = ("vehicle_bar_contact", out[1], out[0])
+                            break
             if not tick % _DIVERGENCE_CHECK_TICKS and crashes.diverged(
                 (cx, cy, cz, bvx, bvy, bvz, wx, wy, wz), [(v.px, v.py, v.pz, v.vx, v.vy, v.vz) for v in (v0, v1)]
             ):
                 crash = ("divergence", "state diverged (non-finite or out of bounds)", None)
                 break
+            if tick == next_mark:
+                assert marks is not None and poses is not None
+                mark = marks.popleft()
+                if mark.capture:
+                    poses.append(self._poses(tick, cx, cy, cz, ex, ey, ez))
+                for i, sp in mark.setpoints:
+                    self._vehicles[i].set_setpoint(sp)
+                next_mark = marks[0].tick if marks else -1
 
         # store back
         self._tick = tick
@@ -742,20 +798,46 @@ class World:
             crash=self._crash,
         )
 
+    def vehicle_snapshots(self) -> tuple[VehicleSnapshot, VehicleSnapshot]:
+        """The vehicles of :meth:`snapshot` alone (what a PX4-like autopilot reads of the truth)."""
+        return (self._vehicles[0].snapshot(), self._vehicles[1].snapshot())
+
     def pose_snapshot(self) -> PoseSnapshot:
         """Only the poses motion capture sees (vehicles, bar centre), as plain tuples: what
         :meth:`sitl.MocapModel.feed` reads, about 10x cheaper than :meth:`snapshot`, with the same
         numbers (the simulator's capture ticks between control ticks)."""
         b = self._bar
-        ex, ey, ez = b.ex, b.ey, b.ez
-        sc = b.s_com
+        return self._poses(self._tick, b.cx, b.cy, b.cz, b.ex, b.ey, b.ez)
+
+    def _poses(self, tick: int, cx: float, cy: float, cz: float, ex: float, ey: float, ez: float) -> PoseSnapshot:
+        """:meth:`pose_snapshot` from the bar's centre of mass and axis (the hot loop's locals)."""
+        sc = self._bar.s_com
         yaw = math.atan2(ey, ex)
         pitch = math.atan2(ez, math.hypot(ex, ey))
-        vehicles = tuple(
-            BodyPoseTruth((v.px, v.py, v.pz), quat_from_euler(v.roll, v.pitch, v.yaw)) for v in self._vehicles
+        v0, v1 = self._vehicles
+        return PoseSnapshot(
+            tick,
+            (
+                BodyPoseTruth((v0.px, v0.py, v0.pz), quat_from_euler(v0.roll, v0.pitch, v0.yaw)),
+                BodyPoseTruth((v1.px, v1.py, v1.pz), quat_from_euler(v1.roll, v1.pitch, v1.yaw)),
+            ),
+            BodyPoseTruth((cx - sc * ex, cy - sc * ey, cz - sc * ez), quat_from_euler(0.0, -pitch, yaw)),
         )
-        bar = BodyPoseTruth((b.cx - sc * ex, b.cy - sc * ey, b.cz - sc * ez), quat_from_euler(0.0, -pitch, yaw))
-        return PoseSnapshot(self._tick, (vehicles[0], vehicles[1]), bar)
+
+    def bar_truth(self) -> BarTruth:
+        """The bar's geometric centre, ends and heading, as plain floats: what the runner's plan
+        judge and metrics read at a control tick (the same numbers as :meth:`snapshot`'s
+        ``bar``, without its allocations)."""
+        b = self._bar
+        ex, ey, ez = b.ex, b.ey, b.ez
+        sc = b.s_com
+        l0, l1 = b.l0, b.l1
+        return BarTruth(
+            (b.cx - sc * ex, b.cy - sc * ey, b.cz - sc * ez),
+            ((b.cx + l0 * ex, b.cy + l0 * ey, b.cz + l0 * ez), (b.cx + l1 * ex, b.cy + l1 * ey, b.cz + l1 * ez)),
+            math.atan2(ey, ex),
+            math.atan2(ez, math.hypot(ex, ey)),
+        )
 
     def energy(self) -> Energy:
         """Mechanical energy: kinetic (vehicles, bar translation and rotation), gravity, springs.
@@ -813,8 +895,10 @@ class World:
 __all__ = [
     "AttitudeSetpoint",
     "BarSnapshot",
+    "BarTruth",
     "CrashInfo",
     "Energy",
+    "StepMark",
     "VehicleSnapshot",
     "World",
     "WorldSnapshot",
@@ -840,3 +924,23 @@ class PoseSnapshot(NamedTuple):
     tick: int
     vehicles: tuple[BodyPoseTruth, BodyPoseTruth]
     bar: BodyPoseTruth
+
+
+class BarTruth(NamedTuple):
+    """:meth:`World.bar_truth`: the bar's geometric centre [m; world ENU], its ends 0 and 1 [m]
+    and the heading of its axis (end 0 -> end 1): yaw and pitch [rad], plain floats."""
+
+    centre_m: tuple[float, float, float]
+    end_pos_m: tuple[tuple[float, float, float], tuple[float, float, float]]
+    yaw_rad: float
+    pitch_rad: float
+
+
+class StepMark(NamedTuple):
+    """Something :meth:`World.step` does after physics tick ``tick`` (absolute) without leaving
+    its loop: record the poses motion capture sees (``capture``), then give each ``(vehicle,
+    setpoint)`` of ``setpoints`` in order (None: motors off)."""
+
+    tick: int
+    capture: bool = False
+    setpoints: tuple[tuple[int, AttitudeSetpoint | None], ...] = ()

@@ -81,6 +81,25 @@ def test_shared_functions_give_the_simulator_s_metrics_exactly(short_flight: tup
     assert final == m["params_final"]
 
 
+def test_a_run_keeping_only_the_metric_columns_is_the_same_flight(short_flight: tuple[Any, Any]) -> None:
+    """keep_series=False takes the light path (no full world snapshot at the control ticks, only
+    the metric columns built): the same metrics and the same kept columns, bit for bit."""
+    import numpy as np
+
+    from groundstation.sim.runner import METRIC_COLUMNS, run_simulation
+
+    setup, full = short_flight
+    light = run_simulation(setup, seed=1, keep_series=False)
+    assert list(light.series) == list(METRIC_COLUMNS)
+    for name in METRIC_COLUMNS:
+        assert np.array_equal(light.series[name], full.series[name], equal_nan=True), name
+    timing = ("wall_time_s", "real_time_factor")
+    assert {k: v for k, v in light.metrics.items() if k not in timing} == {
+        k: v for k, v in full.metrics.items() if k not in timing
+    }
+    assert len(light.metrics["mass_event_recovery"]) == 2
+
+
 def test_tracking_metrics_leave_unmeasured_cycles_out() -> None:
     from groundstation.sim.metrics import tracking_metrics
 

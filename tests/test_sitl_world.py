@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -550,3 +551,75 @@ def test_bar_params_change_the_payload() -> None:
 
 def test_autopilot_kind_strings() -> None:
     assert QuadrotorParams(autopilot="thrust").autopilot is AutopilotKind.THRUST
+
+
+# --------------------------------------------------------------------------- one call, many marks
+
+
+def _marked_flight(world: World, end: int, marks: list[Any], *, one_call: bool) -> list[Any]:
+    """Step ``world`` to tick ``end`` doing ``marks`` (StepMark), in one call or mark to mark;
+    returns the recorded poses."""
+    if one_call:
+        return world.step(end - world.tick, marks)
+    poses = []
+    for m in marks:
+        world.step(m.tick - world.tick)
+        if m.capture:
+            poses.append(world.pose_snapshot())
+        for i, sp in m.setpoints:
+            world.set_setpoint(i, sp)
+    world.step(end - world.tick)
+    return poses
+
+
+def test_step_with_marks_is_stepping_mark_to_mark_bit_for_bit() -> None:
+    from sitl import StepMark
+
+    marks = [
+        StepMark(7, capture=True),
+        StepMark(8, setpoints=((0, climb(0.5)), (1, climb(0.5, roll=0.02)))),
+        StepMark(15, capture=True, setpoints=((1, climb(0.6, pitch=-0.03)),)),
+        StepMark(333, capture=True),
+        StepMark(334, setpoints=((0, climb(0.2, yaw=0.3)), (0, climb(0.4)))),
+        StepMark(990, capture=True, setpoints=((0, None),)),  # motors off: falls
+        StepMark(1200, capture=True),  # the last tick
+    ]
+    results = []
+    for one_call in (True, False):
+        world = World(WorldParams(), seed=3)
+        for i in (0, 1):
+            world.set_setpoint(i, climb(0.8))
+        world.step(400)  # in the air, cables taut
+        world.add_gust((1.5, -0.5, 0.2), 0.6)  # the gust's wind updates restart at each mark
+        shifted = [m._replace(tick=m.tick + 400) for m in marks]
+        poses = _marked_flight(world, 1600, shifted, one_call=one_call)
+        s = world.snapshot()
+        results.append((poses, s.vehicles[0].pos_m.tolist(), s.vehicles[1].vel_m_s.tolist(), s.bar.pos_m.tolist()))
+    (poses_a, *truth_a), (poses_b, *truth_b) = results
+    assert len(poses_a) == 5 and poses_a == poses_b  # tuples of floats: exact
+    assert truth_a == truth_b
+    assert truth_a[0] != pytest.approx([0.0, 0.0, 0.0])  # it flew
+
+
+def test_step_marks_must_lie_in_the_steps() -> None:
+    from sitl import StepMark
+
+    world = World(WorldParams(), seed=0)
+    with pytest.raises(ValueError, match="marks"):
+        world.step(10, [StepMark(11, capture=True)])
+    with pytest.raises(ValueError, match="marks"):
+        world.step(10, [StepMark(5), StepMark(5)])
+    assert world.tick == 0
+
+
+def test_bar_truth_is_the_snapshot_bar() -> None:
+    world = World(WorldParams(), seed=1, bar_yaw_rad=0.4)
+    for i in (0, 1):
+        world.set_setpoint(i, climb(0.6, roll=0.05 * i))
+    world.add_point_mass(0.3, 0.1)
+    world.step(2500)
+    s, b = world.snapshot().bar, world.bar_truth()
+    assert b.centre_m == tuple(s.centre_m.tolist())
+    assert b.end_pos_m == tuple(tuple(e) for e in s.end_pos_m.tolist())
+    assert (b.yaw_rad, b.pitch_rad) == (s.yaw_rad, s.pitch_rad)
+    assert s.pos_m[2] > 0.2  # lifted: a pose that is not the start

@@ -14,7 +14,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -24,6 +24,7 @@ from groundstation.errors import InputError
 from groundstation.mission.events import AddMass, is_link_fault
 from groundstation.mission.loader import Mission
 from groundstation.mission.trajectories import Trajectory
+from groundstation.mission.trajectories.sequence import Sequence as SegmentSequence
 
 __all__ = [
     "Finding",
@@ -256,12 +257,28 @@ def max_acceleration(
     b = trajectory.duration_s if end_s is None else min(end_s, trajectory.duration_s)
     if b <= a:
         return 0.0
-    best = 0.0
-    for t in np.unique(np.concatenate([np.arange(a, b, dt_s), [b]])):
-        acc = trajectory.sample(float(t)).acc_m_s2
-        v = math.hypot(acc[0], acc[1]) if horizontal else math.sqrt(float(acc @ acc))
-        best = max(best, v)
-    return best
+    times = np.unique(np.concatenate([np.arange(a, b, dt_s), [b]]))
+    acc = np.array(_accelerations(trajectory, times.tolist()), dtype=float).reshape(-1, 3)
+    sq = acc[:, 0] * acc[:, 0] + acc[:, 1] * acc[:, 1]
+    if not horizontal:
+        sq += acc[:, 2] * acc[:, 2]
+    return float(np.sqrt(sq).max(initial=0.0))
+
+
+def _accelerations(trajectory: Trajectory, times: list[float]) -> list[Any]:
+    """The desired acceleration [m/s^2] at each of ``times`` [s]. A mission's segment sequence is
+    evaluated on its paths alone (the same numbers as ``sample(t).acc_m_s2``, without the yaw and
+    pitch profiles and the reference records: a tenth of the cost)."""
+    if not isinstance(trajectory, SegmentSequence):
+        return [trajectory.sample(t).acc_m_s2 for t in times]
+    out: list[Any] = []
+    segments, starts, duration = trajectory.segments, trajectory.start_times_s, trajectory.duration_s
+    for t in times:
+        t = min(max(t, 0.0), duration)
+        i = trajectory.index_at(t)
+        seg = segments[i]
+        out.append(seg.path.eval(min(t - starts[i], seg.duration_s))[0][2])
+    return out
 
 
 def _bar_vectors(

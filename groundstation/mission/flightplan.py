@@ -33,7 +33,7 @@ from enum import Enum
 
 import numpy as np
 
-from groundstation.core.types import PayloadReference
+from groundstation.core.types import PayloadReference, record
 from groundstation.core.validation import non_negative, positive, validate_fields
 from groundstation.mission.trajectories import Pose, Segment, Trajectory, goto, hold
 
@@ -242,7 +242,9 @@ def _touchdown_sink(after_s: float) -> tuple[float, float]:
 
 
 def _retime(ref: PayloadReference, t_s: float) -> PayloadReference:
-    return ref if ref.t_s == t_s else replace(ref, t_s=t_s)
+    # as replace(ref, t_s=t_s), without the frozen __init__ (PayloadReference has no
+    # __post_init__: nothing to check is skipped); once per control cycle
+    return ref if ref.t_s == t_s else record(PayloadReference, {**ref.__dict__, "t_s": t_s})
 
 
 class TouchdownDetector:

@@ -24,11 +24,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from groundstation.config import SimulationConfig
 from groundstation.mission.flightplan import PlanSample
-from sitl import BarSnapshot, RoomParams
+from sitl import BarSnapshot, BarTruth, RoomParams
 
 FAR_FROM_PLAN_M = 1.0
 """Distance [m] from its plan beyond which a point of the bar counts as far off (both ends are
@@ -57,10 +55,9 @@ def room_params(limits: Any) -> RoomParams:
     )
 
 
-def _axis(yaw_rad: float, pitch_rad: float) -> np.ndarray:
-    """Unit vector of a bar with this yaw and pitch, from end 0 to end 1 (pitch > 0: end 1 higher)."""
-    cp = math.cos(pitch_rad)
-    return np.array((cp * math.cos(yaw_rad), cp * math.sin(yaw_rad), math.sin(pitch_rad)))
+BarPose = BarSnapshot | BarTruth
+"""What the judge reads of the bar (its ``centre_m``, ``end_pos_m`` and ``yaw_rad``): the world's
+snapshot, or the plain floats of :meth:`sitl.World.bar_truth`."""
 
 
 @dataclass
@@ -89,22 +86,25 @@ class FarFromPlan:
             if not math.isfinite(value):
                 raise ValueError(f"{name}: must be finite, got {value!r}")
 
-    def distance_m(self, plan: PlanSample, bar: BarSnapshot) -> tuple[float, int, float]:
-        """(distance of the farther end from its plan [m], that end, the centre's error [m])."""
+    def distance_m(self, plan: PlanSample, bar: BarPose) -> tuple[float, int, float]:
+        """(distance of the farther end from its plan [m], that end, the centre's error [m]).
+        On plain floats (a call per control cycle; the array version cost 10 us)."""
         ref = plan.reference
-        centre_error = np.asarray(bar.centre_m, dtype=float) - np.asarray(ref.pos_m, dtype=float)
-        ends = np.asarray(bar.end_pos_m, dtype=float)
-        half = 0.5 * float(np.linalg.norm(ends[1] - ends[0]))
-        offset = half * _axis(ref.yaw_rad, ref.pitch_rad)
-        desired = np.asarray(ref.pos_m, dtype=float)
-        errors = (
-            float(np.linalg.norm(ends[0] - (desired - offset))),
-            float(np.linalg.norm(ends[1] - (desired + offset))),
-        )
-        k = 0 if errors[0] >= errors[1] else 1
-        return errors[k], k, float(np.linalg.norm(centre_error))
+        dx, dy, dz = (float(v) for v in ref.pos_m)
+        (ax, ay, az), (bx, by, bz) = ((float(v) for v in end) for end in bar.end_pos_m)
+        cx, cy, cz = (float(v) for v in bar.centre_m)
+        dist = math.dist
+        half = 0.5 * dist((bx, by, bz), (ax, ay, az))
+        cp = math.cos(ref.pitch_rad)
+        ox = half * (cp * math.cos(ref.yaw_rad))
+        oy = half * (cp * math.sin(ref.yaw_rad))
+        oz = half * math.sin(ref.pitch_rad)
+        e0 = dist((ax, ay, az), (dx - ox, dy - oy, dz - oz))
+        e1 = dist((bx, by, bz), (dx + ox, dy + oy, dz + oz))
+        k = 0 if e0 >= e1 else 1
+        return (e0, e1)[k], k, dist((cx, cy, cz), (dx, dy, dz))
 
-    def __call__(self, t_s: float, plan: PlanSample, bar: BarSnapshot) -> str | None:
+    def __call__(self, t_s: float, plan: PlanSample, bar: BarPose) -> str | None:
         """The reason to end the run (one line) if the bar has been far from its plan for
         ``hold_s`` at simulated time ``t_s`` [s], else None. A non-finite distance is not judged
         here (the physics judges a diverged state)."""

@@ -64,9 +64,9 @@ from groundstation.mission.checks import refuse_link_faults
 from groundstation.mission.flightplan import ActionOutcome, OperatorAction, PlanSample
 from groundstation.setup import FlightSetup
 from groundstation.sim import metrics as M
-from groundstation.sim.judging import far_from_plan_judge, room_params
+from groundstation.sim.judging import BarPose, far_from_plan_judge, room_params
 from groundstation.sim.world_faults import WorldFaults
-from sitl import AttitudeSetpoint, DelayLine, MocapModel, World, WorldSnapshot
+from sitl import AttitudeSetpoint, DelayLine, MocapModel, StepMark, World, WorldSnapshot
 
 LANDED_EXTRA_S = 1.0
 """Simulated time after the motors stop before the run ends [s]."""
@@ -186,6 +186,12 @@ class _Recorder:
         if self.log is not None:
             self.log.append(row)
 
+    def append_kept(self, values: Sequence[float]) -> None:
+        """Only the kept columns' values, in ``keep``'s order (no log, not every column kept)."""
+        assert self.log is None and self._keep is not None and len(values) == len(self._names)
+        self._data.extend(values)
+        self.rows += 1
+
     def arrays(self) -> dict[str, np.ndarray]:
         data = np.frombuffer(self._data, dtype=float).reshape(-1, len(self._names))
         return {name: data[:, k] for k, name in enumerate(self._names)}
@@ -212,7 +218,9 @@ def run_simulation(
     further sinks of the flight log, made from its columns (``sim --realtime --foxglove``).
     ``keep_series=False``: keep in memory only the columns the metrics need
     (:data:`METRIC_COLUMNS`, 48 bytes per control cycle), the rest going only to the log:
-    ``SimulationResult.series`` then holds only those (long flights, sweeps).
+    ``SimulationResult.series`` then holds only those (long flights, sweeps). Without a log,
+    a dashboard or the series, the control ticks also skip the world's full snapshot (the
+    metrics read :meth:`sitl.World.bar_truth`): the same flight and metrics, bit for bit, faster.
     """
     wall_start = time.perf_counter()
     mission = setup.require_mission()
@@ -266,6 +274,9 @@ def run_simulation(
         else None
     )
     recorder = _Recorder(columns, log, None if keep_series else METRIC_COLUMNS)
+    # Every column of a cycle needs the world's full snapshot; the metrics alone need only the
+    # bar's pose (World.bar_truth) and motion capture the poses (World.pose_snapshot).
+    full_truth = log is not None or keep_series or on_cycle is not None
     if log is not None:
         _write_inputs(log, setup)
         log.write_file("plan.json", plan_record(plan))
@@ -319,14 +330,8 @@ def run_simulation(
 
     def apply_due(t_s: float) -> None:
         for cmds in delay.pop_due(t_s):
-            for i in range(2):
-                c = None if cmds is None else cmds[i]  # None: motors off (disarmed)
-                world.set_setpoint(
-                    i,
-                    None
-                    if c is None
-                    else AttitudeSetpoint(c.roll_rad, c.pitch_rad, c.yaw_rad, c.climb_rate_m_s, c.thrust),
-                )
+            for i, sp in _setpoints(cmds):
+                world.set_setpoint(i, sp)
 
     def apply_events(tick: int) -> None:
         nonlocal next_event
@@ -340,6 +345,7 @@ def run_simulation(
     try:
         tick = 0
         snapshot = world.snapshot()
+        bar: BarPose = snapshot.bar
         mocap.feed(snapshot)
         while tick < end_tick and world.crash is None:
             # --- control cycle at this tick --------------------------------------------------
@@ -382,8 +388,11 @@ def run_simulation(
                 last_telemetry = out.telemetry
                 last_commands = out.commands
                 delay.push(t, out.commands)
-                recorder.append(_truth_row(snapshot, result.plan, out, (s0, s1)))
-                far = far_from_plan(t, result.plan, snapshot.bar)
+                if full_truth:
+                    recorder.append(_truth_row(snapshot, result.plan, out, (s0, s1)))
+                else:
+                    recorder.append_kept(_metric_values(result.plan, bar))
+                far = far_from_plan(t, result.plan, bar)
                 if far is not None:
                     world.declare_crash("far_from_plan", far)
                 if on_cycle is not None:
@@ -394,22 +403,51 @@ def run_simulation(
             if progress is not None and tick % (control_ticks * 30) == 0:
                 progress(min(t, plan.duration_s), plan.duration_s)
             # --- physics until the next control tick ------------------------------------------
+            # One World.step call to the next control tick (or simulation event): the capture
+            # ticks and setpoint arrivals on the way are its marks, at the ticks where stepping
+            # from one to the next would stop (the same flight, bit for bit, one loop set-up).
             next_control = tick + control_ticks
             while tick < next_control and world.crash is None:
-                capture = mocap.next_capture_tick(tick + 1)  # no capture tick before this one
-                stop = min(next_control, capture)
-                due = delay.next_due_s()
-                if due is not None:
-                    stop = min(stop, max(tick + 1, int(math.ceil(due * rate - 1e-9))))
+                end = next_control
                 if next_event < len(event_ticks) and events_held_tick is None:
-                    stop = min(stop, max(tick + 1, event_ticks[next_event][0]))
-                world.step(stop - tick)
-                tick = stop
+                    end = min(end, max(tick + 1, event_ticks[next_event][0]))
+                dues = delay.due_times()
+                handed = 0  # queued setpoints handed to the world as marks
+                marks: list[StepMark] = []
+                at = tick
+                while True:
+                    capture = mocap.next_capture_tick(at + 1)  # no capture tick before this one
+                    stop = min(end, capture)
+                    if handed < len(dues):
+                        stop = min(stop, max(at + 1, int(math.ceil(dues[handed] * rate - 1e-9))))
+                    if stop == end:
+                        break
+                    t_stop = stop / rate + _DUE_EPS_S  # what DelayLine.pop_due(stop / rate) takes
+                    first = handed
+                    while handed < len(dues) and dues[handed] <= t_stop:
+                        handed += 1
+                    setpoints = tuple(sp for k in range(first, handed) for sp in _setpoints(delay.peek(k)))
+                    marks.append(StepMark(stop, stop == capture, setpoints))
+                    at = stop
+                if handed:
+                    popped = delay.pop_due(marks[-1].tick / rate)
+                    assert len(popped) == handed
+                for pose in world.step(end - tick, marks):
+                    mocap.feed(pose)
+                if world.crash is not None and marks and world.tick <= marks[-1].tick:
+                    tick = next(m.tick for m in marks if m.tick >= world.tick)
+                    break  # crashed before the last stretch: as if stepped mark to mark
+                tick = end
                 apply_events(tick)
                 apply_due(tick / rate)
                 if tick == next_control:
-                    snapshot = world.snapshot()  # the truth of the next control cycle
-                    mocap.feed(snapshot)
+                    if full_truth:
+                        snapshot = world.snapshot()  # the truth of the next control cycle
+                        bar = snapshot.bar
+                        mocap.feed(snapshot)
+                    else:
+                        mocap.feed(world.pose_snapshot())
+                        bar = world.bar_truth()
                 elif tick == capture:
                     mocap.feed(world.pose_snapshot())  # only what motion capture sees: cheaper
         crash = world.crash
@@ -473,6 +511,30 @@ def _snapshot(
         loop_rate_hz=rate,
         paused=cycle.paused,
     )
+
+
+_DUE_EPS_S = 1e-9
+"""The tolerance of :meth:`sitl.DelayLine.pop_due` [s]."""
+
+
+def _setpoints(
+    cmds: tuple[VehicleCommand, VehicleCommand] | None,
+) -> tuple[tuple[int, AttitudeSetpoint | None], tuple[int, AttitudeSetpoint | None]]:
+    """Both vehicles' setpoints of one queued command pair (None: motors off, disarmed)."""
+    out = []
+    for i in range(2):
+        c = None if cmds is None else cmds[i]
+        out.append(
+            (i, None if c is None else AttitudeSetpoint(c.roll_rad, c.pitch_rad, c.yaw_rad, c.climb_rate_m_s, c.thrust))
+        )
+    return out[0], out[1]
+
+
+def _metric_values(ps: PlanSample, bar: BarPose) -> tuple[float, ...]:
+    """The :data:`METRIC_COLUMNS` of one cycle: the values :func:`_truth_row` gives them."""
+    ref = ps.reference
+    err = float(np.linalg.norm(np.asarray(ref.pos_m) - np.asarray(bar.centre_m)))
+    return (ps.mission_t_s, err, bar.yaw_rad, ref.yaw_rad, bar.pitch_rad, ref.pitch_rad)
 
 
 def _truth_row(

@@ -244,18 +244,19 @@ class _Ticker:
             ev = self.mission_events.pop(0)
             self._apply(server, ev, ev.t_s)
         if self.natnet is not None:
-            snap = world.snapshot()
+            snap = world.pose_snapshot()  # only the poses (a full snapshot costs 10x more)
             tracked = self.faults.tracked
             poses = {
-                VEHICLE_BODIES[0]: (snap.vehicles[0].pos_m, snap.vehicles[0].quat_wxyz),
-                VEHICLE_BODIES[1]: (snap.vehicles[1].pos_m, snap.vehicles[1].quat_wxyz),
-                PAYLOAD_BODY: (snap.bar.centre_m, snap.bar.quat_wxyz),
+                VEHICLE_BODIES[0]: snap.vehicles[0],
+                VEHICLE_BODIES[1]: snap.vehicles[1],
+                PAYLOAD_BODY: snap.bar,
             }
             # a body lost to motion capture (a mocap_dropout fault) is sent untracked
             bodies: dict[int, Any] = {
-                NATNET_BODY_IDS[name]: pose if tracked(name) else None for name, pose in poses.items()
+                NATNET_BODY_IDS[name]: (pose.pos_m, pose.quat_wxyz) if tracked(name) else None
+                for name, pose in poses.items()
             }
-            self.natnet.publish(snap.t_s, bodies)
+            self.natnet.publish(world.t_s, bodies)
 
 
 async def serve_sitl(opts: SitlServiceOptions, *, on_ready: Callable[[SitlServer], None] | None = None) -> None:

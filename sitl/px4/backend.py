@@ -246,8 +246,12 @@ class WorldBackend:
             self.world.step(int(n))
 
     def snapshot(self) -> BackendSnapshot:
-        snap = self.world.snapshot()
-        vehicles = tuple(_truth_from(v) for v in _first_attr(snap, ("vehicles",), ())[: self._n])
+        vehicle_snapshots = getattr(self.world, "vehicle_snapshots", None)
+        if vehicle_snapshots is not None:  # sitl.World: the vehicles without the rest of the world
+            snaps = vehicle_snapshots()
+        else:
+            snaps = _first_attr(self.world.snapshot(), ("vehicles",), ())
+        vehicles = tuple(_truth_from(v) for v in snaps[: self._n])
         return BackendSnapshot(self.t_s, vehicles)
 
 

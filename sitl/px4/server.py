@@ -376,7 +376,9 @@ class SitlServer:
 
         return on_message
 
-    def _send(self, i: int, outs: Iterable[Outgoing]) -> None:
+    def _send(self, i: int, outs: Iterable[Outgoing], deferred: list[tuple[Any, Any]] | None = None) -> None:
+        """Send (or hold, under a link latency fault) vehicle ``i``'s messages; with ``deferred``,
+        admitted messages are appended to it (endpoint, message) for the caller to send later."""
         links = self.links[i]
         faults = self.link_faults
         for out in outs:
@@ -390,15 +392,18 @@ class SitlServer:
                     continue
             ep = links.get(out.link)
             if ep is not None:
-                ep.send(out.msg)
+                if deferred is None:
+                    ep.send(out.msg)
+                else:
+                    deferred.append((ep, out.msg))
 
     # ------------------------------------------------------------------ clock
-    def _sync_truth_and_tick(self) -> None:
+    def _sync_truth_and_tick(self, deferred: list[tuple[Any, Any]] | None = None) -> None:
         snap = self.backend.snapshot()
         wall = time.monotonic()
         for i, v in enumerate(self.vehicles):
             v.update_truth(snap.vehicles[i])
-            self._send(i, v.tick(snap.t_s, wall))
+            self._send(i, v.tick(snap.t_s, wall), deferred)
 
     def _advance(self) -> None:
         """One control period: apply setpoints, step the physics, tick every vehicle."""
@@ -418,7 +423,12 @@ class SitlServer:
         for v in self.vehicles:
             for severity, text in v.battery.take_warnings():
                 v.notify(severity, text)
-        self._sync_truth_and_tick()
+        # In lockstep the ground station's next cycle waits for the motion-capture frame that
+        # on_tick publishes: the period's telemetry (decided and admitted now, as always) is sent
+        # after that frame, so that packing and sending it, and decoding it on the other side,
+        # are not on the loop's critical path.
+        deferred: list[tuple[Any, Any]] | None = [] if self.options.lockstep else None
+        self._sync_truth_and_tick(deferred)
         if self._held:
             self._release_held()
         if self.on_tick is not None:
@@ -426,6 +436,8 @@ class SitlServer:
                 self.on_tick(self)
             except Exception:
                 log.exception("on_tick failed")
+        for ep, msg in deferred or ():
+            ep.send(msg)
 
     def _release_held(self) -> None:
         """Deliver the messages a link latency held whose time has come (inbound to the vehicle,

@@ -15,7 +15,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from groundstation.core.types import PayloadReference
+from groundstation.core.types import PayloadReference, record
 from groundstation.mission.trajectories.angles import AngleProfile
 from groundstation.mission.trajectories.paths import Derivatives, PayloadPath
 
@@ -63,19 +63,24 @@ def _reference(
     t: float, p: Derivatives, yaw: tuple[float, float, float], pitch: tuple[float, float, float]
 ) -> PayloadReference:
     arr = np.array(p, dtype=float)
-    return PayloadReference(
-        t_s=t,
-        pos_m=arr[0],
-        vel_m_s=arr[1],
-        acc_m_s2=arr[2],
-        jerk_m_s3=arr[3],
-        snap_m_s4=arr[4],
-        yaw_rad=yaw[0],
-        yaw_rate_rad_s=yaw[1],
-        yaw_acc_rad_s2=yaw[2],
-        pitch_rad=pitch[0],
-        pitch_rate_rad_s=pitch[1],
-        pitch_acc_rad_s2=pitch[2],
+    # every field given, no __post_init__: the record without the frozen __init__ (a sample per
+    # control cycle)
+    return record(
+        PayloadReference,
+        {
+            "t_s": t,
+            "pos_m": arr[0],
+            "vel_m_s": arr[1],
+            "acc_m_s2": arr[2],
+            "jerk_m_s3": arr[3],
+            "snap_m_s4": arr[4],
+            "yaw_rad": yaw[0],
+            "yaw_rate_rad_s": yaw[1],
+            "yaw_acc_rad_s2": yaw[2],
+            "pitch_rad": pitch[0],
+            "pitch_rate_rad_s": pitch[1],
+            "pitch_acc_rad_s2": pitch[2],
+        },
     )
 
 

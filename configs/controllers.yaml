@@ -79,12 +79,27 @@ presets:
     # DEPARTURE (gains): kappa_1 and kappa_D re-tuned for the loop delay (~0.2 s from capture to
     # tilt). The paper's kappa_D = 2.7 is a velocity-loop crossover of kappa_D / a1 ~ 7 rad/s,
     # which has no phase margin left behind that delay (limit cycle at ~1 Hz, docs/design.md
-    # section 7). Lower kappa_D and higher kappa_1 on x_F, y_F; low gains on alpha_F and rho_F,
-    # which excite the bar's twist mode (bifilar pendulum, ~1.3 Hz) when high; beta_F keeps the
-    # paper's gain (it carries the vehicle-to-vehicle height difference, task 5's unbalanced load).
+    # section 7). Lower kappa_D and higher kappa_1 on x_F, y_F; beta_F keeps the paper's gain (it
+    # carries the vehicle-to-vehicle height difference, task 5's unbalanced load). alpha_F and
+    # rho_F at 1.0: x_F is vehicle 1's position, so vehicle 2's sideways and lengthwise position
+    # loops run at kappa_1 of alpha_F and rho_F (rad/s per rad = m/s per m at the bar's end);
+    # gains of 0.5 left vehicle 2 six times slower than vehicle 1. From the generalization
+    # benchmark's tuning set (bench/generalize.py --set tune, seeds 0-15, both pairs, geometric
+    # mean of the payload RMS): 0.5 -> 1.0 took it 0.055 -> 0.047 m (Bebop-like pair) and
+    # 0.047 -> 0.040 m (PX4 pair); 1.5-2.0 are no better and the bar's twist mode (bifilar
+    # pendulum, ~1.3 Hz) starts to show (paper task 1 yaw RMS 0.3 -> 0.6 deg already at 1.0).
+    # x_F, y_F: the same small-signal gain kappa_1 kappa_2 = 3 /s as before, but the feedback
+    # speed kappa_1 tanh(kappa_2 e) saturates at 1 m/s instead of 3 m/s (DEPARTURE: kappa_2 =
+    # 3 instead of the paper's 1). A plan that starts a curve at full speed (a velocity step,
+    # which `check` warns about) no longer makes the vehicles chase it at several m/s and
+    # overshoot. Tuning set (seeds 0-15): the one crash of both pairs (seed 12, an abrupt circle
+    # with tangent yaw: the bar spun and hit a wall) is gone, an abrupt lemniscate drops 10 %;
+    # the paper tasks are unchanged to the millimetre. Saturating at 0.4-0.6 m/s measured a few
+    # per cent better on that set but holds a bar stopped by the operator's pause (a velocity
+    # step to zero) less tightly (0.11 m 2 s after the pause instead of < 0.1 m).
     #         x_F  y_F  z_F  alpha beta  rho
-    kappa_1: [3.0, 3.0, 3.0, 0.5,  2.0,  0.5]
-    kappa_2: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]      # paper (no departure)
+    kappa_1: [1.0, 1.0, 3.0, 1.0,  2.0,  1.0]
+    kappa_2: [3.0, 3.0, 1.0, 1.0, 1.0, 1.0]
     compensator: adaptive
     kappa_d: [0.8, 0.8, 3.0]
     # DEPARTURE: bias terms c1..c3 (constant regressor columns). At hover x_ddot_ref = x_dot = 0,
@@ -158,6 +173,16 @@ presets:
       delayed_adaptation: false
       horizon_from_latency: true
       min_gain_scale: 0.5
+      # DEPARTURE: a pair whose attitude response lags more than attitude_gain_reference_s (the
+      # 0.15 s these gains were tuned with) runs the horizontal gains times s = max(reference /
+      # tau, min_gain_scale), the bias gains times s^2 (groundstation/core/latency.py): the
+      # X500-class pair (0.25 s) at 0.6, every other shipped pair at 1. Measured with the X500
+      # pair on random missions of the generalization benchmark (tuning seeds 0-9 + held-out
+      # 1000-1011): without it 9 crashes in 22, with a 0.2 s reference (s = 0.8) 5, with this
+      # one none; the price is accuracy on aggressive missions (the 4.1 m/s^2 circle
+      # 0.06 -> 0.17 m RMS; docs/tuning.md section 6).
+      attitude_gain_scaling: true
+      attitude_gain_reference_s: 0.15
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover
     # thrust integral absorbs the payload weight and its task-5 changes. Gain and bounds are

@@ -43,7 +43,7 @@ from groundstation.config import (
     load_pair_config,
 )
 from groundstation.core.controller import FormationController
-from groundstation.core.latency import loop_latency_s, with_latency
+from groundstation.core.latency import loop_latency_s, with_attitude_lag, with_latency
 from groundstation.core.params import ControllerParams, PayloadGeometry, VehicleModel
 from groundstation.errors import InputError
 from groundstation.mission.checks import MissionLimits
@@ -188,6 +188,11 @@ def resolve_setup(
     truth = _simulated_truth(pair, geometry, active_scenario)
     latency = configured_loop_latency_s(pair, truth, simulated=simulated)
     try:  # a preset that cannot fly these vehicles (e.g. an initial model outside its box): say so now
+        lag = max(
+            controller.delay_compensation.attitude_tau_s if m.attitude_tau_s is None else m.attitude_tau_s
+            for m in resolved.vehicle_models
+        )
+        controller, _ = with_attitude_lag(controller, lag)  # the base the live latency follower scales
         flown, resolution = with_latency(controller, latency)
         FormationController(flown, resolved.vehicle_models, geometry)
     except ValueError as exc:

@@ -117,3 +117,57 @@ def test_the_gain_scale_never_drops_below_its_floor() -> None:
         DelayCompensation(min_gain_scale=0.0)
     with pytest.raises(ValueError, match="min_gain_scale"):
         DelayCompensation(min_gain_scale=1.5)
+
+
+# --- the attitude lag (delay_compensation.attitude_gain_scaling) -------------------------------
+
+
+def test_a_slower_attitude_response_slows_the_horizontal_loop_by_reference_over_lag() -> None:
+    from groundstation.core.latency import attitude_gain_scale, with_attitude_lag
+
+    preset = _auto_preset()
+    dc = preset.delay_compensation
+    assert dc.attitude_gain_scaling and dc.attitude_gain_reference_s == pytest.approx(0.15)
+    assert attitude_gain_scale(dc, 0.25) == pytest.approx(0.6)  # the X500-class pair
+    assert attitude_gain_scale(dc, 0.15) == 1.0  # the Bebop-like pairs keep the preset
+    assert attitude_gain_scale(dc, 2.0) == dc.min_gain_scale  # never below the floor
+    flown, s = with_attitude_lag(preset, 0.25)
+    assert s == pytest.approx(0.6)
+    assert flown.kappa_d[:2] == pytest.approx((preset.kappa_d[0] * s, preset.kappa_d[1] * s))
+    assert flown.kappa_d[2] == preset.kappa_d[2]  # vertical untouched
+    assert flown.kappa_1[:2] == pytest.approx((preset.kappa_1[0] * s, preset.kappa_1[1] * s))
+    assert flown.kappa_1[2:] == preset.kappa_1[2:]
+    kt, kt0 = flown.kappa_theta, preset.kappa_theta
+    assert [kt[i] / kt0[i] for i in (0, 1, 2, 3)] == pytest.approx([s] * 4)
+    assert [kt[i] / kt0[i] for i in (6, 7)] == pytest.approx([s * s] * 2)  # integrators: s^2
+    assert flown.delay_compensation.horizon_s == dc.horizon_s  # the predictor models the lag itself
+    # resolved once: again changes nothing, and with_latency applies on top of it
+    assert not flown.delay_compensation.attitude_gain_scaling
+    assert with_attitude_lag(flown, 0.25) == (flown, 1.0)
+    both, res = with_latency(flown, 0.1)
+    assert res is not None
+    assert both.kappa_d[0] == pytest.approx(preset.kappa_d[0] * s * res.gain_scale)
+
+
+def test_the_attitude_scaling_is_off_for_a_preset_without_it_and_refuses_a_bad_lag() -> None:
+    from groundstation.core.latency import attitude_gain_scale, with_attitude_lag
+
+    paper = load_controller("paper")
+    assert with_attitude_lag(paper, 0.3) == (paper, 1.0)
+    with pytest.raises(ValueError, match="attitude lag"):
+        attitude_gain_scale(_auto_preset().delay_compensation, math.nan)
+
+
+def test_the_flight_setup_slows_only_the_pair_that_lags() -> None:
+    from groundstation.config import load_pair_config
+    from groundstation.mission import load_mission
+    from groundstation.resources import mission_file
+    from groundstation.setup import resolve_setup
+
+    preset = _auto_preset()
+    mission = load_mission(mission_file("paper/task1"))
+    bebop = resolve_setup(load_pair_config("bebop2-pair"), preset, mission)
+    assert bebop.controller.kappa_d == preset.kappa_d  # 0.15 s: the preset as tuned
+    x500 = resolve_setup(load_pair_config("x500-pair"), preset, mission)  # 0.21 / 0.25 s: the slower counts
+    assert x500.controller.kappa_d[0] == pytest.approx(preset.kappa_d[0] * 0.6)
+    assert x500.preset.kappa_d[0] == pytest.approx(preset.kappa_d[0] * 0.6)  # the live follower's base

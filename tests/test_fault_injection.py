@@ -487,13 +487,15 @@ def test_motor_losing_forty_percent_is_ridden_out(tmp_path: Path) -> None:
     assert q.motor_loss == 0.4
 
 
-def test_motor_losing_sixty_percent_holds_the_formation_until_resumed(tmp_path: Path) -> None:
+def test_motor_losing_seventy_percent_holds_the_formation_until_resumed(tmp_path: Path) -> None:
     """The onset torque tilts vehicle 1 and it drifts out of the formation: the ground station
-    holds the payload; once the formation is back the operator resumes and the plan lands."""
+    holds the payload; once the formation is back the operator resumes and the plan lands.
+    (70 %: since the default gains keep vehicle 2 in formation faster, a 60 % loss no longer
+    drifts it past the formation bound.)"""
     f = _fly(
         tmp_path,
         15,
-        ["{type: motor_failure, t_s: 0.5, vehicle: 1, motor: 3, thrust_loss: 0.6}"],
+        ["{type: motor_failure, t_s: 0.5, vehicle: 1, motor: 3, thrust_loss: 0.7}"],
         resume_after_hold=True,
     )
     _assert_safe(f, expect=("formation", "hold"))

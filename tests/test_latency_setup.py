@@ -48,13 +48,19 @@ def test_resolve_setup_writes_the_derived_horizon_into_the_flights_controller(tm
     assert resolve_setup(pair, setup.controller).controller == setup.controller
 
 
-def test_the_shipped_configs_fly_the_tuned_preset_unchanged() -> None:
+def test_the_shipped_configs_fly_the_tuned_preset_unchanged_but_for_a_slow_attitude() -> None:
+    """Every shipped loop is within the preset's latency; only the X500-class pair (attitude lag
+    0.21 / 0.25 s against the preset's 0.15 s) gets its horizontal loop slowed (core/latency.py)."""
+    from groundstation.core.latency import with_attitude_lag
+
     preset = load_controller("adaptive")
     for name in ("bebop2-pair", "px4-pair", "x500-pair", "px4-250-pair"):
         setup = resolve_setup(load_pair_config(name), preset)
         assert setup.loop_latency_s is not None and setup.loop_latency_s <= 0.05, name
-        fixed = replace(preset.delay_compensation, horizon_from_latency=False)
-        assert setup.controller == replace(preset, delay_compensation=fixed), name
+        base, s = with_attitude_lag(preset, 0.25) if name == "x500-pair" else (preset, 1.0)
+        assert (s < 1.0) == (name == "x500-pair"), name
+        fixed = replace(base.delay_compensation, horizon_from_latency=False)
+        assert setup.controller == replace(base, delay_compensation=fixed), name
 
 
 def test_a_fixed_preset_has_no_loop_latency() -> None:

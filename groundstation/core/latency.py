@@ -33,6 +33,19 @@ Why (docs/tuning.md section 8, measured on task 1 with the Bebop-like pair):
   ``latency_s`` 0.05 or 0.1), underestimating it is what crashes; so the tuned presets are exactly
   the presets on every shipped config.
 
+The same horizontal gains are also slowed for a slow attitude response
+(:func:`with_attitude_lag`, ``delay_compensation.attitude_gain_scaling``): a pair whose slower
+vehicle's roll/pitch lag (2 zeta / omega_n) ``tau`` exceeds ``attitude_gain_reference_s`` runs
+its horizontal loop ``s_att = clip(attitude_gain_reference_s / tau, min_gain_scale, 1)`` times
+slower, with the same rule as above (``kappa_d``, ``kappa_1`` x, y and the a, b adaptation gains
+times ``s_att``, the c1, c2 gains times ``s_att^2``; the horizon is not changed: the predictor
+models the lag itself). Why: the velocity loop's crossover must stay below the attitude
+bandwidth, whose phase lag grows with ``tau``. A faster vehicle keeps the preset (``s_att = 1``).
+Measured with the X500-class pair (0.25 s; docs/tuning.md section 6): with the reference at the
+0.15 s the gains were tuned with (``s_att`` 0.6), no crash in 22 random missions (9 without the
+scaling, 5 with a 0.2 s reference), at the price of 0.17 m instead of 0.06 m RMS on the
+4.1 m/s^2 circle.
+
 Everything here is pure.
 """
 
@@ -126,9 +139,13 @@ def with_latency(params: ControllerParams, loop_latency: float) -> tuple[Control
         return params, None
     res = delay_for_latency(dc, loop_latency)
     new_dc = replace(dc, latency_s=res.latency_s, horizon_s=res.horizon_s, horizon_from_latency=False)
-    s = res.gain_scale
+    return _horizontal_slower(params, res.gain_scale, new_dc), res
+
+
+def _horizontal_slower(params: ControllerParams, s: float, dc: DelayCompensation) -> ControllerParams:
+    """``params`` with its horizontal loop ``s`` times slower (module docstring) and ``dc``."""
     if s == 1.0:
-        return replace(params, delay_compensation=new_dc), res
+        return replace(params, delay_compensation=dc)
     kappa_1 = (params.kappa_1[0] * s, params.kappa_1[1] * s) + tuple(params.kappa_1[2:])
     kd = params.kappa_d
     kappa_theta = list(params.kappa_theta)
@@ -137,11 +154,41 @@ def with_latency(params: ControllerParams, loop_latency: float) -> tuple[Control
     if params.bias_terms:
         for i in (6, 7):  # c1, c2
             kappa_theta[i] *= s * s
-    out = replace(
+    return replace(
         params,
         kappa_1=kappa_1,
         kappa_d=(kd[0] * s, kd[1] * s, kd[2]),
         kappa_theta=tuple(kappa_theta),
-        delay_compensation=new_dc,
+        delay_compensation=dc,
     )
-    return out, res
+
+
+def attitude_gain_scale(dc: DelayCompensation, attitude_tau_s: float) -> float:
+    """``s_att`` (module docstring) for a pair whose slower vehicle lags ``attitude_tau_s`` [s].
+
+    Raises:
+        ValueError: the lag is negative or not finite.
+    """
+    if not (math.isfinite(attitude_tau_s) and attitude_tau_s >= 0.0):
+        raise ValueError(f"attitude lag: must be a finite number >= 0 s, got {attitude_tau_s!r}")
+    ref = dc.attitude_gain_reference_s
+    if attitude_tau_s <= ref:
+        return 1.0
+    return max(dc.min_gain_scale, ref / attitude_tau_s)
+
+
+def with_attitude_lag(params: ControllerParams, attitude_tau_s: float) -> tuple[ControllerParams, float]:
+    """``params`` for a pair whose slower vehicle lags ``attitude_tau_s`` [s], and ``s_att``.
+
+    A preset without ``attitude_gain_scaling`` (or without delay compensation), or a pair that
+    does not lag more than the reference, is returned as it is (scale 1). A slowed result has
+    ``attitude_gain_scaling: false``: resolving it again changes nothing; :func:`with_latency`
+    then applies on top of it.
+    """
+    dc = params.delay_compensation
+    if not (dc.enabled and dc.attitude_gain_scaling):
+        return params, 1.0
+    s = attitude_gain_scale(dc, attitude_tau_s)
+    if s == 1.0:
+        return params, 1.0
+    return _horizontal_slower(params, s, replace(dc, attitude_gain_scaling=False)), s

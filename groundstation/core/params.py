@@ -286,7 +286,11 @@ class DelayCompensation:
             ``horizon_s`` are then the reference the preset's gains were tuned for; the resolved
             controller of a flight states the derived numbers (and this flag false).
         min_gain_scale: with ``horizon_from_latency``, the slowest the horizontal loop is made:
-            its gains are scaled by ``clip(latency_s / latency, min_gain_scale, 1)`` (in (0, 1]).
+            its gains are scaled by ``clip(latency_s / latency, min_gain_scale, 1)`` (in (0, 1]);
+            also the floor of ``attitude_gain_scaling``'s factor.
+        attitude_gain_scaling: slow the horizontal loop for a pair whose attitude response lags
+            more than ``attitude_gain_reference_s`` (``core/latency.py``, ``with_attitude_lag``).
+        attitude_gain_reference_s: the slowest attitude lag the preset's gains are kept for [s].
     """
 
     enabled: bool = flag(False)
@@ -297,6 +301,8 @@ class DelayCompensation:
     delayed_adaptation: bool = flag(False)
     horizon_from_latency: bool = flag(False)
     min_gain_scale: float = positive(0.5, le=1.0)
+    attitude_gain_scaling: bool = flag(False)
+    attitude_gain_reference_s: float = positive(0.15, le=1.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -139,7 +139,8 @@ presets:
     acceleration_filter_tau_s: 0.05
     # DEPARTURE: reference shaping through the cable directions (pendulum flatness). The
     # unshaped reference has an error floor of ~ l a / g while accelerating (12 cm at
-    # 1.6 m/s^2 with l = 0.8 m), which no feedback on the vehicles can remove.
+    # 1.6 m/s^2 with l = 0.8 m), which no feedback on the vehicles can remove. A rotation of
+    # the bar is shaped with a uniform bar's inertia (groundstation/core/shaping.py).
     shaping: cable_flatness
     max_dt_s: 0.2
     # DEPARTURE: delay compensation (groundstation/core/predictor.py). The controller acts on the

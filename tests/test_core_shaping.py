@@ -137,3 +137,21 @@ def test_cable_direction_properties() -> None:
     # free fall has no cable direction: floored, finite
     n, n1, n2 = cable_direction(np.array([0.0, 0.0, -GRAVITY_M_S2]), np.ones(3), np.ones(3))
     assert np.all(np.isfinite(np.concatenate((n, n1, n2))))
+
+
+def test_a_yaw_acceleration_leans_the_cables_by_the_bars_inertia_not_its_ends_point_masses() -> None:
+    """A rigid bar turning about its centre needs a torque I psi'' from its cables, not the point
+    masses' M/2 (L/2) psi'' at each end: the tangential lean is gamma = I / (M (L/2)^2) (1/3 for a
+    uniform bar) times the point-mass one."""
+    from groundstation.core.shaping import ROTATIONAL_INERTIA_RATIO
+
+    assert ROTATIONAL_INERTIA_RATIO == 1.0 / 3.0
+    psi_dd = 0.8
+    zero = np.zeros(3)
+    ref = PayloadReference(0.0, np.array([0.0, 0.0, 1.0]), zero, zero, yaw_rad=0.0, yaw_acc_rad_s2=psi_dd)
+    x, _, _ = shaped_vehicle_references(ref, GEOM)
+    half, ell = 0.5 * GEOM.bar_length_m, GEOM.cable_length_m
+    lean = math.atan2(ROTATIONAL_INERTIA_RATIO * half * psi_dd, GRAVITY_M_S2)
+    # vehicle 1 above the minus end (-L/2, 0): its end accelerates along -y for psi'' > 0
+    np.testing.assert_allclose(x[:3], [-half, -ell * math.sin(lean), 1.0 + ell * math.cos(lean)], atol=1e-12)
+    np.testing.assert_allclose(x[3:], [half, ell * math.sin(lean), 1.0 + ell * math.cos(lean)], atol=1e-12)

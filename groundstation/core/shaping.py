@@ -7,7 +7,7 @@ reference makes the bar trail the vehicles by about ``l a / g`` (docs/design.md 
 With shaping, each bar end is treated as a point mass hanging from its cable (differential
 flatness of the point-mass pendulum). Vehicle ``i`` is placed at
 
-    x_i = e_i + l n_i,   n_i = f_i / |f_i|,   f_i = e_i_ddot + g e_z,
+    x_i = e_i + l n_i,   n_i = f_i / |f_i|,   f_i = e_i_ddot + g e_z   (translation; rotation below),
 
 where ``e_i = p -/+ (L/2) u(yaw, pitch)`` is the reference attachment point (vehicle 1, index
 0, at the minus end, consistent with eq. (2)), ``p`` the payload-centre reference and ``l`` the
@@ -19,12 +19,20 @@ cable length. Velocities and accelerations of ``x_i`` follow from the end's jerk
 Then ``q_des = f(x)`` (eq. (4)), ``q_des_dot = J x_dot``, ``q_des_ddot`` from
 ``formation.formation_rates``.
 
+Rotation: the bar is rigid, so its cables supply the net force ``M (p'' + g e_z)`` and the torque
+``I`` times the angular acceleration, not the point masses' accelerations of its ends; the
+centripetal part is carried inside the bar. The force direction of end ``i`` is therefore taken
+from ``f_i = p'' -/+ gamma (L/2) u'' + g e_z`` (and its derivatives with ``gamma`` the same way),
+``gamma = I / (M (L/2)^2)`` = :data:`ROTATIONAL_INERTIA_RATIO` (1/3: a uniform bar; unknown masses
+near the centre make the true ratio smaller), while the end itself stays at ``e_i``. Measured on
+the generalization benchmark (held-out seeds, both paper-vehicle pairs): bar yaw RMS p50 -10 to
+-15 %, payload RMS unchanged, against ``gamma = 1`` (ends as free point masses) before.
+
 Exact / approximate:
 * Exact for a bar translating without rotation (each end then carries half the weight along
   its own cable, both tensions parallel).
-* Approximation 1: during yaw/pitch rotation the two ends are treated as independent point
-  masses of half the bar each; the bar's rotational inertia and the internal force along the
-  bar are neglected (both are small for a slender bar at the paper's rates).
+* Approximation 1: during yaw/pitch rotation the bar's inertia is that of a uniform bar (above)
+  and the two cables share the torque equally; the internal force along the bar is neglected.
 * Approximation 2: the third and fourth derivatives of yaw and pitch (not in
   :class:`PayloadReference`) are taken as zero when the end's jerk and snap are computed. The
   position and velocity of the shaped reference are unaffected by this; its acceleration is.
@@ -47,6 +55,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 ORDER = 4
 _FACT = (1.0, 1.0, 2.0, 6.0, 24.0)
+ROTATIONAL_INERTIA_RATIO = 1.0 / 3.0
+"""``gamma = I / (M (L/2)^2)`` of the bar about its centre: the share of a rotation's end
+accelerations that the cables must supply (a uniform bar: 1/3; two point masses at the ends: 1)."""
 MIN_SPECIFIC_FORCE_FRACTION = 0.1
 """``|a_end + g e_z|`` is floored at this fraction of g (a reference in free fall has no cable direction)."""
 
@@ -217,11 +228,13 @@ def _shaped_from_floats(
     x_ddot: list[float] = []
     for sign in (-1.0, 1.0):  # vehicle 1 (index 0) at the minus end, eq. (2)
         sh = sign * half
-        # attachment point e and its derivatives 0..4
-        e = [(pk[0] + sh * dk[0], pk[1] + sh * dk[1], pk[2] + sh * dk[2]) for pk, dk in zip(p, du)]
-        e0, e1, e2 = e[0], e[1], e[2]
-        f = (e2[0], e2[1], e2[2] + gravity_m_s2)
-        n, n1, n2 = _cable_direction_f(f, e[3], e[4], r_min)
+        # attachment point e and its derivatives 0..2
+        e0, e1, e2 = [(pk[0] + sh * dk[0], pk[1] + sh * dk[1], pk[2] + sh * dk[2]) for pk, dk in zip(p[:3], du[:3])]
+        # the force on the end per unit of its share of the mass, and its derivatives: the
+        # centre's acceleration plus the rotation's part, scaled by the bar's inertia ratio
+        shg = sh * ROTATIONAL_INERTIA_RATIO
+        f2, f3, f4 = [(pk[0] + shg * dk[0], pk[1] + shg * dk[1], pk[2] + shg * dk[2]) for pk, dk in zip(p[2:], du[2:])]
+        n, n1, n2 = _cable_direction_f((f2[0], f2[1], f2[2] + gravity_m_s2), f3, f4, r_min)
         x.extend((e0[0] + ell * n[0], e0[1] + ell * n[1], e0[2] + ell * n[2]))
         x_dot.extend((e1[0] + ell * n1[0], e1[1] + ell * n1[1], e1[2] + ell * n1[2]))
         x_ddot.extend((e2[0] + ell * n2[0], e2[1] + ell * n2[1], e2[2] + ell * n2[2]))

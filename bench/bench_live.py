@@ -20,7 +20,8 @@ latency is below the control period.
 
     python bench/bench_live.py [--rates 250 500 1000] [--seconds 8]
 
-Loopback ports 45610-45699. The config is px4-pair with ``control_rate_hz`` and the mocap rate
+Loopback ports 45610-45699 (``--port-base B``, or the environment variable
+``GS_BENCH_LIVE_PORT_BASE``: B+10 to B+99; the rig inherits it). The config is px4-pair with ``control_rate_hz`` and the mocap rate
 set to the rate measured.
 """
 
@@ -31,6 +32,9 @@ import asyncio
 import contextlib
 import dataclasses
 import json
+import os
+import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -42,7 +46,15 @@ from typing import Any
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-PORTS = {"api": 45680, "api_remote": 45640, "gcs": 45690, "gcs_remote": 45650, "natnet": 45610}
+PORT_BASE_ENV = "GS_BENCH_LIVE_PORT_BASE"
+
+
+def _ports(base: int) -> dict[str, int]:
+    """The loopback ports from ``base`` (B+10 to B+99)."""
+    return {"api": base + 80, "api_remote": base + 40, "gcs": base + 90, "gcs_remote": base + 50, "natnet": base + 10}
+
+
+PORTS = _ports(int(os.environ.get(PORT_BASE_ENV, "45600")))
 
 MISSION = """\
 name: live-hold
@@ -145,8 +157,22 @@ def _rig(config: Path, mission: Path, out: Path, seconds: float) -> None:
 # ------------------------------------------------------------------------------------ ground station
 
 
-async def _fly(config: Path, mission: Path, log_dir: Path) -> str:
-    from groundstation.runtime.flight import FlyOptions, fly
+async def _fly(config: Path, mission: Path, log_dir: Path, loop_cpu: dict[str, float] | None = None) -> str:
+    from groundstation.runtime.flight import FlyOptions, LiveFlight, fly
+
+    if loop_cpu is not None:  # the CPU (all threads) and wall time of the control loop itself
+        run = LiveFlight.run
+
+        async def timed_run(self: Any) -> Any:
+            cpu0, wall0 = time.process_time(), time.perf_counter()
+            try:
+                return await run(self)
+            finally:
+                loop_cpu["cpu_s"] = time.process_time() - cpu0
+                loop_cpu["wall_s"] = time.perf_counter() - wall0
+                loop_cpu["cycles"] = self.cycles
+
+        LiveFlight.run = timed_run  # type: ignore[method-assign]
 
     setup = _setup(config, mission)
     nat = PORTS["natnet"]
@@ -161,7 +187,11 @@ async def _fly(config: Path, mission: Path, log_dir: Path) -> str:
         log_dir=log_dir,
         connect_timeout_s=20.0,
     )
-    report = await asyncio.wait_for(fly(options), timeout=300.0)
+    try:
+        report = await asyncio.wait_for(fly(options), timeout=300.0)
+    finally:
+        if loop_cpu is not None:
+            LiveFlight.run = run  # type: ignore[method-assign]
     return str(report.outcome)
 
 
@@ -228,14 +258,17 @@ def match(log_dir: Path, rig: dict[str, Any], window: tuple[float, float] | None
     }
 
 
-def live_latency(rate_hz: float, seconds: float = 8.0) -> dict[str, Any]:
-    """Fly a hold at ``rate_hz`` and return median / p99 latency [us] and whether it was sustained."""
+def live_latency(rate_hz: float, seconds: float = 8.0, keep_log: Path | None = None) -> dict[str, Any]:
+    """Fly a hold at ``rate_hz`` and return median / p99 latency [us] and whether it was sustained
+    (``keep_log``: copy the ground station's flight log there)."""
     with tempfile.TemporaryDirectory() as d:
         dd = Path(d)
         config = _config(rate_hz, dd)
         mission = dd / "live-hold.yaml"
         mission.write_text(MISSION.format(seconds=seconds), encoding="utf-8")
         rig_out = dd / "rig.json"
+        children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        rig_started = time.perf_counter()
         rig = subprocess.Popen(
             [sys.executable, __file__, "--rig", str(config), str(mission), str(rig_out), str(seconds + 60.0)],
             stdout=subprocess.DEVNULL,
@@ -244,7 +277,8 @@ def live_latency(rate_hz: float, seconds: float = 8.0) -> dict[str, Any]:
         )
         try:
             time.sleep(1.5)  # the rig binds its ports
-            outcome = asyncio.run(_fly(config, mission, dd / "log"))
+            loop_cpu: dict[str, float] = {}
+            outcome = asyncio.run(_fly(config, mission, dd / "log", loop_cpu))
         finally:
             rig.send_signal(2)  # SIGINT: the rig writes what it recorded
             try:
@@ -252,10 +286,16 @@ def live_latency(rate_hz: float, seconds: float = 8.0) -> dict[str, Any]:
             except subprocess.TimeoutExpired:
                 rig.kill()
                 raise
+        children = resource.getrusage(resource.RUSAGE_CHILDREN)
+        rig_cpu_s = children.ru_utime + children.ru_stime - children0.ru_utime - children0.ru_stime
+        rig_wall_s = time.perf_counter() - rig_started
         if not rig_out.is_file():
             raise RuntimeError(f"rig wrote nothing: {err.strip()[-300:]}")
         data = json.loads(rig_out.read_text())
         m = match(dd / "log", data)  # every cycle of the flight (a failsafe hold still cycles)
+        if keep_log is not None:
+            shutil.copytree(dd / "log", keep_log / f"{rate_hz:g}hz", dirs_exist_ok=True)
+            shutil.copy(rig_out, keep_log / f"{rate_hz:g}hz" / "rig.json")
     lat = m["latencies_us"]
     if not lat:
         raise RuntimeError(f"no cycle matched ({m['rows']} rows, {m['unmatched_frame']} without frame)")
@@ -271,6 +311,11 @@ def live_latency(rate_hz: float, seconds: float = 8.0) -> dict[str, Any]:
         "unmatched_frame": m["unmatched_frame"],
         "unmatched_command": m["unmatched_command"],
         "outcome": outcome,
+        # the ground station's CPU (all threads) while the control loop ran: per cycle, and as a
+        # share of the wall time
+        "gcs_cpu_us_per_cycle": round(1e6 * loop_cpu["cpu_s"] / max(loop_cpu["cycles"], 1), 1),
+        "gcs_cpu_share": round(loop_cpu["cpu_s"] / loop_cpu["wall_s"], 3),
+        "rig_cpu_share": round(rig_cpu_s / rig_wall_s, 3),  # the rig's whole run, start-up included
         "sustained": bool(len(lat) >= 0.95 * expected and p99 < period_us),
     }
 
@@ -294,16 +339,24 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rates", type=float, nargs="*", default=[250.0])
     ap.add_argument("--seconds", type=float, default=8.0)
+    ap.add_argument("--keep-log", type=Path, default=None, help="copy each rate's flight log to DIR/<rate>hz")
+    ap.add_argument("--port-base", type=int, default=None, help="loopback ports B+10 to B+99 (default 45600)")
     ap.add_argument("--rig", nargs=4, metavar=("CONFIG", "MISSION", "OUT", "SECONDS"), help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.port_base is not None:
+        os.environ[PORT_BASE_ENV] = str(a.port_base)  # the rig subprocess inherits it
+        PORTS.update(_ports(a.port_base))
     if a.rig:
         _rig(Path(a.rig[0]), Path(a.rig[1]), Path(a.rig[2]), float(a.rig[3]))
         return
     for rate in a.rates:
-        r = live_latency(rate, a.seconds)
+        r = live_latency(rate, a.seconds, a.keep_log)
         print(
             f"{rate:g} Hz: frame -> both setpoints median {r['median']:.0f} us, p99 {r['p99']:.0f} us "
-            f"({r['matched_cycles']} of {r['expected_cycles']} cycles matched; sustained: {r['sustained']})"
+            f"({r['matched_cycles']} of {r['expected_cycles']} cycles matched; sustained: {r['sustained']}; "
+            f"ground station CPU {r['gcs_cpu_us_per_cycle']:.0f} us a cycle, {100 * r['gcs_cpu_share']:.0f} % of a core, "
+            f"rig {100 * r['rig_cpu_share']:.0f} %; "
+            f"outcome {r['outcome']})"
         )
 
 

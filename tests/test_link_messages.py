@@ -13,6 +13,7 @@ from groundstation.core.quaternion import (
     quat_from_euler,
     quat_from_matrix,
     quat_multiply,
+    quat_normalize,
     quat_to_matrix,
     rotate,
 )
@@ -22,6 +23,7 @@ from groundstation.link.errors import SetpointError
 from groundstation.link.messages import (
     SetpointLimits,
     VisionFrame,
+    attitude_quat_ned_frd,
     attitude_target,
     climb_rate_to_thrust_field,
     odometry_to_state,
@@ -113,6 +115,18 @@ def test_attitude_target_quaternion_is_ned_frd():
     # ENU yaw 0 (nose east) is PX4 yaw +90 deg
     t = attitude_target(VehicleCommand(0.0, 0.0, 0.0, 0.0, thrust=0.5), AutopilotKind.THRUST, lim)
     np.testing.assert_allclose(t.q_wxyz, [math.sqrt(0.5), 0, 0, math.sqrt(0.5)], atol=1e-12)
+
+
+def test_the_setpoint_quaternion_on_floats_is_the_numpy_one_exactly():
+    """``attitude_quat_ned_frd`` (what every setpoint sends) against the composition of the array
+    functions it replaces: bit for bit."""
+    from groundstation import frames
+
+    rng = np.random.default_rng(3)
+    for _ in range(3000):
+        roll, pitch, yaw = rng.uniform(-0.7, 0.7), rng.uniform(-0.7, 0.7), rng.uniform(-7.0, 7.0)
+        want = quat_normalize(frames.quat_enu_flu_to_ned_frd(quat_from_euler(roll, pitch, yaw)))
+        assert attitude_quat_ned_frd(roll, pitch, yaw) == tuple(want.tolist())
 
 
 def test_climb_rate_encoding_matches_the_vehicle_side():

@@ -211,6 +211,45 @@ def test_a_burst_of_queued_frames_the_cycle_acts_on_the_newest_and_logs_its_age(
     assert len(series["t_s"]) <= 1.1 * 100 * (series["t_s"][-1] - series["t_s"][0]) + 5
 
 
+def test_frames_at_the_control_rate_run_their_cycle_in_the_callback_that_delivers_them(tmp_path: Path) -> None:
+    """Phase-locked (100 Hz frames, 100 Hz loop): a frame's setpoints are out when its
+    ``_publish`` returns (no task wake-up in between); a frame published while a newer one waits
+    in the socket runs no cycle (that one's callback comes next)."""
+    flight, mocap = _flight(tmp_path)
+    direct: list[bool] = []
+    waiting = {"now": False}
+
+    async def main() -> str | None:
+        await _start(flight, mocap)
+        assert flight.source is not None
+        flight.source.frames_waiting = lambda: waiting["now"]  # type: ignore[attr-defined]
+        loop = asyncio.get_running_loop()
+
+        async def feed() -> None:
+            period = 1.0 / CFG.control_rate_hz
+            t0 = time.monotonic() + 0.05
+            for k in range(160):  # on an absolute grid: the mean interval is the period
+                await asyncio.sleep(max(t0 + k * period - time.monotonic(), 0.0))
+                waiting["now"] = 120 <= k < 130  # a newer frame is (said to be) waiting
+                before = len(_sends(flight))
+                mocap.publish(time.monotonic() - 0.002)
+                direct.append(len(_sends(flight)) > before)
+            flight.request(OperatorAction.KILL)
+
+        feeder = loop.create_task(feed())
+        try:
+            return await flight.run()
+        finally:
+            await feeder
+            await flight.close()
+
+    reason = _run(main())
+    assert reason == "operator kill", reason
+    locked = direct[40:120]  # once the interval is known (a few dozen frames)
+    assert sum(locked) >= 0.8 * len(locked), direct  # nearly every frame: its cycle ran at once
+    assert not any(direct[120:130]), direct[120:130]  # not on a frame a newer one supersedes
+
+
 def test_a_stalled_loop_is_reported_and_sends_nothing_more(tmp_path: Path) -> None:
     stall = dataclasses.replace(CFG, failsafe=dataclasses.replace(CFG.failsafe, stall_timeout_s=0.5))
     flight, mocap = _flight(tmp_path, stall, state_timeout_s=5.0)  # only the stall, not the stale state

@@ -79,6 +79,22 @@ def test_a_closed_log_reads_back_complete(tmp_path: Path) -> None:
     assert read_timeseries(tmp_path / "log")["x_m"] == list(data.column("x_m"))  # the old reader still works
 
 
+def test_side_files_written_soon_are_all_there_after_close(tmp_path: Path) -> None:
+    """``write_file_soon`` (what the live loop uses for failsafe.json and the like, off the loop's
+    thread): the latest text of each file is on disk once the log is closed, none half-written."""
+    log = _write(tmp_path / "log")
+    for k in range(200):
+        log.write_file_soon("failsafe.json", json.dumps(list(range(k + 1))) + "\n")
+        log.write_file_soon("operator.json", json.dumps({"k": k}) + "\n")
+    log.close()
+    assert json.loads((tmp_path / "log" / "failsafe.json").read_text()) == list(range(200))
+    assert json.loads((tmp_path / "log" / "operator.json").read_text()) == {"k": 199}
+    assert not list((tmp_path / "log").glob(".*.tmp"))
+    assert read_log(tmp_path / "log").complete
+    log.write_file_soon("late.json", "{}\n")  # after close: written at once
+    assert (tmp_path / "log" / "late.json").read_text() == "{}\n"
+
+
 def test_a_log_never_closed_is_cut_off(tmp_path: Path) -> None:
     log = _write(tmp_path / "log")
     log.flush()  # what the periodic flush has done before a SIGKILL

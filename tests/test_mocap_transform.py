@@ -125,3 +125,39 @@ def test_unknown_preset_and_body_config_errors():
         RigidBodyConfig(1, "")
     with pytest.raises(ValueError, match="id"):
         RigidBodyConfig(-1, "vehicle0")
+
+
+@pytest.mark.parametrize(
+    "config, exact",
+    [
+        (MocapFrameConfig("optitrack_yup", east_axis="+x"), True),
+        (MocapFrameConfig("zup", east_axis="-y", origin_offset_m=(0.5, -1.0, 0.25)), True),
+        (
+            MocapFrameConfig("quaternion", quat_wxyz=(0.8, 0.1, 0.5, -0.3) / np.linalg.norm((0.8, 0.1, 0.5, -0.3))),
+            False,
+        ),
+    ],
+)
+def test_the_float_pose_is_the_array_pose(config, exact):
+    """``pose`` / ``pose_f`` (plain floats, what the NatNet reader calls) against ``position`` and
+    ``orientation`` (numpy): the same numbers for the axis presets; within 2 ulp-ish for a general
+    rotation (numpy's matrix product sums in another order)."""
+    t = MocapTransform.from_config(config)
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        p = rng.normal(size=3) * 3.0
+        q = rng.normal(size=4)
+        yaw = float(rng.choice([0.0, 0.3, -2.5]))
+        pose = t.pose_f(*p.tolist(), *q.tolist(), yaw)
+        want_p, want_q = t.position(p), t.orientation(q, yaw)
+        assert isinstance(pose.pos_m, np.ndarray) and pose.quat_wxyz.shape == (4,)
+        if exact:
+            assert pose.pos_m.tolist() == want_p.tolist() and pose.quat_wxyz.tolist() == want_q.tolist()
+        else:
+            np.testing.assert_allclose(pose.pos_m, want_p, rtol=0, atol=1e-14)
+            np.testing.assert_allclose(pose.quat_wxyz, want_q, rtol=0, atol=4e-15)
+        assert t.pose(p, q, yaw).pos_m.tolist() == pose.pos_m.tolist()
+    with pytest.raises(ValueError, match="finite and non-zero"):
+        t.pose_f(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="finite and non-zero"):
+        t.pose_f(0.0, 0.0, 0.0, math.nan, 0.0, 0.0, 1.0)

@@ -57,6 +57,14 @@ def test_frames_at_the_control_rate_are_acted_on_as_they_arrive(phase_s: float) 
     assert min(gaps) > 0.7 / 250 and max(gaps) < 1.3 / 250
 
 
+def test_frames_with_a_jitter_beyond_the_slack_are_still_acted_on_as_they_arrive() -> None:
+    # a server on a busy machine (its own timer): frames up to +-0.9 ms off a 4 ms grid, so that
+    # one can come 1.8 ms earlier than a period after the one before it (the slack is 0.8 ms)
+    cycles, waits = _run(1 / 250, 1 / 250, 0.0017, jitter_s=0.0009)
+    assert max(waits) < 0.0005  # none waits for the next tick (was up to 1.6 ms)
+    assert len(cycles) >= 0.99 * (cycles[-1] - cycles[0]) * 250  # and none is dropped
+
+
 def test_frames_twice_the_control_rate_lock_too() -> None:
     cycles, waits = _run(1 / 250, 1 / 500, 0.0013)
     assert max(waits) < 0.0003

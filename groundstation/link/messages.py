@@ -138,10 +138,32 @@ def attitude_target(
         field = min(1.0, max(0.0, climb_rate_to_thrust_field(climb, limits.max_climb_rate_m_s)))
     else:  # pragma: no cover - enum is closed
         raise SetpointError(f"{who}: unknown autopilot kind {autopilot!r}")
-    q_enu = quat_from_euler(roll, pitch, yaw)
-    q_ned = quat_normalize(frames.quat_enu_flu_to_ned_frd(q_enu))
-    w, x, y, z = (float(c) for c in q_ned)
-    return AttitudeTarget(q_wxyz=(w, x, y, z), thrust=float(field))
+    return AttitudeTarget(q_wxyz=attitude_quat_ned_frd(roll, pitch, yaw), thrust=float(field))
+
+
+def attitude_quat_ned_frd(roll_rad: float, pitch_rad: float, yaw_rad: float) -> tuple[float, float, float, float]:
+    """The SET_ATTITUDE_TARGET quaternion ``(w, x, y, z)`` (body FRD -> world NED) of ENU/FLU
+    Euler angles [rad]: ``quat_normalize(quat_enu_flu_to_ned_frd(quat_from_euler(...)))`` on
+    plain floats, the same operations in the same order (the same numbers; tested)."""
+    cr, sr = math.cos(roll_rad / 2.0), math.sin(roll_rad / 2.0)
+    cp, sp = math.cos(pitch_rad / 2.0), math.sin(pitch_rad / 2.0)
+    cy, sy = math.cos(yaw_rad / 2.0), math.sin(yaw_rad / 2.0)
+    w = cr * cp * cy + sr * sp * sy
+    x = sr * cp * cy - cr * sp * sy
+    y = cr * sp * cy + sr * cp * sy
+    z = cr * cp * sy - sr * sp * cy
+    if w < 0.0:  # quat_from_euler: w >= 0
+        w, x, y, z = -w, -x, -y, -z
+    h = _SQRT_HALF
+    w, x, y, z = h * (w + z), h * (x + y), h * (x - y), h * (w - z)
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(n) or n < 1e-9:  # cannot happen for finite angles; as quat_normalize
+        raise ValueError(f"quat_wxyz: {[w, x, y, z]} must be finite and non-zero")
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return (-w, -x, -y, -z) if w < 0.0 else (w, x, y, z)
+
+
+_SQRT_HALF = math.sqrt(0.5)
 
 
 def set_attitude_target_msg(

@@ -116,6 +116,7 @@ class FlightLog:
         self._clock = clock
         self._t_index = next((k for k, c in enumerate(self.columns) if c.name == "t_s"), None)
         self._last_t_s = 0.0
+        self._writer: _BackgroundWriter | None = None  # write_file_soon's thread, started on first use
         self.write_file("columns.json", json.dumps([asdict(c) for c in self.columns], indent=1) + "\n")
         # Open for the whole flight (closed by close()): a context manager cannot span the flight.
         self._csv_file: IO[str] = open(self.directory / "timeseries.csv", "w", newline="", encoding="utf-8")  # noqa: SIM115
@@ -143,6 +144,17 @@ class FlightLog:
     def write_file(self, name: str, text: str) -> None:
         """Store a side file (mission, config) in the log directory, atomically."""
         write_atomic(self.directory / name, text)
+
+    def write_file_soon(self, name: str, text: str) -> None:
+        """:meth:`write_file` in a background thread (the control loop does not wait for the
+        disk: an atomic write fsyncs, up to a hundred milliseconds on a busy disk). Writes of the
+        same file coalesce (the latest text wins); :meth:`close` finishes every pending one."""
+        if self._csv_file.closed:
+            self.write_file(name, text)
+            return
+        if self._writer is None:
+            self._writer = _BackgroundWriter(self.directory)
+        self._writer.put(name, text)
 
     def append(self, values: Iterable[float]) -> None:
         """Append one row, in the order of :attr:`columns` (synced at most ``sync_period_s`` apart)."""
@@ -197,6 +209,10 @@ class FlightLog:
         for sink in list(self._sinks):
             self._to_sink(sink, lambda s: s.close(), closing=True)
         self._sinks.clear()
+        if self._writer is not None:  # every side file written before the log is marked complete
+            error = self._writer.stop()
+            if error is not None:
+                self._event_line(self._last_t_s, f"side file not written: {_one_line(error)}")
         self._event_line(self._last_t_s, f"{CLOSED_EVENT}: {self.rows} rows")
         self._fsync.stop()  # before the files close: the thread holds their descriptors
         self.sync()
@@ -261,6 +277,51 @@ class _BackgroundFsync:
                 except OSError as exc:  # e.g. a disk gone: the next sync in close() reports it
                     self.error = exc
             self.syncs += 1
+
+
+class _BackgroundWriter:
+    """A daemon thread writing side files atomically (:func:`write_atomic`) when asked; pending
+    writes of one file coalesce to the latest text."""
+
+    def __init__(self, directory: Path) -> None:
+        self._directory = directory
+        self._pending: dict[str, str] = {}
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stopping = False
+        self.error: OSError | None = None
+        self._thread = threading.Thread(target=self._run, name="flightlog-files", daemon=True)
+        self._thread.start()
+
+    def put(self, name: str, text: str) -> None:
+        with self._lock:
+            self._pending[name] = text
+        self._wake.set()
+
+    def stop(self) -> OSError | None:
+        """Write what is pending, end the thread; the last write error (None: none)."""
+        self._stopping = True
+        self._wake.set()
+        self._thread.join()
+        self._write_pending()
+        return self.error
+
+    def _write_pending(self) -> None:
+        with self._lock:
+            pending, self._pending = self._pending, {}
+        for name, text in pending.items():
+            try:
+                write_atomic(self._directory / name, text)
+            except OSError as exc:
+                self.error = exc
+
+    def _run(self) -> None:
+        while True:
+            self._wake.wait()
+            self._wake.clear()
+            self._write_pending()
+            if self._stopping:
+                return
 
 
 def write_atomic(path: Path, text: str) -> None:

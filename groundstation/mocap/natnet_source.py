@@ -312,7 +312,21 @@ class NatNetSource(QueuedSource):
         self._cmd: asyncio.DatagramTransport | None = None
         self._data: asyncio.DatagramTransport | None = None
         self._keepalive: asyncio.Task[None] | None = None
+        self._frame_sock: socket.socket | None = None
         self.capture_clock = CaptureClock()
+
+    def frames_waiting(self) -> bool:
+        """Whether another datagram is already waiting in the frame socket (read on the event
+        loop's next turn): the frame just delivered is not the newest."""
+        sock = self._frame_sock
+        if sock is None or self._closed:
+            return False
+        try:
+            return bool(sock.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT))
+        except (BlockingIOError, InterruptedError):
+            return False
+        except OSError:  # an ICMP error queued on the socket: the transport reports it
+            return False
 
     @classmethod
     async def connect(
@@ -339,7 +353,15 @@ class NatNetSource(QueuedSource):
         loop = asyncio.get_running_loop()
         c = self.config
         bind = c.local_address if not c.multicast else "0.0.0.0"
-        self._cmd, _ = await loop.create_datagram_endpoint(lambda: _Proto(self), local_addr=(bind, 0))
+        cmd_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+        try:
+            cmd_sock.bind((bind, 0))
+            cmd_sock.setblocking(False)
+            self._cmd, _ = await loop.create_datagram_endpoint(lambda: _Proto(self), sock=cmd_sock)
+        except BaseException:
+            cmd_sock.close()
+            raise
+        self._frame_sock = cmd_sock  # unicast: frames come back to the socket that asked
         if c.multicast:
             sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -352,6 +374,7 @@ class NatNetSource(QueuedSource):
             )
             sock.setblocking(False)
             self._data, _ = await loop.create_datagram_endpoint(lambda: _Proto(self), sock=sock)
+            self._frame_sock = sock
         deadline = loop.time() + c.connect_timeout_s
         while self.server is None:
             self._send(NAT_CONNECT)
@@ -406,6 +429,7 @@ class NatNetSource(QueuedSource):
             if t is not None:
                 t.close()
         self._cmd = self._data = None
+        self._frame_sock = None
 
     # -- packets -----------------------------------------------------------------------------
 
@@ -491,11 +515,7 @@ class NatNetSource(QueuedSource):
             if not ok:
                 untracked.append(cfg.name)
                 continue
-            bodies[cfg.name] = self.transform.pose(
-                np.array((x, y, z), dtype=float),
-                np.array((qw, qx, qy, qz), dtype=float),
-                math.radians(cfg.yaw_offset_deg),
-            )
+            bodies[cfg.name] = self.transform.pose_f(x, y, z, qw, qx, qy, qz, math.radians(cfg.yaw_offset_deg))
         return MocapFrame(
             t_s=self._stamp(frame.timestamp, frame.stamp_camera_mid_exposure, frame.stamp_transmit, t_rx),
             bodies=bodies,

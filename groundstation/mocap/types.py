@@ -108,7 +108,14 @@ class QueuedSource:
         self.on_frame = on_frame
         self._latest: MocapFrame | None = None
         self._queue: asyncio.Queue[MocapFrame | None] = asyncio.Queue(maxsize=queue_size)
+        self._taker: Callable[[MocapFrame], None] | None = None
         self._closed = False
+
+    def take_frames(self, taker: Callable[[MocapFrame], None]) -> None:
+        """Hand every frame to ``taker`` as it is published (in the event loop's thread, in the
+        callback that decoded it) instead of queueing it for ``async for``: the consumer that
+        wants each frame at once. Its exceptions are its own: they propagate to the publisher."""
+        self._taker = taker
 
     @classmethod
     async def connect(cls, *args: Any, **kw: Any) -> Self:
@@ -133,10 +140,13 @@ class QueuedSource:
             return
         self.stats.frames += 1
         self._latest = frame
-        if self._queue.full():
-            self._queue.get_nowait()
-            self.stats.dropped += 1
-        self._queue.put_nowait(frame)
+        if self._taker is not None:
+            self._taker(frame)
+        else:
+            if self._queue.full():
+                self._queue.get_nowait()
+                self.stats.dropped += 1
+            self._queue.put_nowait(frame)
         if self.on_frame is not None:
             try:
                 self.on_frame(frame)

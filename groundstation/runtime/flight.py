@@ -10,8 +10,10 @@ The flight sequence for the pair (px4-mavlink.md):
 4. fly the flight plan (take-off, lift with cables going from slack to taut, the mission, hold,
    set-down, landing) with the pure control core: on the ground station's clock one cycle per
    tick of an even schedule at the configured rate, on the newest measurement (older ones are
-   dropped, never queued; a tick without a new one sends nothing); against a lockstep simulator
-   (``vehicle_clock``) one cycle per simulator step;
+   dropped, never queued; a tick without a new one sends nothing), run in the callback that
+   delivered the measurement when the frames are phase-locked to the ticks, else by a timer
+   (:meth:`LiveFlight._drive`); against a lockstep simulator (``vehicle_clock``) one cycle per
+   simulator step;
 5. on touchdown, disarm both.
 
 The operator's keys (``space`` pause/resume, ``l`` land, ``q`` end the mission, ``k`` kill; see
@@ -33,6 +35,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import dataclasses
+import gc
 import json
 import math
 import time
@@ -87,7 +90,7 @@ from groundstation.runtime.loopstats import LoopStats
 from groundstation.runtime.mocap_open import open_mocap
 from groundstation.runtime.options import FlightAborted, FlightReport, FlyOptions, SinkFactory
 from groundstation.runtime.preflight import PreflightCheck, preflight_checks
-from groundstation.runtime.sources import OdometrySource, StateSource
+from groundstation.runtime.sources import OdometrySource, StateSource, no_frames_waiting
 from groundstation.runtime.ticks import TickPlanner
 
 __all__ = [  # with what options.py, preflight.py and cycle.py define, as before they were split off
@@ -167,6 +170,16 @@ class LiveFlight:
         self._carrying = False  # both cables hold the bar (after the lift, before the set-down)
         self._last_turn_s = math.nan
         self._ticks = TickPlanner(self._schedule.period_s)
+        self._landed_since: float | None = None
+        self._resent_for = -math.inf  # lockstep: the measurement time the last command was re-sent for
+        # the loop on our clock (_run_on_our_clock): turns in callbacks, one timer
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._loop_end: asyncio.Future[_LoopEnd] | None = None
+        self._timer: asyncio.TimerHandle | None = None
+        self._timer_at = math.nan
+        self._in_turn = False
+        self._listening = False
+        self._frames_waiting: Callable[[], bool] = no_frames_waiting
         self.failsafe_cause: str | None = None  # the cause of a coordinated landing that touched down
 
     # -- messages ----------------------------------------------------------------------------
@@ -421,7 +434,7 @@ class LiveFlight:
             elif ev.action is Action.LAND:
                 self._plan_requests.append(OperatorAction.LAND)
         if events and self.log is not None:
-            self.log.write_file("failsafe.json", json.dumps(self._failsafe_log, indent=1) + "\n")
+            self.log.write_file_soon("failsafe.json", json.dumps(self._failsafe_log, indent=1) + "\n")
 
     def _plan_clock_known(self) -> bool:
         return (
@@ -455,141 +468,235 @@ class LiveFlight:
             self.say(f"failsafe: plan: {outcome.text}")
         self._plan_requests.clear()
 
-    async def _next_turn(self, source: StateSource, period: float) -> None:
-        """Wait for the next loop turn: with the vehicles' clock (lockstep) the next measurement
-        (at most a period); on our own clock the next tick of an even schedule, phase-locked to
-        the measurements when their rate divides the control rate
-        (:class:`~groundstation.runtime.ticks.TickPlanner`)."""
-        if self.options.vehicle_clock:
-            with contextlib.suppress(asyncio.TimeoutError):
-                await asyncio.wait_for(source.updated.wait(), timeout=period)
-            source.updated.clear()
-            return
-        ticks = self._ticks
-        now = time.monotonic()
-        ticks.observe(now, _measurements(source))
-        pending = source.updated.is_set()
-        if not ticks.due_now(now):
-            while True:
-                wake = ticks.wake_at(now, pending, getattr(source, "last_rx_s", math.nan))
-                if now >= wake:
-                    break
-                source.updated.clear()  # wake on the next arrival, or at ``wake``
-                with contextlib.suppress(asyncio.TimeoutError):
-                    await asyncio.wait_for(source.updated.wait(), timeout=wake - now)
-                pending = pending or source.updated.is_set()
-                now = time.monotonic()
-        ticks.advance(now, getattr(source, "last_rx_s", math.nan))
+    async def _next_measurement(self, source: StateSource, period: float) -> None:
+        """Lockstep (the vehicles' clock): wait for the next measurement, at most a period."""
+        with contextlib.suppress(asyncio.TimeoutError):
+            await asyncio.wait_for(source.updated.wait(), timeout=period)
         source.updated.clear()
 
     async def run(self) -> str | None:
         """The control loop; returns None after a touchdown (``failsafe_cause`` says whether a
         failsafe landed it), or the reason for AUTO.LAND of both."""
         assert self.links is not None and self.source is not None
-        opts = self.options
         self.plan = self.setup.flight_plan(bar_start=self._bar_start())
         if self.log is not None:
             self.log.write_file("plan.json", plan_record(self.plan))
-        self.cycle = cycle = ControlCycle(self.controller, self.plan)  # the plan clock starts at the first measurement
-        schedule = self._schedule
-        period = schedule.period_s
-        keep_alive_s = max(2.0 * period, 0.05)
+        self.cycle = ControlCycle(self.controller, self.plan)  # the plan clock starts at the first measurement
         source = self.source
-        monitor = self.monitor
-        landed_since: float | None = None
+        period = self._schedule.period_s
+        self._landed_since = None
         self._ticks = TickPlanner(period)
         self._measurements_used = _measurements(source)  # those before the flight are not "dropped"
-        resent_for = -math.inf
+        self._resent_for = -math.inf
+        # What exists now (modules, the controller, the links: a few hundred thousand objects)
+        # lives for the whole flight: out of the collector's full passes, which would otherwise
+        # scan it all and stall the loop for 20-30 ms every few seconds.
+        gc.freeze()
+        try:
+            if self.options.vehicle_clock:
+                while True:
+                    await self._next_measurement(source, period)
+                    end = self._turn(time.monotonic())
+                    if end is not None:
+                        break
+            else:
+                end = await self._run_on_our_clock()
+        finally:
+            gc.unfreeze()
+        return await self._settle() if end.settle else end.reason
+
+    async def _run_on_our_clock(self) -> _LoopEnd:
+        """The loop on the ground station's clock: the turns run in callbacks, not in this task.
+
+        A measurement's arrival (the source's ``listener``, called in the datagram callback that
+        decoded it) runs the turn right there when the :class:`TickPlanner` says it is due (a
+        frame on its tick, phase-locked); otherwise a timer runs it at the tick (the even
+        schedule), or ``slack`` after it with nothing new (the failsafe's look at a late
+        measurement). No task wake-up between a frame and its setpoints. This task only waits
+        for the end (or an exception of a turn, raised here)."""
+        assert self.source is not None
+        loop = asyncio.get_running_loop()
+        self._loop = loop
+        done: asyncio.Future[_LoopEnd] = loop.create_future()
+        self._loop_end = done
+        source = self.source
+        listens = hasattr(source, "listener")
+        self._listening = listens
+        waiting = getattr(source, "frames_waiting", None)
+        self._frames_waiting = waiting if callable(waiting) else no_frames_waiting
+        if listens:
+            source.listener = self._on_measurement  # type: ignore[attr-defined]
+        try:
+            self._drive()
+            return await done
+        finally:
+            self._loop_end = None
+            if self._timer is not None:
+                self._timer.cancel()
+                self._timer = None
+            if listens:
+                source.listener = None  # type: ignore[attr-defined]
+
+    def _on_measurement(self) -> None:
+        """A new measurement arrived (called by the source, in the callback that delivered it).
+        If a newer one is already waiting in the socket, its own callback comes next: no turn on
+        a stale one."""
+        if not self._in_turn and self._loop_end is not None and not self._loop_end.done():
+            if self._frames_waiting():
+                return
+            self._drive()
+
+    def _on_timer(self) -> None:
+        self._timer = None
+        if self._loop_end is not None and not self._loop_end.done():
+            self._drive()
+
+    def _arm(self, wake_s: float, now_s: float) -> None:
+        """The timer for the next look at ``wake_s`` [s, monotonic] (one timer, moved as needed)."""
+        if self._timer is not None:
+            if self._timer_at == wake_s:
+                return
+            self._timer.cancel()
+        self._timer_at = wake_s
+        assert self._loop is not None
+        self._timer = self._loop.call_later(max(wake_s - now_s, 0.0), self._on_timer)
+
+    def _drive(self) -> None:
+        """Run a turn if one is due now (at most one per call, so that I/O comes in between),
+        and set the timer for the next look."""
+        done = self._loop_end
+        source = self.source
+        assert done is not None and source is not None
+        ticks = self._ticks
+        ran = False
         while True:
-            await self._next_turn(source, period)
-            woke = time.monotonic()
-            self._pending += self.inbox.drain()
-            if OperatorAction.KILL in self._pending:
-                self._operator(
-                    cycle.request(OperatorAction.KILL, self._schedule.last_t_s)
-                    if math.isfinite(self._schedule.last_t_s)
-                    else None
-                )
-                self.killed = True
-                return "operator kill"
-            gap = woke - self._last_turn_s
-            self._last_turn_s = woke
-            s0, s1 = source.states()
-            t_meas = min(s0.t_s, s1.t_s) if s0 is not None and s1 is not None else math.nan
-            # a cycle on a new measurement: on the vehicles' clock one per simulator step, on
-            # ours the newest since the last cycle, whenever the tick comes
-            new = math.isfinite(t_meas) and (schedule.due(t_meas) if opts.vehicle_clock else t_meas > schedule.last_t_s)
-            stalled = monitor.timing and gap > monitor.config.stall_timeout_s
-            if stalled or not new:
-                # one look per turn: here, or after the cycle's send (off the critical path)
-                self._failsafe_events(monitor.observe(self._observe(woke, loop_gap_s=gap)))
-                if monitor.action.level >= Action.AUTO_LAND.level:
-                    assert monitor.latched is not None
-                    return monitor.latched.cause
-            if s0 is None or s1 is None:
-                continue
-            if not new:
-                if (
-                    opts.vehicle_clock
-                    and self._last_commands is not None
-                    and resent_for != schedule.last_t_s
-                    and time.monotonic() - self._loop_times[-1] > keep_alive_s
-                ):
-                    # Lockstep only: the simulator's clock stands still while it waits for us, so
-                    # the last command is not stale on the vehicles' clock; once per measurement.
-                    self._send(self._last_commands)
-                    resent_for = schedule.last_t_s
-                    self._loop_times.append(time.monotonic())
-                    self.stats.keep_alive()
-                continue
-            states = (s0, s1)
-            used = _measurements(source)
-            self.stats.dropped(max(used - self._measurements_used - 1, 0))
-            self._measurements_used = used
-            # Capture to now, on the ground station's clock (our stamps include any queueing).
-            self.measurement_age_s = math.nan if opts.vehicle_clock else woke - t_meas
-            self._apply_plan_requests(cycle, t_meas)
+            now = time.monotonic()
+            ticks.observe(now, _measurements(source))
+            newest_rx = getattr(source, "last_rx_s", math.nan)
+            if not ticks.due_now(now):
+                pending = source.updated.is_set()
+                wake = ticks.wake_at(now, pending, newest_rx)
+                if not self._listening and not pending and now < ticks.next_tick_s:
+                    wake = min(wake, ticks.next_tick_s)  # no arrival wakes us: look at the tick
+                if now < wake:
+                    self._arm(wake, now)
+                    return
+            if ran:  # due again at once: after the I/O that is waiting
+                self._arm(now, now)
+                return
+            ticks.advance(now, newest_rx)
+            source.updated.clear()
+            self._in_turn = True
             try:
-                result = cycle.step(states)
-                self._send(result.output.commands)
-            except (NonFiniteInputError, SetpointError) as exc:
-                cause = f"control: {exc}"
-                self._failsafe_events(monitor.report(FaultClass.NAN, Action.AUTO_LAND, cause, time.monotonic()))
-                return cause
-            except Exception as exc:  # a bug in the cycle: the ground station cannot fly them
-                cause = f"controller exception: {exc!r}"
-                self._failsafe_events(monitor.report(FaultClass.CONTROLLER, Action.AUTO_LAND, cause, time.monotonic()))
-                return cause
-            sent = time.monotonic()
-            self._last_send_s = sent
-            # Measurements on the ground station's clock: from the newest one to the send; a lockstep
-            # simulator's clock is not the wall clock: from the loop's wake-up.
-            self.stats.cycle(sent, sent - woke if opts.vehicle_clock else sent - max(s0.t_s, s1.t_s))
-            self.stats.age(self.measurement_age_s)
-            update = self.latency.cycle(t_meas, sent, tuple(link.timesync.rtt_median_s for link in self.links))
-            if update is not None:
-                self._follow_latency(update, t_meas)
-            schedule.done(t_meas)
-            self._last_commands = result.output.commands
-            self._loop_times.append(time.monotonic())
-            self.cycles = cycle.cycles
-            self._record(result, states)
-            look = self._observe(
-                time.monotonic(), cycle_time_s=sent - woke, measurement_age_s=self.measurement_age_s, loop_gap_s=gap
+                end = self._turn(now)
+            except Exception as exc:  # raised in run(): fly() lands both
+                done.set_exception(exc)
+                return
+            finally:
+                self._in_turn = False
+            if end is not None:
+                done.set_result(end)
+                return
+            ran = True
+
+    def _turn(self, woke: float) -> _LoopEnd | None:
+        """One loop turn woken at ``woke`` [s, monotonic]: the operator's actions, the failsafe's
+        look, and a control cycle if there is a new measurement. Returns how the loop ends, or None
+        to go on."""
+        assert self.links is not None and self.source is not None and self.cycle is not None
+        opts = self.options
+        cycle = self.cycle
+        schedule = self._schedule
+        source = self.source
+        monitor = self.monitor
+        self._pending += self.inbox.drain()
+        if OperatorAction.KILL in self._pending:
+            self._operator(
+                cycle.request(OperatorAction.KILL, schedule.last_t_s) if math.isfinite(schedule.last_t_s) else None
             )
-            self._failsafe_events(monitor.observe(look))
+            self.killed = True
+            return _LoopEnd("operator kill")
+        gap = woke - self._last_turn_s
+        self._last_turn_s = woke
+        s0, s1 = source.states()
+        t_meas = min(s0.t_s, s1.t_s) if s0 is not None and s1 is not None else math.nan
+        # a cycle on a new measurement: on the vehicles' clock one per simulator step, on
+        # ours the newest since the last cycle, whenever the tick comes
+        new = math.isfinite(t_meas) and (schedule.due(t_meas) if opts.vehicle_clock else t_meas > schedule.last_t_s)
+        stalled = monitor.timing and gap > monitor.config.stall_timeout_s
+        if stalled or not new:
+            # one look per turn: here, or after the cycle's send (off the critical path)
+            self._failsafe_events(monitor.observe(self._observe(woke, loop_gap_s=gap)))
             if monitor.action.level >= Action.AUTO_LAND.level:
                 assert monitor.latched is not None
-                return monitor.latched.cause
-            if result.plan.phase is Phase.LANDED:
-                if result.touched_down:
-                    if monitor.latched is not None and monitor.action is Action.LAND:
-                        self.failsafe_cause = monitor.latched.cause
-                    return await self._settle()
-                if landed_since is None:
-                    landed_since = time.monotonic()
-                elif time.monotonic() - landed_since > opts.landing_timeout_s:
-                    return f"no touchdown within {opts.landing_timeout_s:g} s after the plan ended"
+                return _LoopEnd(monitor.latched.cause)
+        if s0 is None or s1 is None:
+            return None
+        if not new:
+            if (
+                opts.vehicle_clock
+                and self._last_commands is not None
+                and self._resent_for != schedule.last_t_s
+                and time.monotonic() - self._loop_times[-1] > max(2.0 * schedule.period_s, 0.05)
+            ):
+                # Lockstep only: the simulator's clock stands still while it waits for us, so
+                # the last command is not stale on the vehicles' clock; once per measurement.
+                self._send(self._last_commands)
+                self._resent_for = schedule.last_t_s
+                self._loop_times.append(time.monotonic())
+                self.stats.keep_alive()
+            return None
+        states = (s0, s1)
+        used = _measurements(source)
+        self.stats.dropped(max(used - self._measurements_used - 1, 0))
+        self._measurements_used = used
+        # Capture to now, on the ground station's clock (our stamps include any queueing).
+        self.measurement_age_s = math.nan if opts.vehicle_clock else woke - t_meas
+        if self._pending or self._plan_requests:
+            self._apply_plan_requests(cycle, t_meas)
+        try:
+            result = cycle.step(states)
+            self._send(result.output.commands)
+        except (NonFiniteInputError, SetpointError) as exc:
+            cause = f"control: {exc}"
+            self._failsafe_events(monitor.report(FaultClass.NAN, Action.AUTO_LAND, cause, time.monotonic()))
+            return _LoopEnd(cause)
+        except Exception as exc:  # a bug in the cycle: the ground station cannot fly them
+            cause = f"controller exception: {exc!r}"
+            self._failsafe_events(monitor.report(FaultClass.CONTROLLER, Action.AUTO_LAND, cause, time.monotonic()))
+            return _LoopEnd(cause)
+        # Both setpoints are out: the rest of the turn is bookkeeping, off the frame's latency.
+        sent = time.monotonic()
+        self._last_send_s = sent
+        # Measurements on the ground station's clock: from the newest one to the send; a lockstep
+        # simulator's clock is not the wall clock: from the loop's wake-up.
+        self.stats.cycle(sent, sent - woke if opts.vehicle_clock else sent - max(s0.t_s, s1.t_s))
+        self.stats.age(self.measurement_age_s)
+        update = self.latency.cycle(t_meas, sent, tuple(link.timesync.rtt_median_s for link in self.links))
+        if update is not None:
+            self._follow_latency(update, t_meas)
+        schedule.done(t_meas)
+        self._last_commands = result.output.commands
+        self._loop_times.append(sent)
+        self.cycles = cycle.cycles
+        self._record(result, states)
+        look = self._observe(
+            time.monotonic(), cycle_time_s=sent - woke, measurement_age_s=self.measurement_age_s, loop_gap_s=gap
+        )
+        self._failsafe_events(monitor.observe(look))
+        if monitor.action.level >= Action.AUTO_LAND.level:
+            assert monitor.latched is not None
+            return _LoopEnd(monitor.latched.cause)
+        if result.plan.phase is Phase.LANDED:
+            if result.touched_down:
+                if monitor.latched is not None and monitor.action is Action.LAND:
+                    self.failsafe_cause = monitor.latched.cause
+                return _LoopEnd(None, settle=True)
+            if self._landed_since is None:
+                self._landed_since = time.monotonic()
+            elif time.monotonic() - self._landed_since > opts.landing_timeout_s:
+                return _LoopEnd(f"no touchdown within {opts.landing_timeout_s:g} s after the plan ended")
+        return None
 
     def _follow_latency(self, update: HorizonUpdate, t_meas: float) -> None:
         """The controller derived for the measured latency, from the next cycle on (same state);
@@ -605,7 +712,7 @@ class LiveFlight:
             if self.log is not None:
                 t = self.cycle.plan_time_s(t_meas)
                 self._latency_log.append(update.record(self.cycle.cycles, t, plain_data(update.params)))
-                self.log.write_file("latency.json", json.dumps(self._latency_log, indent=1) + "\n")
+                self.log.write_file_soon("latency.json", json.dumps(self._latency_log, indent=1) + "\n")
 
     async def _settle(self, timeout_s: float = 5.0) -> str | None:
         """After touchdown: idle setpoints (motors to minimum) until both autopilots say landed."""
@@ -682,7 +789,7 @@ class LiveFlight:
             }
         )
         if self.log is not None:
-            self.log.write_file("operator.json", json.dumps(self._operator_log, indent=1) + "\n")
+            self.log.write_file_soon("operator.json", json.dumps(self._operator_log, indent=1) + "\n")
 
     def log_loop_summary(self) -> None:
         """The loop's statistics as log events (``loop: ...``), at the end of a flight."""
@@ -832,6 +939,15 @@ class LiveFlight:
         self.log.write_file("config.yaml", yaml.safe_dump(plain_data(self.cfg), sort_keys=False))
         self.log.write_file("controller.yaml", yaml.safe_dump(plain_data(self.setup.controller), sort_keys=False))
         self.say(frames_text(self.source))
+
+
+@dataclasses.dataclass(frozen=True)
+class _LoopEnd:
+    """How the control loop ends: ``reason`` for AUTO.LAND of both (None: none), or ``settle``
+    after a touchdown (idle setpoints until both autopilots say landed)."""
+
+    reason: str | None
+    settle: bool = False
 
 
 def _measurements(source: StateSource) -> int:

@@ -5,7 +5,9 @@ ENU, timestamped on the measurement clock), the payload pose if it is measured, 
 and an :class:`asyncio.Event` set whenever a new measurement arrives, so that the loop can run as
 soon as there is something new (this is what makes lockstep simulation fast). Only the newest
 measurement is ever kept: ``measurements`` counts them, so that the loop knows how many were
-superseded (dropped) before a cycle used one; nothing is queued for the loop.
+superseded (dropped) before a cycle used one; nothing is queued for the loop. Each source also
+calls its ``listener`` (if set) right after a new measurement, in the callback that delivered
+it: the live loop runs a due cycle there, without a task wake-up.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from groundstation.core.types import VehicleState
 from groundstation.cycle import PAYLOAD_BODY, VEHICLE_BODIES, MocapStateTracker
 from groundstation.link.vehicle import VehicleLink
 from groundstation.log.records import BodyRecord
-from groundstation.mocap.types import MocapFrame, MocapSource
+from groundstation.mocap.types import MocapFrame, MocapSource, QueuedSource
 from groundstation.runtime.alignment import MOCAP, Alignment, FrameAligner, shared
 from groundstation.runtime.forward import MocapForwarder
 
@@ -61,6 +63,7 @@ class OdometrySource:
         self.updated = asyncio.Event()
         self._counts = {(link.config.system_id, kind): 0 for link in links for kind in _STATE_MESSAGES}
         self.last_rx_s = math.nan  # arrival of the newest state message [s, monotonic]
+        self.listener: Callable[[], None] | None = None  # called after each state message
         self._unsubscribe = [link.connection.subscribe(link.config.system_id, self._on_message) for link in links]
 
     def _on_message(self, msg: Any, t_rx_s: float) -> None:  # msg: a pymavlink message
@@ -71,6 +74,8 @@ class OdometrySource:
                 self._counts[key] += 1
             self.last_rx_s = t_rx_s
             self.updated.set()
+            if self.listener is not None:
+                self.listener()
 
     @property
     def measurements(self) -> int:
@@ -139,18 +144,42 @@ class MocapStateSource:
             if forward_rate_hz
             else None
         )
-        self._task = asyncio.get_running_loop().create_task(self._run(), name="mocap states")
+        self.listener: Callable[[], None] | None = None
+        """Called (no arguments) after every frame, in the callback that delivered it: the live loop
+        runs a cycle right there when the frame is due (no task wake-up between frame and cycle)."""
+        self._task: asyncio.Task[None] | None = None
+        waiting = getattr(source, "frames_waiting", None)
+        self.frames_waiting: Callable[[], bool] = waiting if callable(waiting) else no_frames_waiting
+        """Whether a newer frame is already waiting to be read (then the one just delivered is stale)."""
+        if isinstance(source, QueuedSource):
+            source.take_frames(self._take)  # each frame as it is decoded, nothing queued
+        else:
+            self._task = asyncio.get_running_loop().create_task(self._run(), name="mocap states")
 
     async def _run(self) -> None:
         async for frame in self.source:
+            self._take(frame)
+
+    def _take(self, frame: MocapFrame) -> None:
+        """A frame from the source: used (a bad one is counted and named, never raised), then the
+        listener is told."""
+        try:
+            self.on_frame(frame, forward=False)
+        except Exception as exc:  # one bad frame must not end the reader; name it instead
+            self.bad_frames += 1
+            self.description = f"motion capture (last frame rejected: {exc})"
+        if self.listener is not None:
+            self.listener()
+        if self.forwarder is not None:  # after the cycle the frame may have run: off its latency
             try:
-                self.on_frame(frame)
-            except Exception as exc:  # one bad frame must not end the reader; name it instead
+                self.forwarder.on_frame(frame)
+            except Exception as exc:
                 self.bad_frames += 1
                 self.description = f"motion capture (last frame rejected: {exc})"
 
-    def on_frame(self, frame: MocapFrame) -> None:
-        """Use one frame (also callable directly, e.g. from a replay)."""
+    def on_frame(self, frame: MocapFrame, *, forward: bool = True) -> None:
+        """Use one frame (also callable directly, e.g. from a replay); ``forward``: also forward
+        it to the vehicles (else the caller does)."""
         now = self._clock()
         changed = self._tracker.update([(frame.t_s, frame.bodies)])
         for i in range(2):
@@ -161,7 +190,7 @@ class MocapStateSource:
             roll, pitch, yaw = euler_from_quat(pose.quat_wxyz)
             self._payload = BodyRecord(pose.pos_m, (math.nan,) * 3, (roll, pitch, yaw))
             self._payload_rx = now
-        if self.forwarder is not None:
+        if forward and self.forwarder is not None:
             self.forwarder.on_frame(frame)
         if changed[0] or changed[1]:
             self.measurements += 1
@@ -183,7 +212,14 @@ class MocapStateSource:
         return None if self._payload is None else self._clock() - self._payload_rx
 
     async def close(self) -> None:
-        self._task.cancel()
-        with contextlib.suppress(asyncio.CancelledError, Exception):
-            await self._task
+        self.listener = None
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await self._task
         await self.source.close()
+
+
+def no_frames_waiting() -> bool:
+    """For a source that cannot tell whether frames are waiting: none."""
+    return False

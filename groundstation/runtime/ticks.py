@@ -10,7 +10,11 @@ the next tick adds that wait to the loop's latency). :class:`TickPlanner` gives 
   a cycle); locked (below), a measurement arriving up to ``slack`` before the tick wakes it too;
 * when the measurement interval is a whole fraction of the period (250 Hz frames into a 250 Hz
   loop, 500 Hz into 250 Hz...) the next tick is put one period after the newest measurement's
-  arrival, so that the frames land on the ticks and a cycle runs as a frame arrives;
+  arrival, so that the frames land on the ticks and a cycle runs as a frame arrives. A frame
+  that comes early or late (the server's own jitter: its timer, a busy machine) is still taken
+  as it arrives: at the control rate every frame is (the cycles are as even as the frames, and
+  as many), at a multiple of it one that came at least a period less half a frame interval
+  after the one the last turn saw (not the frames between two ticks);
 * otherwise the ticks stay on their even grid and each cycle uses the newest measurement.
 
 Pure: wall times are given to it (seconds on a monotonic clock); :mod:`groundstation.runtime.flight`
@@ -28,6 +32,10 @@ LOCK_TOLERANCE = 0.05
 SLACK_OF_PERIOD = 0.2
 """The window around a tick in which a measurement's arrival wakes the loop, in periods."""
 
+LEAD_OF_INTERVAL = 0.5
+"""Locked: a measurement arriving this much of a measurement interval before its due time (one
+period after the one the last turn saw) is taken at once."""
+
 
 class TickPlanner:
     """The live loop's ticks (see the module docstring).
@@ -41,6 +49,7 @@ class TickPlanner:
         self.period_s = period_s
         self.slack_s = SLACK_OF_PERIOD * period_s
         self.next_tick_s = math.nan
+        self._turn_rx_s = math.nan  # arrival of the newest measurement at the last turn [s]
         self._counts: deque[tuple[float, int]] = deque(maxlen=history)
 
     def observe(self, now_s: float, measurements: int) -> None:
@@ -73,20 +82,30 @@ class TickPlanner:
     def wake_at(self, now_s: float, pending: bool, newest_rx_s: float = math.nan) -> float:
         """When to wake [s], given whether a measurement newer than the last cycle's is waiting
         (``pending``) and when the newest arrived (``newest_rx_s`` [s], NaN: unknown): at the
-        tick if one is waiting; locked, at once if it arrived within ``slack`` of the tick, else
-        ``slack`` after the tick (the frame due at the tick is late: wait for it); none waiting,
-        ``slack`` after the tick. The caller wakes earlier on an arrival and asks again."""
+        tick if one is waiting; locked, at once if the frames come at the control rate, or if it
+        arrived within ``slack`` of the tick or at least a period less half a frame interval
+        after the newest of the last turn, else ``slack`` after the tick (the frame due at the
+        tick is late: wait for it); none waiting, ``slack`` after the tick. The caller wakes
+        earlier on an arrival and asks again."""
         if not pending:
             return self.next_tick_s + self.slack_s
         if self.locked:
-            if newest_rx_s >= self.next_tick_s - self.slack_s:
-                return now_s  # it arrived around its tick: take it as it arrives
+            interval_s = self.measurement_interval_s
+            lead_s = LEAD_OF_INTERVAL * interval_s
+            if (
+                round(self.period_s / interval_s) == 1
+                or newest_rx_s >= self.next_tick_s - self.slack_s
+                or newest_rx_s - self._turn_rx_s >= self.period_s - lead_s
+                or not math.isfinite(self._turn_rx_s)
+            ):
+                return now_s  # it arrived around its tick (or late): take it as it arrives
             return self.next_tick_s + self.slack_s  # the frame due at this tick is a little late
         return max(now_s, self.next_tick_s)
 
     def advance(self, woke_s: float, newest_rx_s: float) -> None:
         """After a turn woken at ``woke_s``: the next tick (``newest_rx_s``: arrival of the newest
         measurement [s], NaN: unknown)."""
+        self._turn_rx_s = newest_rx_s
         if self.due_now(woke_s):
             self.next_tick_s = woke_s + self.period_s
             return

@@ -181,7 +181,7 @@ presets:
       # pair on random missions of the generalization benchmark (tuning seeds 0-9 + held-out
       # 1000-1011): without it 9 crashes in 22, with a 0.2 s reference (s = 0.8) 5, with this
       # one none; the price is accuracy on aggressive missions (the 4.1 m/s^2 circle
-      # 0.06 -> 0.17 m RMS; docs/tuning.md section 6).
+      # 0.06 -> 0.16 m RMS; docs/tuning.md section 6).
       attitude_gain_scaling: true
       attitude_gain_reference_s: 0.15
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):

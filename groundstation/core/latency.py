@@ -43,7 +43,7 @@ models the lag itself). Why: the velocity loop's crossover must stay below the a
 bandwidth, whose phase lag grows with ``tau``. A faster vehicle keeps the preset (``s_att = 1``).
 Measured with the X500-class pair (0.25 s; docs/tuning.md section 6): with the reference at the
 0.15 s the gains were tuned with (``s_att`` 0.6), no crash in 22 random missions (9 without the
-scaling, 5 with a 0.2 s reference), at the price of 0.17 m instead of 0.06 m RMS on the
+scaling, 5 with a 0.2 s reference), at the price of 0.16 m instead of 0.06 m RMS on the
 4.1 m/s^2 circle.
 
 Everything here is pure.

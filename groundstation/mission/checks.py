@@ -258,11 +258,20 @@ def max_acceleration(
     if b <= a:
         return 0.0
     times = np.unique(np.concatenate([np.arange(a, b, dt_s), [b]]))
-    acc = np.array(_accelerations(trajectory, times.tolist()), dtype=float).reshape(-1, 3)
-    sq = acc[:, 0] * acc[:, 0] + acc[:, 1] * acc[:, 1]
-    if not horizontal:
-        sq += acc[:, 2] * acc[:, 2]
-    return float(np.sqrt(sq).max(initial=0.0))
+    best = 0.0
+    # in chunks: a long flight's samples as one list of tuples would cost ~130 bytes each (an
+    # hour at 10 ms: ~50 MB at the end of the run)
+    for k in range(0, len(times), _ACC_CHUNK):
+        acc = np.array(_accelerations(trajectory, times[k : k + _ACC_CHUNK].tolist()), dtype=float).reshape(-1, 3)
+        sq = acc[:, 0] * acc[:, 0] + acc[:, 1] * acc[:, 1]
+        if not horizontal:
+            sq += acc[:, 2] * acc[:, 2]
+        best = max(best, float(np.sqrt(sq).max(initial=0.0)))
+    return best
+
+
+_ACC_CHUNK = 4096
+"""Samples per chunk of :func:`max_acceleration` (memory flat in the mission's length)."""
 
 
 def _accelerations(trajectory: Trajectory, times: list[float]) -> list[Any]:

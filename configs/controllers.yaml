@@ -174,7 +174,7 @@ presets:
       delayed_adaptation: false
       horizon_from_latency: true
       min_gain_scale: 0.5
-      # DEPARTURE: a pair whose attitude response lags more than attitude_gain_reference_s (the
+      # DEPARTURE: a pair whose attitude response lags more than attitude_tau_s above (the
       # 0.15 s these gains were tuned with) runs the horizontal gains times s = max(reference /
       # tau, min_gain_scale), the bias gains times s^2 (groundstation/core/latency.py): the
       # X500-class pair (0.25 s) at 0.6, every other shipped pair at 1. Measured with the X500
@@ -183,7 +183,6 @@ presets:
       # one none; the price is accuracy on aggressive missions (the 4.1 m/s^2 circle
       # 0.06 -> 0.16 m RMS; docs/tuning.md section 6).
       attitude_gain_scaling: true
-      attitude_gain_reference_s: 0.15
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover
     # thrust integral absorbs the payload weight and its task-5 changes. Gain and bounds are

@@ -127,7 +127,7 @@ def test_a_slower_attitude_response_slows_the_horizontal_loop_by_reference_over_
 
     preset = _auto_preset()
     dc = preset.delay_compensation
-    assert dc.attitude_gain_scaling and dc.attitude_gain_reference_s == pytest.approx(0.15)
+    assert dc.attitude_gain_scaling and dc.attitude_tau_s == pytest.approx(0.15)
     assert attitude_gain_scale(dc, 0.25) == pytest.approx(0.6)  # the X500-class pair
     assert attitude_gain_scale(dc, 0.15) == 1.0  # the Bebop-like pairs keep the preset
     assert attitude_gain_scale(dc, 2.0) == dc.min_gain_scale  # never below the floor

@@ -212,30 +212,20 @@ def map_command_f(
     yaw = yaw_wrapped_rad
     climb = u_z * vehicle.max_climb_rate_m_s
 
-    if vehicle.autopilot is AutopilotKind.CLIMB_RATE:
-        cmd = record(
-            VehicleCommand,
-            {
-                "t_s": t_s,
-                "roll_rad": roll,
-                "pitch_rad": pitch,
-                "yaw_rad": yaw,
-                "climb_rate_m_s": climb,
-                "thrust": None,
-                "u_normalized": u_eff,
-            },
-        )
-        return _mapped(cmd, (sat_xy, sat_xy, sat_z), 0, t_hover)
-
-    # THRUST autopilot: ground-station climb-rate loop with adapted hover thrust.
-    err = climb - z_dot_m_s
-    t_hover = update_hover_thrust(t_hover, err, dt_s, thrust_params, previous_thrust_saturation)
-    a_max = thrust_params.max_vertical_acc_m_s2
-    a_z = _clip(err / thrust_params.tau_z_s, -a_max, a_max)
-    tilt_cos = math.cos(roll) * math.cos(pitch)
-    thrust_raw = t_hover * (gravity_m_s2 + a_z) / (gravity_m_s2 * tilt_cos)
-    thrust = _clip(thrust_raw, vehicle.min_thrust, vehicle.max_thrust)
-    t_sat = 1 if thrust_raw > vehicle.max_thrust else -1 if thrust_raw < vehicle.min_thrust else 0
+    climb_sent: float | None = climb
+    thrust: float | None = None
+    t_sat = 0
+    if vehicle.autopilot is not AutopilotKind.CLIMB_RATE:
+        # THRUST autopilot: ground-station climb-rate loop with adapted hover thrust.
+        err = climb - z_dot_m_s
+        t_hover = update_hover_thrust(t_hover, err, dt_s, thrust_params, previous_thrust_saturation)
+        a_max = thrust_params.max_vertical_acc_m_s2
+        a_z = _clip(err / thrust_params.tau_z_s, -a_max, a_max)
+        tilt_cos = math.cos(roll) * math.cos(pitch)
+        thrust_raw = t_hover * (gravity_m_s2 + a_z) / (gravity_m_s2 * tilt_cos)
+        thrust = _clip(thrust_raw, vehicle.min_thrust, vehicle.max_thrust)
+        t_sat = 1 if thrust_raw > vehicle.max_thrust else -1 if thrust_raw < vehicle.min_thrust else 0
+        climb_sent = None
     cmd = record(
         VehicleCommand,
         {
@@ -243,7 +233,7 @@ def map_command_f(
             "roll_rad": roll,
             "pitch_rad": pitch,
             "yaw_rad": yaw,
-            "climb_rate_m_s": None,
+            "climb_rate_m_s": climb_sent,
             "thrust": thrust,
             "u_normalized": u_eff,
         },

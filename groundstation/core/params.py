@@ -289,8 +289,8 @@ class DelayCompensation:
             its gains are scaled by ``clip(latency_s / latency, min_gain_scale, 1)`` (in (0, 1]);
             also the floor of ``attitude_gain_scaling``'s factor.
         attitude_gain_scaling: slow the horizontal loop for a pair whose attitude response lags
-            more than ``attitude_gain_reference_s`` (``core/latency.py``, ``with_attitude_lag``).
-        attitude_gain_reference_s: the slowest attitude lag the preset's gains are kept for [s].
+            more than ``attitude_tau_s``, the lag the preset's gains were tuned with
+            (``core/latency.py``, ``with_attitude_lag``).
     """
 
     enabled: bool = flag(False)
@@ -302,7 +302,6 @@ class DelayCompensation:
     horizon_from_latency: bool = flag(False)
     min_gain_scale: float = positive(0.5, le=1.0)
     attitude_gain_scaling: bool = flag(False)
-    attitude_gain_reference_s: float = positive(0.15, le=1.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -151,6 +151,83 @@ def test_transition_is_inserted_when_asked(tmp_path: Path) -> None:
     np.testing.assert_allclose(segs[2].start_pose.position_m, [0, 1, 0.6])
 
 
+def _kicks(m: object) -> list[str]:
+    from groundstation.mission.checks import MissionLimits, check_mission
+
+    limits = MissionLimits(max_tilt_deg=15.0, bar_length_m=1.0, cable_length_m=0.8)
+    return [f.message for f in check_mission(m, limits) if f.kind in ("velocity_jump", "acceleration_jump")]  # type: ignore[arg-type]
+
+
+def test_transition_into_a_curve_at_full_speed_joins_its_motion(tmp_path: Path) -> None:
+    """A curve that starts (and ends) at full speed, reached by transition_s: the transition
+    arrives with the curve's velocity and acceleration, the next one leaves with them (no kick
+    for check to warn about), instead of a rest-to-rest move that the curve then jumps out of."""
+    m = load_mission(
+        write(
+            tmp_path,
+            """\
+        segments:
+          - type: hold
+            duration_s: 1
+            position_m: [0, 0, 0.8]
+          - type: circle
+            z0_m: 0.6
+            period_s: 8
+            ramp_in_s: 0
+            ramp_out_s: 0
+            cycles: 1.25
+            transition_s: 4
+            yaw: {mode: tangent}
+          - type: hold
+            duration_s: 1
+            position_m: [0.5, 0.5, 0.8]
+            transition_s: 4
+        """,
+        )
+    )
+    segs = m.trajectory.segments
+    assert [s.kind for s in segs] == ["hold", "goto", "circle", "goto", "hold"]
+    into, circle, out = segs[1], segs[2], segs[3]
+    speed = np.linalg.norm(circle.sample(0.0).vel_m_s)
+    assert speed == pytest.approx(2 * math.pi / 8, rel=1e-6)  # the curve starts at full speed
+    for a, b in (
+        (into.sample(into.duration_s), circle.sample(0.0)),
+        (circle.sample(circle.duration_s), out.sample(0.0)),
+    ):
+        np.testing.assert_allclose(a.vel_m_s, b.vel_m_s, atol=1e-9)
+        np.testing.assert_allclose(a.acc_m_s2, b.acc_m_s2, atol=1e-9)
+        assert a.yaw_rate_rad_s == pytest.approx(b.yaw_rate_rad_s, abs=1e-9)
+    assert _kicks(m) == []
+
+
+def test_goto_after_a_curve_at_full_speed_starts_from_its_motion(tmp_path: Path) -> None:
+    m = load_mission(
+        write(
+            tmp_path,
+            """\
+        start: {position_m: [0, 1, 0.6]}
+        segments:
+          - type: circle
+            z0_m: 0.6
+            period_s: 8
+            ramp_in_s: 3
+            ramp_out_s: 0
+            cycles: 1
+          - type: goto
+            position_m: [0, 0, 1.0]
+            duration_s: 5
+        """,
+        )
+    )
+    circle, goto = m.trajectory.segments
+    a, b = circle.sample(circle.duration_s), goto.sample(0.0)
+    assert np.linalg.norm(a.vel_m_s) > 0.5
+    np.testing.assert_allclose(b.vel_m_s, a.vel_m_s, atol=1e-9)
+    np.testing.assert_allclose(goto.sample(5.0).pos_m, [0, 0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(goto.sample(5.0).vel_m_s, 0.0, atol=1e-12)
+    assert goto.duration_s == 5.0 and _kicks(m) == []
+
+
 def test_yaw_constant_equal_modulo_360_is_continuous(tmp_path: Path) -> None:
     m = load_mission(
         write(

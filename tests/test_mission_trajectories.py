@@ -133,6 +133,47 @@ def test_waypoint_legs_are_c4_at_the_joins() -> None:
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-5)
 
 
+def _state_matches(a: PayloadReference, b: PayloadReference) -> None:
+    """Every derivative a reference carries is equal (position to snap, angles to acceleration)."""
+    for name in ("pos_m", "vel_m_s", "acc_m_s2", "jerk_m_s3", "snap_m_s4"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-9, err_msg=name)
+    for name in ("yaw_rad", "yaw_rate_rad_s", "yaw_acc_rad_s2", "pitch_rad", "pitch_rate_rad_s", "pitch_acc_rad_s2"):
+        assert getattr(a, name) == pytest.approx(getattr(b, name), abs=1e-9), name
+
+
+def test_join_matches_both_states_up_to_snap() -> None:
+    """A join from a curve's end at full speed to another curve's start at full speed: every
+    derivative equal at both ends (no kick), analytic derivatives inside."""
+    spec = AngleSpec(AngleMode.TANGENT)
+    first = tr.circle(previous=None, z0_m=1.0, period_s=6.0, cycles=0.6, yaw=spec)
+    second = tr.lemniscate(previous=None, z0_m=1.3, period_s=9.0, cycles=1.0, yaw=spec)
+    before, after = first.sample(first.duration_s), second.sample(0.0)
+    assert tr.moving(before) and tr.moving(after)
+    seg = tr.join(before, after, duration_s=4.0)
+    assert seg.kind == "goto" and seg.duration_s == 4.0
+    _state_matches(seg.sample(0.0), before)
+    _state_matches(seg.sample(4.0), after)
+    assert_derivatives(seg, grid(seg))
+
+
+def test_join_between_rests_is_the_goto_smoothstep() -> None:
+    end = Pose((1.0, -2.0, 1.5), 0.7, 0.2)
+    seg = tr.join(tr.rest_reference(START), tr.rest_reference(end), duration_s=5.0)
+    goto = tr.goto((1.0, -2.0, 1.5), previous=START, duration_s=5.0, yaw_rad=0.7, pitch_rad=0.2)
+    for t in np.linspace(0.0, 5.0, 11):
+        a, b = seg.sample(float(t)), goto.sample(float(t))
+        np.testing.assert_allclose(a.pos_m, b.pos_m, atol=1e-12)
+        np.testing.assert_allclose(a.acc_m_s2, b.acc_m_s2, atol=1e-12)
+        assert a.yaw_rad == pytest.approx(b.yaw_rad, abs=1e-12)
+    assert not tr.moving(tr.rest_reference(START))
+
+
+def test_join_refuses_a_zero_duration() -> None:
+    ref = tr.rest_reference(START)
+    with pytest.raises(ValueError, match="duration_s"):
+        tr.join(ref, ref, duration_s=0.0)
+
+
 def test_lissajous_general() -> None:
     axes = (Axis(0.8, 1, 0.3, "sin", 0.5), Axis(0.6, 3, -1.0, "cos", -0.2), Axis(0.2, 2, 0.0, "sin", 1.0))
     seg = tr.lissajous(axes, 7.0, previous=None, cycles=1.5, ramp_in_s=4.0, ramp_out_s=3.0, start_phase_rad=0.4)
@@ -459,10 +500,13 @@ def test_the_package_keeps_the_names_the_repository_imports() -> None:
         circle,
         goto,
         hold,
+        join,
         lemniscate,
         lemniscate28,
         lissajous,
+        moving,
         pose_gap,
+        rest_reference,
         rest_to_rest_duration,
         waypoints,
     )

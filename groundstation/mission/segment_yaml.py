@@ -22,6 +22,7 @@ from groundstation.core.validation import non_negative, number, positive, valida
 from groundstation.errors import InputError
 from groundstation.mission import trajectories as tr
 from groundstation.mission.trajectories import AngleMode, AngleSpec, Pose, Segment, Sequence
+from groundstation.mission.trajectories.angles import PathAngle
 
 if TYPE_CHECKING:
     pass
@@ -361,24 +362,46 @@ def build_trajectory(
                         source,
                         "does not start where the previous segment ends (" + "; ".join(what) + ")" + hint,
                     )
-                goto = tr.goto(
-                    start.position_m,
-                    previous=previous,
-                    duration_s=transition,
-                    yaw_rad=start.yaw_rad,
-                    pitch_rad=start.pitch_rad,
-                    label=f"{path} transition",
-                )
+                # from the state the previous segment ends in (rest when it is the start pose)
+                # to the state this one starts in: a moving end is joined, not stopped
+                before = segments[-1].sample(segments[-1].duration_s) if segments else None
+                after = seg.sample(0.0)
+                if (before is not None and tr.moving(before)) or tr.moving(after):
+                    goto = tr.join(
+                        before if before is not None else tr.rest_reference(previous),
+                        after,
+                        duration_s=transition,
+                        label=f"{path} transition",
+                    )
+                else:
+                    goto = tr.goto(
+                        start.position_m,
+                        previous=previous,
+                        duration_s=transition,
+                        yaw_rad=start.yaw_rad,
+                        pitch_rad=start.pitch_rad,
+                        label=f"{path} transition",
+                    )
                 segments.append(goto)
                 previous = goto.end_pose
                 # Rebuild against the transition's end so angle branches follow it exactly.
                 seg = _segment(seg_spec, previous, label)
+        if segments and seg.kind == "goto" and _targets_only(seg):
+            # a goto right after a segment that ends in motion starts from that motion
+            before = segments[-1].sample(segments[-1].duration_s)
+            if tr.moving(before):
+                seg = tr.join(before, tr.rest_reference(seg.end_pose), duration_s=seg.duration_s, label=seg.label)
         segments.append(seg)
         previous = seg.end_pose
     try:
         return Sequence(tuple(segments))
     except ValueError as exc:  # pragma: no cover - joins are checked above
         raise InputError(str(exc), source, schema.locate(root, "segments")) from None
+
+
+def _targets_only(seg: Segment) -> bool:
+    """A segment whose yaw and pitch go to targets (no profile of their own)."""
+    return isinstance(seg.yaw, PathAngle) and isinstance(seg.pitch, PathAngle)
 
 
 def _segment_error(i: int, root: Node, source: str, message: str) -> InputError:

@@ -11,6 +11,8 @@ Modules, each building on the ones before it:
   ``s(u) = 126u^5 - 420u^6 + 540u^7 - 315u^8 + 70u^9`` and the phase-speed ramp
   ``s7(u) = 35u^4 - 84u^5 + 70u^6 - 20u^7``.
 * ``paths``: position curves. Constant (``hold``); piecewise Hermite (``goto``, ``waypoints``);
+  a join from one full state to another (``transition_s`` moves between segments that do not
+  stop there: every derivative up to snap matched at both ends);
   phase-driven periodic curves ``x(t) = f(phi(t))`` with the phase ``phi`` advancing at
   ``omega = 2 pi / T`` at full speed, ramped in and out by :class:`PhaseProfile` (``omega``
   follows ``s7``, so ``omega_dot``, ``omega_ddot`` and ``omega_dddot`` are continuous and vanish
@@ -53,9 +55,12 @@ from groundstation.mission.trajectories.shapes import (
     circle,
     goto,
     hold,
+    join,
     lemniscate,
     lemniscate28,
     lissajous,
+    moving,
+    rest_reference,
     waypoints,
 )
 
@@ -79,10 +84,13 @@ __all__ = [
     "circle",
     "goto",
     "hold",
+    "join",
     "lemniscate",
     "lemniscate28",
     "lissajous",
+    "moving",
     "pose_gap",
+    "rest_reference",
     "rest_to_rest_duration",
     "waypoints",
 ]

@@ -113,12 +113,12 @@ class RampAngle:
 
 @dataclass(frozen=True)
 class PathAngle:
-    """Angle carried by a Hermite path's extra dimension ``index`` (3 = yaw, 4 = pitch)."""
+    """Angle carried by a Hermite or join path's extra dimension ``index`` (3 = yaw, 4 = pitch)."""
 
     index: int
 
     def eval(self, t: float, path_eval: PathEval) -> tuple[float, float, float]:
-        allv = cast(Derivatives, path_eval[1])  # a PathAngle only ever rides on a HermitePath
+        allv = cast(Derivatives, path_eval[1])  # a PathAngle only rides on a HermitePath or a JoinPath
         return (allv[0][self.index], allv[1][self.index], allv[2][self.index])
 
 

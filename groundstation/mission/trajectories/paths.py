@@ -6,6 +6,9 @@ segment's own clock, already clamped by the caller):
 * :class:`ConstantPath`: one position (``hold``).
 * :class:`HermitePath`: piecewise 9th-order Hermite polynomials through knots (``goto``,
   ``waypoints``); it carries yaw and pitch as two extra dimensions.
+* :class:`JoinPath`: one 9th-order polynomial per dimension from one full state (position and
+  derivatives up to snap, yaw and pitch with theirs) to another (``transition_s`` moves between
+  segments that do not stop).
 * :class:`PhasePath`: a periodic curve ``x_i = c_i + A_i sin(k_i phi + phase_i)`` driven by the
   phase ``phi(t)`` of a :class:`PhaseProfile` (``omega = 2 pi / T`` at full speed, ramped in and out
   smoothly). Time derivatives follow from Faa di Bruno's formula. The paper's lemniscates
@@ -23,13 +26,14 @@ import numpy as np
 
 from groundstation.core.geometry import TWO_PI
 from groundstation.core.validation import non_negative, number, positive, validate_fields
-from groundstation.mission.trajectories.polynomials import H9, S7, S7_INT, horner
+from groundstation.mission.trajectories.polynomials import H9, H9_FULL, S7, S7_INT, horner
 
 __all__ = [
     "Axis",
     "ConstantPath",
     "Derivatives",
     "HermitePath",
+    "JoinPath",
     "PathEval",
     "PayloadPath",
     "PhaseEval",
@@ -106,6 +110,55 @@ class HermitePath:
             b2 = horner(H9[2][d], u) * h
             b3 = horner(H9[3][d], u) * h
             out.append([(b0 * a + b1 * b + b2 * c + b3 * e) * scale for a, b, c, e in zip(p0, p1, v0, v1)])
+            scale /= h
+        return out
+
+    def eval(self, t: float) -> PathEval:
+        allv = self._all(t)
+        return [row[:3] for row in allv], allv
+
+
+@dataclass(frozen=True)
+class JoinPath:
+    """A move over ``duration_s`` [s] from the state ``start`` to the state ``end``.
+
+    ``start[d]`` / ``end[d]`` (d = 0..4): the d-th time derivative of the five dimensions (x, y, z
+    [m], yaw, pitch [rad]) at either end; each dimension is the degree-9 polynomial matching all
+    ten (``polynomials.H9_FULL``), so the move joins its neighbours with continuous derivatives up
+    to snap. Between two rests it is the rest-to-rest smoothstep of a ``goto``.
+    """
+
+    duration_s: float
+    start: tuple[tuple[float, ...], ...]
+    end: tuple[tuple[float, ...], ...]
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.duration_s) and self.duration_s > 0.0):
+            raise ValueError(f"duration_s: must be > 0, got {self.duration_s!r}")
+        for name in ("start", "end"):
+            rows = getattr(self, name)
+            if len(rows) != 5 or any(len(r) != 5 for r in rows):
+                raise ValueError(f"{name}: needs derivatives 0..4 of five dimensions")
+
+    def _all(self, t: float) -> Derivatives:
+        h = self.duration_s
+        u = t / h
+        # weights[e][k]: the basis polynomial of derivative k at end e, its own d-th derivative
+        # at u, times h^k (the condition is per second^k, the basis per u^k)
+        out = []
+        scale = 1.0
+        for d in range(5):
+            acc = [0.0] * 5
+            for e, state in ((0, self.start), (1, self.end)):
+                hk = 1.0
+                for k in range(5):
+                    w = horner(H9_FULL[5 * e + k][d], u) * hk
+                    if w != 0.0:
+                        row = state[k]
+                        for i in range(5):
+                            acc[i] += w * row[i]
+                    hk *= h
+            out.append([a * scale for a in acc])
             scale /= h
         return out
 

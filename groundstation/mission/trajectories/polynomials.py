@@ -5,6 +5,8 @@ Coefficient lists run from the constant term up (``c[0] + c[1] u + ...``), on ``
 * :data:`H9`: four degree-9 Hermite basis polynomials (value at 0, value at 1, slope at 0, slope at
   1) with derivatives 1..4 (2..4 for the slopes) vanishing at both ends, so legs built from them
   join with continuous derivatives up to snap.
+* :data:`H9_FULL`: all ten degree-9 Hermite basis polynomials (each derivative 0..4 at each end),
+  for a move that joins a moving state to another.
 * :data:`SMOOTHSTEP9` ``= H9[1]``: the rest-to-rest smoothstep
   ``s(u) = 126u^5 - 420u^6 + 540u^7 - 315u^8 + 70u^9`` and its derivatives.
 * :data:`S7`: the 7th-order ramp ``s7(u) = 35u^4 - 84u^5 + 70u^6 - 20u^7`` (derivatives 1..3 vanish
@@ -20,6 +22,7 @@ import numpy as np
 
 __all__ = [
     "H9",
+    "H9_FULL",
     "S7",
     "S7_INT",
     "SMOOTHSTEP9",
@@ -53,8 +56,10 @@ S7 = poly_derivs([0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0], 3)
 S7_INT = [0.0, 0.0, 0.0, 0.0, 0.0, 7.0, -14.0, 10.0, -2.5]
 
 
-def _hermite9_basis() -> list[list[list[float]]]:
-    """Four degree-9 polynomials on [0, 1]: value at 0, value at 1, slope at 0, slope at 1.
+def _hermite9_basis(conditions: tuple[int, ...] = (0, 5, 1, 6)) -> list[list[list[float]]]:
+    """Degree-9 polynomials on [0, 1], one per condition: row ``5 e + d`` is the d-th derivative
+    (d = 0..4) at end ``e`` (0: u = 0, 1: u = 1). The default four: value at 0, value at 1,
+    slope at 0, slope at 1.
 
     Each has derivatives 0..4 prescribed at both ends (all zero except its own unit entry).
     Returned as ``basis[k][d]`` = coefficients of the d-th derivative of basis k (d = 0..4).
@@ -69,10 +74,9 @@ def _hermite9_basis() -> list[list[list[float]]]:
                 else:
                     row.append(math.perm(j, d) * end ** (j - d))
             rows.append(row)
-    targets = {0: 0, 1: 5, 2: 1, 3: 6}  # basis k -> row with the unit condition
     basis = []
-    for k in range(4):
-        rhs = [Fraction(int(i == targets[k])) for i in range(10)]
+    for row_index in conditions:  # basis k -> row with the unit condition
+        rhs = [Fraction(int(i == row_index)) for i in range(10)]
         coeffs = _solve_exact([[Fraction(int(v)) for v in row] for row in rows], rhs)
         basis.append(poly_derivs([float(c) for c in coeffs], 4))
     return basis
@@ -95,6 +99,10 @@ def _solve_exact(a: list[list[Fraction]], b: list[Fraction]) -> list[Fraction]:
 
 
 H9 = _hermite9_basis()
+H9_FULL = _hermite9_basis(tuple(range(10)))
+"""All ten degree-9 Hermite basis polynomials: ``H9_FULL[5 e + d]`` has d-th derivative 1 at end
+``e`` (d = 0..4) and every other derivative 0..4 at both ends 0 (a move joining two states up to
+snap, ``paths.JoinPath``). ``H9`` is ``H9_FULL[0], [5], [1], [6]``."""
 SMOOTHSTEP9 = H9[1]  # 126u^5 - 420u^6 + 540u^7 - 315u^8 + 70u^9
 
 

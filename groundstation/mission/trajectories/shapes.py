@@ -17,9 +17,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
+from groundstation.core.types import PayloadReference
 from groundstation.core.validation import check_number, check_numbers
 from groundstation.mission.trajectories.angles import AngleSpec, PathAngle, nearest_branch, resolve_angle
-from groundstation.mission.trajectories.paths import Axis, ConstantPath, HermitePath, PhasePath, PhaseProfile
+from groundstation.mission.trajectories.paths import Axis, ConstantPath, HermitePath, JoinPath, PhasePath, PhaseProfile
 from groundstation.mission.trajectories.polynomials import rest_to_rest_duration
 from groundstation.mission.trajectories.sequence import Pose, Segment
 
@@ -31,9 +32,12 @@ __all__ = [
     "circle",
     "goto",
     "hold",
+    "join",
     "lemniscate",
     "lemniscate28",
     "lissajous",
+    "moving",
+    "rest_reference",
     "waypoints",
 ]
 
@@ -190,6 +194,35 @@ def goto(
         kind="goto",
         label=label,
     )
+
+
+def _state_rows(ref: PayloadReference) -> tuple[tuple[float, ...], ...]:
+    """A reference as ``JoinPath`` state rows: derivatives 0..4 of x, y, z, yaw, pitch (the
+    angles' third and fourth derivatives, which a reference does not carry, as 0)."""
+    pos = (ref.pos_m, ref.vel_m_s, ref.acc_m_s2, ref.jerk_m_s3, ref.snap_m_s4)
+    yaw = (ref.yaw_rad, ref.yaw_rate_rad_s, ref.yaw_acc_rad_s2, 0.0, 0.0)
+    pitch = (ref.pitch_rad, ref.pitch_rate_rad_s, ref.pitch_acc_rad_s2, 0.0, 0.0)
+    return tuple((float(p[0]), float(p[1]), float(p[2]), float(y), float(q)) for p, y, q in zip(pos, yaw, pitch))
+
+
+def moving(ref: PayloadReference) -> bool:
+    """Whether a reference has any rate (a velocity, an angle rate or a higher derivative)."""
+    rows = _state_rows(ref)[1:]
+    return any(abs(v) > 1e-9 for row in rows for v in row)
+
+
+def rest_reference(pose: Pose) -> PayloadReference:
+    """The payload at rest at ``pose`` (every rate 0), as a :class:`join` end."""
+    return hold(1.0, previous=pose).sample(0.0)
+
+
+def join(start: PayloadReference, end: PayloadReference, *, duration_s: float, label: str = "join") -> Segment:
+    """A move over ``duration_s`` [s] from the state ``start`` to the state ``end`` that keeps
+    their velocities, accelerations and angle rates (``paths.JoinPath``): a transition between
+    segments that do not stop there. Its kind is ``goto``."""
+    h = check_number("duration_s", duration_s, gt=0.0)
+    path = JoinPath(h, _state_rows(start), _state_rows(end))
+    return Segment("goto", label, path, PathAngle(3), PathAngle(4), (("legs", 1.0),))
 
 
 def _full_speed_s(period_s: float, cycles: float | None, full_speed_s: float | None) -> float:

@@ -58,11 +58,14 @@ N_NATNET = 20_000
 RATE_HZ = 20_000.0  # sent per second at most (the loop takes ~8 us per datagram) ...
 WINDOW = 480  # ... and at most this many ahead of what it has read (~240 per socket; one holds ~270)
 
+# long enough for the fuzzers to send everything while the vehicles fly: they are paced by what
+# the ground station reads (~3,700 MAVLink datagrams a second on this 2-core machine, 100,000 in
+# ~27 s), and a 35 s hold left a loaded machine a few seconds short
 MISSION = """\
 name: fuzz-hold
 segments:
   - type: hold
-    duration_s: 35.0
+    duration_s: 50.0
     position_m: [0.0, 0.0, 0.6]
 """
 

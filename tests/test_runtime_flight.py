@@ -236,6 +236,28 @@ def test_port_in_use_aborts_naming_the_url(tmp_path: Path) -> None:
 # -- 3. pre-flight failure -------------------------------------------------------------------
 
 
+def test_preflight_checks_settle_over_a_late_frame(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A check that fails once (one late motion-capture frame on a busy machine) is run again
+    and passes; one that keeps failing is reported after PREFLIGHT_SETTLE_S."""
+    from groundstation.runtime.preflight import PreflightCheck
+
+    monkeypatch.setattr(flight_module, "PREFLIGHT_SETTLE_S", 0.5)
+    results = iter([[PreflightCheck(False, "motion capture fresh (542 ms old)")], [PreflightCheck(True, "fresh")]])
+    live = object.__new__(flight_module.LiveFlight)
+    monkeypatch.setattr(live, "preflight", lambda: next(results), raising=False)
+    assert [c.ok for c in asyncio.run(live.settled_preflight())] == [True]
+
+    calls = []
+
+    def failing() -> list[PreflightCheck]:
+        calls.append(time.monotonic())
+        return [PreflightCheck(False, "vehicles 1.45 m apart for a 2.20 m bar")]
+
+    monkeypatch.setattr(live, "preflight", failing, raising=False)
+    assert [c.ok for c in asyncio.run(live.settled_preflight())] == [False]
+    assert 0.4 <= calls[-1] - calls[0] <= 5.0 and len(calls) >= 3
+
+
 def test_preflight_fails_when_vehicles_are_not_a_bar_length_apart(tmp_path: Path) -> None:
     """The mission says the bar is 2.2 m; the vehicles sit 1.45 m apart -> aborted, never armed."""
     mission = _mission(tmp_path, TINY_MISSION + "payload:\n  bar_length_m: 2.2\n", "long-bar.yaml")

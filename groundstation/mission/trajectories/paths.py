@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -131,6 +131,9 @@ class JoinPath:
     duration_s: float
     start: tuple[tuple[float, ...], ...]
     end: tuple[tuple[float, ...], ...]
+    _terms: tuple[tuple[list[list[float]], tuple[float, ...]], ...] = field(
+        init=False, repr=False, compare=False, default=()
+    )
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.duration_s) and self.duration_s > 0.0):
@@ -139,25 +142,28 @@ class JoinPath:
             rows = getattr(self, name)
             if len(rows) != 5 or any(len(r) != 5 for r in rows):
                 raise ValueError(f"{name}: needs derivatives 0..4 of five dimensions")
+        # the conditions that are not zero (a rest end has only its position): basis polynomial
+        # 5 e + k with the state row scaled by h^k (the condition is per second^k, the basis per u^k)
+        h = self.duration_s
+        terms = tuple(
+            (H9_FULL[5 * e + k], tuple(v * h**k for v in state[k]))
+            for e, state in ((0, self.start), (1, self.end))
+            for k in range(5)
+            if any(v != 0.0 for v in state[k])
+        )
+        object.__setattr__(self, "_terms", terms)
 
     def _all(self, t: float) -> Derivatives:
         h = self.duration_s
         u = t / h
-        # weights[e][k]: the basis polynomial of derivative k at end e, its own d-th derivative
-        # at u, times h^k (the condition is per second^k, the basis per u^k)
         out = []
         scale = 1.0
         for d in range(5):
             acc = [0.0] * 5
-            for e, state in ((0, self.start), (1, self.end)):
-                hk = 1.0
-                for k in range(5):
-                    w = horner(H9_FULL[5 * e + k][d], u) * hk
-                    if w != 0.0:
-                        row = state[k]
-                        for i in range(5):
-                            acc[i] += w * row[i]
-                    hk *= h
+            for basis, row in self._terms:
+                w = horner(basis[d], u)
+                for i in range(5):
+                    acc[i] += w * row[i]
             out.append([a * scale for a in acc])
             scale /= h
         return out

@@ -154,6 +154,19 @@ def test_every_segment_type_and_angle_mode_appears_over_modest_seeds() -> None:
         assert 0 < seen[name] < len(COVERAGE_SEEDS), name  # some cases have it, some do not
 
 
+def test_abrupt_curves_are_joined_without_a_kick() -> None:
+    """A generated curve that starts or stops at full speed is reached and left by transitions,
+    or a goto, that carry its motion: over the coverage seeds check warns of no velocity step.
+    (A hold right after such a curve would still be one: the mission asks to stop dead.)"""
+    abrupt = 0
+    for seed in COVERAGE_SEEDS:
+        case = _case(seed)
+        abrupt += int(case.features["curve_abrupt"])
+        kicks = [w for w in case.warnings if "velocity jumps" in w]
+        assert not kicks, (seed, kicks)
+    assert abrupt >= 3  # the seeds do exercise it
+
+
 def test_the_x500_pair_flies_larger_and_faster() -> None:
     small = [_case(s, "bebop2-pair") for s in (1000, 1001, 1002, 1003)]
     large = [_case(s, "x500-pair") for s in (1000, 1001, 1002, 1003)]

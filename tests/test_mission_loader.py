@@ -228,6 +228,37 @@ def test_goto_after_a_curve_at_full_speed_starts_from_its_motion(tmp_path: Path)
     assert goto.duration_s == 5.0 and _kicks(m) == []
 
 
+def test_goto_with_a_radial_yaw_after_a_curve_keeps_its_profile(tmp_path: Path) -> None:
+    m = load_mission(
+        write(
+            tmp_path,
+            """\
+        start: {position_m: [0, 1, 0.6], yaw_deg: 161.56505117707798}
+        segments:
+          - type: circle
+            z0_m: 0.6
+            period_s: 8
+            ramp_in_s: 3
+            ramp_out_s: 0
+            cycles: 1
+            yaw: {mode: radial, centre_m: [3, 0]}
+          - type: goto
+            position_m: [1.5, 0, 1.0]
+            duration_s: 5
+            yaw: {mode: radial, centre_m: [3, 0]}
+        """,
+        )
+    )
+    circle, goto = m.trajectory.segments
+    a, b = circle.sample(circle.duration_s), goto.sample(0.0)
+    np.testing.assert_allclose(b.vel_m_s, a.vel_m_s, atol=1e-9)
+    for t in (1.0, 2.5, 4.0):  # the yaw still points away from the centre (radial)
+        r = goto.sample(t)
+        want = math.atan2(r.pos_m[1] - 0.0, r.pos_m[0] - 3.0)
+        assert math.cos(r.yaw_rad - want) == pytest.approx(1.0, abs=1e-9)
+    assert _kicks(m) == []
+
+
 def test_yaw_constant_equal_modulo_360_is_continuous(tmp_path: Path) -> None:
     m = load_mission(
         write(

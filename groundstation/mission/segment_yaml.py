@@ -22,7 +22,6 @@ from groundstation.core.validation import non_negative, number, positive, valida
 from groundstation.errors import InputError
 from groundstation.mission import trajectories as tr
 from groundstation.mission.trajectories import AngleMode, AngleSpec, Pose, Segment, Sequence
-from groundstation.mission.trajectories.angles import PathAngle
 
 if TYPE_CHECKING:
     pass
@@ -386,22 +385,25 @@ def build_trajectory(
                 previous = goto.end_pose
                 # Rebuild against the transition's end so angle branches follow it exactly.
                 seg = _segment(seg_spec, previous, label)
-        if segments and seg.kind == "goto" and _targets_only(seg):
-            # a goto right after a segment that ends in motion starts from that motion
+        if segments and isinstance(seg_spec, GotoYaml):
+            # a goto right after a segment that ends in motion starts from that motion (its own
+            # yaw or pitch profile, if it has one, on the joined path)
             before = segments[-1].sample(segments[-1].duration_s)
             if tr.moving(before):
-                seg = tr.join(before, tr.rest_reference(seg.end_pose), duration_s=seg.duration_s, label=seg.label)
+                seg = tr.join(
+                    before,
+                    tr.rest_reference(seg.end_pose),
+                    duration_s=seg.duration_s,
+                    yaw=_angle(seg_spec.yaw),
+                    pitch=_angle(seg_spec.pitch),
+                    label=seg.label,
+                )
         segments.append(seg)
         previous = seg.end_pose
     try:
         return Sequence(tuple(segments))
     except ValueError as exc:  # pragma: no cover - joins are checked above
         raise InputError(str(exc), source, schema.locate(root, "segments")) from None
-
-
-def _targets_only(seg: Segment) -> bool:
-    """A segment whose yaw and pitch go to targets (no profile of their own)."""
-    return isinstance(seg.yaw, PathAngle) and isinstance(seg.pitch, PathAngle)
 
 
 def _segment_error(i: int, root: Node, source: str, message: str) -> InputError:

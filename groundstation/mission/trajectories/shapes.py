@@ -216,13 +216,26 @@ def rest_reference(pose: Pose) -> PayloadReference:
     return hold(1.0, previous=pose).sample(0.0)
 
 
-def join(start: PayloadReference, end: PayloadReference, *, duration_s: float, label: str = "join") -> Segment:
+def join(
+    start: PayloadReference,
+    end: PayloadReference,
+    *,
+    duration_s: float,
+    yaw: AngleSpec | None = None,
+    pitch: AngleSpec | None = None,
+    label: str = "join",
+) -> Segment:
     """A move over ``duration_s`` [s] from the state ``start`` to the state ``end`` that keeps
     their velocities, accelerations and angle rates (``paths.JoinPath``): a transition between
-    segments that do not stop there. Its kind is ``goto``."""
+    segments that do not stop there. Its kind is ``goto``. ``yaw``/``pitch``: a profile of the
+    move's own (e.g. a goto's ``radial`` yaw) instead of joining the angle's states."""
     h = check_number("duration_s", duration_s, gt=0.0)
     path = JoinPath(h, _state_rows(start), _state_rows(end))
-    return Segment("goto", label, path, PathAngle(3), PathAngle(4), (("legs", 1.0),))
+    yaw_profile = PathAngle(3) if yaw is None else resolve_angle(yaw, float(start.yaw_rad), path, True, "yaw")
+    pitch_profile = (
+        PathAngle(4) if pitch is None else resolve_angle(pitch, float(start.pitch_rad), path, False, "pitch")
+    )
+    return Segment("goto", label, path, yaw_profile, pitch_profile, (("legs", 1.0),))
 
 
 def _full_speed_s(period_s: float, cycles: float | None, full_speed_s: float | None) -> float:

@@ -44,6 +44,9 @@ def preflight_checks(
         lines.append(PreflightCheck(bool(ok), text))
 
     mission, cfg = setup.require_mission(), setup.pair
+    # the state source's age first: the mission check below computes for ~0.5 s without letting
+    # the event loop read a frame, and an age taken after it measured that, not the source
+    age = source.age_s()
     errors = [f for f in check_mission(mission, setup.limits, real_flight=real_flight) if f.severity == "error"]
     check(
         not errors,
@@ -59,7 +62,6 @@ def preflight_checks(
             link.landed_state in (None, LandedState.ON_GROUND),
             f"{link.who}: landed state {link.landed_state.name if link.landed_state is not None else 'unknown'}",
         )
-    age = source.age_s()
     check(age < 0.5, f"{source.description} fresh ({age * 1000:.0f} ms old)")
     alignment = source_alignment(source)
     if alignment is not None:

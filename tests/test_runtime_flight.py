@@ -236,26 +236,37 @@ def test_port_in_use_aborts_naming_the_url(tmp_path: Path) -> None:
 # -- 3. pre-flight failure -------------------------------------------------------------------
 
 
-def test_preflight_checks_settle_over_a_late_frame(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A check that fails once (one late motion-capture frame on a busy machine) is run again
-    and passes; one that keeps failing is reported after PREFLIGHT_SETTLE_S."""
-    from groundstation.runtime.preflight import PreflightCheck
+def test_preflight_reads_the_state_age_before_the_slow_mission_check(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """check_mission computes for ~0.5 s without letting the event loop read a frame (task 5:
+    0.45 s); the source's age must be the one before it, not that time (a lockstep test flight
+    was aborted with motion capture '542 ms' and '717 ms' old)."""
+    from groundstation.runtime import preflight
 
-    monkeypatch.setattr(flight_module, "PREFLIGHT_SETTLE_S", 0.5)
-    results = iter([[PreflightCheck(False, "motion capture fresh (542 ms old)")], [PreflightCheck(True, "fresh")]])
-    live = object.__new__(flight_module.LiveFlight)
-    monkeypatch.setattr(live, "preflight", lambda: next(results), raising=False)
-    assert [c.ok for c in asyncio.run(live.settled_preflight())] == [True]
+    clock = [100.0]
 
-    calls = []
+    class Source:
+        description = "motion capture"
 
-    def failing() -> list[PreflightCheck]:
-        calls.append(time.monotonic())
-        return [PreflightCheck(False, "vehicles 1.45 m apart for a 2.20 m bar")]
+        def age_s(self) -> float:
+            return clock[0] - 99.99  # a frame 10 ms before the checks started
 
-    monkeypatch.setattr(live, "preflight", failing, raising=False)
-    assert [c.ok for c in asyncio.run(live.settled_preflight())] == [False]
-    assert 0.4 <= calls[-1] - calls[0] <= 5.0 and len(calls) >= 3
+        def states(self) -> tuple[None, None]:
+            return (None, None)
+
+    def slow_check(*args: Any, **kwargs: Any) -> list[Any]:
+        clock[0] += 0.7  # the frames the check kept the loop from reading
+        return []
+
+    monkeypatch.setattr(preflight, "check_mission", slow_check)
+    setup = resolve_setup(
+        load_pair_config(DEFAULT_LIVE_CONFIG), load_controller("adaptive"), _mission(tmp_path, TINY_MISSION, "m.yaml")
+    )
+    checks = preflight.preflight_checks(setup, (), Source(), real_flight=False)  # type: ignore[arg-type]
+    fresh = [c for c in checks if "fresh" in c.text]
+    assert len(fresh) == 1 and fresh[0].ok, fresh
+    assert "(10 ms old)" in fresh[0].text
 
 
 def test_preflight_fails_when_vehicles_are_not_a_bar_length_apart(tmp_path: Path) -> None:

@@ -105,9 +105,6 @@ __all__ = [  # with what options.py, preflight.py and cycle.py define, as before
     "fly",
 ]
 
-PREFLIGHT_SETTLE_S = 2.0
-"""How long failing pre-flight checks are run again before the flight is aborted [s]."""
-
 
 class LiveFlight:
     """One live flight of the pair; see the module docstring. Use :func:`fly`."""
@@ -294,17 +291,6 @@ class LiveFlight:
         """Run the pre-flight checks (:func:`groundstation.runtime.preflight.preflight_checks`)."""
         assert self.links is not None and self.source is not None
         return preflight_checks(self.setup, self.links, self.source, real_flight=not self.options.simulator_events)
-
-    async def settled_preflight(self) -> list[PreflightCheck]:
-        """The pre-flight checks, run again for up to :data:`PREFLIGHT_SETTLE_S` while any fails:
-        one late motion-capture frame or heartbeat (a busy machine) does not abort the flight,
-        a real problem (the mission, where the vehicles stand) still does, that much later."""
-        deadline = time.monotonic() + PREFLIGHT_SETTLE_S
-        checks = self.preflight()
-        while any(not c.ok for c in checks) and time.monotonic() < deadline:
-            await asyncio.sleep(0.1)
-            checks = self.preflight()
-        return checks
 
     def _bar_start(self) -> Pose:
         assert self.source is not None
@@ -1011,7 +997,7 @@ async def fly(
     armed = False
     try:
         await flight.connect()
-        report.checks = await flight.settled_preflight()
+        report.checks = flight.preflight()
         failed = [c for c in report.checks if not c.ok]
         if failed:
             report.reason = "pre-flight checks failed: " + "; ".join(c.text for c in failed)

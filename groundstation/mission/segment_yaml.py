@@ -333,6 +333,8 @@ def build_trajectory(
                 ) from None
             raise _segment_error(i, root, source, str(exc)) from None
 
+        # the state the trajectory so far ends in (at rest at the start pose before any segment)
+        before = segments[-1].sample(segments[-1].duration_s) if segments else None
         if previous is not None:
             start = seg.start_pose
             dp, dy, dpi = tr.pose_gap(previous, start)
@@ -361,9 +363,7 @@ def build_trajectory(
                         source,
                         "does not start where the previous segment ends (" + "; ".join(what) + ")" + hint,
                     )
-                # from the state the previous segment ends in (rest when it is the start pose)
-                # to the state this one starts in: a moving end is joined, not stopped
-                before = segments[-1].sample(segments[-1].duration_s) if segments else None
+                # to the state this segment starts in: a moving end is joined, not stopped
                 after = seg.sample(0.0)
                 if (before is not None and tr.moving(before)) or tr.moving(after):
                     goto = tr.join(
@@ -385,19 +385,18 @@ def build_trajectory(
                 previous = goto.end_pose
                 # Rebuild against the transition's end so angle branches follow it exactly.
                 seg = _segment(seg_spec, previous, label)
-        if segments and isinstance(seg_spec, GotoYaml):
-            # a goto right after a segment that ends in motion starts from that motion (its own
-            # yaw or pitch profile, if it has one, on the joined path)
-            before = segments[-1].sample(segments[-1].duration_s)
-            if tr.moving(before):
-                seg = tr.join(
-                    before,
-                    tr.rest_reference(seg.end_pose),
-                    duration_s=seg.duration_s,
-                    yaw=_angle(seg_spec.yaw),
-                    pitch=_angle(seg_spec.pitch),
-                    label=seg.label,
-                )
+        if isinstance(seg_spec, GotoYaml) and before is not None and tr.moving(before):
+            # a goto (never a transition's target: it starts where the previous segment ends)
+            # right after a moving end starts from that motion, its own yaw or pitch profile, if
+            # it has one, on the joined path
+            seg = tr.join(
+                before,
+                tr.rest_reference(seg.end_pose),
+                duration_s=seg.duration_s,
+                yaw=_angle(seg_spec.yaw),
+                pitch=_angle(seg_spec.pitch),
+                label=seg.label,
+            )
         segments.append(seg)
         previous = seg.end_pose
     try:

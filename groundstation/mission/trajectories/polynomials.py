@@ -56,10 +56,9 @@ S7 = poly_derivs([0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0], 3)
 S7_INT = [0.0, 0.0, 0.0, 0.0, 0.0, 7.0, -14.0, 10.0, -2.5]
 
 
-def _hermite9_basis(conditions: tuple[int, ...] = (0, 5, 1, 6)) -> list[list[list[float]]]:
-    """Degree-9 polynomials on [0, 1], one per condition: row ``5 e + d`` is the d-th derivative
-    (d = 0..4) at end ``e`` (0: u = 0, 1: u = 1). The default four: value at 0, value at 1,
-    slope at 0, slope at 1.
+def _hermite9_basis() -> list[list[list[float]]]:
+    """The ten degree-9 polynomials on [0, 1], basis ``5 e + d`` for the d-th derivative
+    (d = 0..4) at end ``e`` (0: u = 0, 1: u = 1).
 
     Each has derivatives 0..4 prescribed at both ends (all zero except its own unit entry).
     Returned as ``basis[k][d]`` = coefficients of the d-th derivative of basis k (d = 0..4).
@@ -75,7 +74,7 @@ def _hermite9_basis(conditions: tuple[int, ...] = (0, 5, 1, 6)) -> list[list[lis
                     row.append(math.perm(j, d) * end ** (j - d))
             rows.append(row)
     basis = []
-    for row_index in conditions:  # basis k -> row with the unit condition
+    for row_index in range(10):  # basis k -> row k has the unit condition
         rhs = [Fraction(int(i == row_index)) for i in range(10)]
         coeffs = _solve_exact([[Fraction(int(v)) for v in row] for row in rows], rhs)
         basis.append(poly_derivs([float(c) for c in coeffs], 4))
@@ -98,11 +97,11 @@ def _solve_exact(a: list[list[Fraction]], b: list[Fraction]) -> list[Fraction]:
     return [m[i][n] for i in range(n)]
 
 
-H9 = _hermite9_basis()
-H9_FULL = _hermite9_basis(tuple(range(10)))
+H9_FULL = _hermite9_basis()
 """All ten degree-9 Hermite basis polynomials: ``H9_FULL[5 e + d]`` has d-th derivative 1 at end
 ``e`` (d = 0..4) and every other derivative 0..4 at both ends 0 (a move joining two states up to
-snap, ``paths.JoinPath``). ``H9`` is ``H9_FULL[0], [5], [1], [6]``."""
+snap, ``paths.JoinPath``)."""
+H9 = [H9_FULL[0], H9_FULL[5], H9_FULL[1], H9_FULL[6]]  # value at 0, at 1, slope at 0, at 1
 SMOOTHSTEP9 = H9[1]  # 126u^5 - 420u^6 + 540u^7 - 315u^8 + 70u^9
 
 

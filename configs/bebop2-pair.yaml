@@ -23,6 +23,7 @@ vehicles:
       identified_b: [0.21, 0.20, 1.01]
       yaw_deg: 0.0             # commanded heading (the paper leaves yaw free)
       attitude_tau_s: 0.15     # roll/pitch lag 2 zeta / omega_n (simulated: 0.147 s and 0.16 s)
+      attitude_damping_ratio: 0.7  # its damping ratio: the predictor models a second-order response
   - name: uav2
     sysid: 2
     model:
@@ -34,6 +35,7 @@ vehicles:
       identified_b: [0.21, 0.20, 1.01]
       yaw_deg: 0.0
       attitude_tau_s: 0.15
+      attitude_damping_ratio: 0.7
 
 payload:
   bar_length_m: 1.45           # = rho_des, the distance between the vehicles

@@ -81,13 +81,21 @@ presets:
     # which has no phase margin left behind that delay (limit cycle at ~1 Hz, docs/design.md
     # section 7). Lower kappa_D and higher kappa_1 on x_F, y_F; beta_F keeps the paper's gain (it
     # carries the vehicle-to-vehicle height difference, task 5's unbalanced load). alpha_F and
-    # rho_F at 1.0: x_F is vehicle 1's position, so vehicle 2's sideways and lengthwise position
+    # rho_F: x_F is vehicle 1's position, so vehicle 2's sideways and lengthwise position
     # loops run at kappa_1 of alpha_F and rho_F (rad/s per rad = m/s per m at the bar's end);
     # gains of 0.5 left vehicle 2 six times slower than vehicle 1. From the generalization
     # benchmark's tuning set (bench/generalize.py --set tune, seeds 0-15, both pairs, geometric
     # mean of the payload RMS): 0.5 -> 1.0 took it 0.055 -> 0.047 m (Bebop-like pair) and
-    # 0.047 -> 0.040 m (PX4 pair); 1.5-2.0 are no better and the bar's twist mode (bifilar
+    # 0.047 -> 0.040 m (PX4 pair); 1.5-2.0 were no better then and the bar's twist mode (bifilar
     # pendulum, ~1.3 Hz) starts to show (paper task 1 yaw RMS 0.3 -> 0.6 deg already at 1.0).
+    # 2026-12-24, with the second-order attitude model in the predictor (delay_compensation
+    # below), the loop took more gain on the generalization benchmark: kappa_D 0.9 and alpha_F,
+    # rho_F 1.25 gave 5-8 % lower payload RMS on tuning seeds 0-31 of all three pairs and bar yaw
+    # p95 4.1 -> 3.3 deg (Bebop-like). Not taken: on paper task 1 the bar's twist mode (1.45 Hz)
+    # then grows through the whole flight (yaw error 0.1 deg at 10 s, 4.5 deg at 80 s; RMS 0.6 ->
+    # 1.3-1.8 deg), either gain alone doubles it, and kappa_D 1.0-1.5 makes an off-centre load's
+    # twist unstable on the tuning set (6.7 deg yaw RMS). The twist mode, not the vehicles'
+    # tracking, bounds these gains.
     # x_F, y_F: the same small-signal gain kappa_1 kappa_2 = 3 /s as before, but the feedback
     # speed kappa_1 tanh(kappa_2 e) saturates at 1 m/s instead of 3 m/s (DEPARTURE: kappa_2 =
     # 3 instead of the paper's 1). A plan that starts a curve at full speed (a velocity step,
@@ -145,7 +153,7 @@ presets:
     max_dt_s: 0.2
     # DEPARTURE: delay compensation (groundstation/core/predictor.py). The controller acts on the
     # vehicle state predicted `horizon_s` ahead through the commands already sent (model eq. (15)
-    # with the adapted parameters, the link latency and a first-order attitude lag) and tracks
+    # with the adapted parameters, the link latency and the attitude response) and tracks
     # the payload reference previewed by the same time. Eq. (19) stays as published, on the
     # controller's own (predicted) signals: pairing each regressor with the velocity measured
     # later for its prediction target (delayed_adaptation: true) measured no different.
@@ -164,12 +172,20 @@ presets:
     # attitude_tau_s: 2 zeta / omega_n of the autopilot's attitude response (0.147 / 0.16 s),
     # for a vehicle whose config does not state its own (vehicles[i].model.attitude_tau_s); the
     # predictor models this lag itself, so it is not part of the latency.
+    # attitude_damping_ratio: zeta of that response, for a vehicle whose config does not state
+    # its own: the predictor models the second-order response as a delay and a shorter lag over
+    # the outer loops' band (0.105 s + 0.042 s for 0.147 s at zeta 0.7), instead of one 0.15 s
+    # lag whose gain is 14 % low and phase 5 deg short at 4 rad/s (predictor.py). Measured on
+    # the generalization benchmark's tuning seeds 0-15 (docs/tuning.md section 3): payload RMS
+    # geometric mean 0.043 -> 0.040 m (Bebop-like pair), p95 0.086 -> 0.076 m, bar yaw p95
+    # 4.3 -> 3.8 deg; 0 = the first-order lag alone.
     # velocity_lag_s: half the 50 ms linear-fit window of the velocity estimator.
     delay_compensation:
       enabled: true
       latency_s: 0.05
       horizon_s: 0.1
       attitude_tau_s: 0.15
+      attitude_damping_ratio: 0.7
       velocity_lag_s: 0.025
       delayed_adaptation: false
       horizon_from_latency: true

@@ -33,6 +33,7 @@ vehicles:
       hover_thrust: 0.3        # initial estimate (0.27 alone, 0.32 with half the bar), adapted in flight
       yaw_deg: 0.0
       attitude_tau_s: 0.09     # roll/pitch lag 2 zeta / omega_n (omega_n 15 rad/s, zeta 0.7)
+      attitude_damping_ratio: 0.7  # its damping ratio: the predictor models a second-order response
   - name: quad250-2
     sysid: 2
     model:
@@ -45,6 +46,7 @@ vehicles:
       hover_thrust: 0.3
       yaw_deg: 0.0
       attitude_tau_s: 0.10     # omega_n 14 rad/s, zeta 0.72
+      attitude_damping_ratio: 0.72
 
 payload:
   bar_length_m: 1.2            # = rho_des, the distance between the vehicles

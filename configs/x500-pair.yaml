@@ -35,6 +35,7 @@ vehicles:
       hover_thrust: 0.45       # initial estimate (0.39 alone, 0.49 with half the bar), adapted in flight
       yaw_deg: 0.0
       attitude_tau_s: 0.21     # roll/pitch lag 2 zeta / omega_n (omega_n 7 rad/s, zeta 0.75)
+      attitude_damping_ratio: 0.75 # its damping ratio: the predictor models a second-order response
   - name: x500-2
     sysid: 2
     model:
@@ -47,6 +48,7 @@ vehicles:
       hover_thrust: 0.45
       yaw_deg: 0.0
       attitude_tau_s: 0.25     # a slower tune (omega_n 6.5 rad/s, zeta 0.8)
+      attitude_damping_ratio: 0.8
 
 payload:
   bar_length_m: 2.0            # = rho_des, the distance between the vehicles (10" props: ~0.75 m clear)

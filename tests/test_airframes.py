@@ -208,6 +208,10 @@ REFUSED = {
         {"identified_a: [0.39, 0.40, 0.25]   #": "identified_a: [0.39, 0.0, 0.25]   #"},
         "must be > 0",
     ),
+    "a negative attitude damping ratio": (
+        {"attitude_damping_ratio: 0.7  #": "attitude_damping_ratio: -0.7  #"},
+        "attitude_damping_ratio",
+    ),
 }
 
 
@@ -237,6 +241,7 @@ ODD_BUT_ACCEPTED = {
     "a slow control loop": {"control_rate_hz: 100.0": "control_rate_hz: 15.0"},
     "a light hover thrust": {"hover_thrust: 0.5 ": "hover_thrust: 0.2 "},
     "a slow attitude lag stated": {"attitude_tau_s: 0.15 ": "attitude_tau_s: 0.6 "},
+    "an overdamped attitude response": {"attitude_damping_ratio: 0.7  #": "attitude_damping_ratio: 2.0  #"},
 }
 
 

@@ -15,8 +15,10 @@ from groundstation.core.controller import FormationController
 from groundstation.core.formation import positions_from_formation
 from groundstation.core.params import ControllerParams, DelayCompensation, PayloadGeometry, VehicleModel
 from groundstation.core.predictor import (
+    ATTITUDE_FIT_BAND_RAD_S,
     CommandHistory,
     advance_reference,
+    attitude_delay_and_lag,
     lag_taus,
     predict,
     push_command,
@@ -150,6 +152,125 @@ def test_predict_matches_a_brute_force_integration_of_the_model() -> None:
         want = _brute_force(times, ws, t0, pos, vel, a, b, c, 0.05, horizon, vlag, 0.15)
         np.testing.assert_allclose(got[0], want[0], atol=1e-5)
         np.testing.assert_allclose(got[1], want[1], atol=1e-4)
+
+
+# --- the second-order attitude response as a delay plus a lag ---------------------------------
+
+
+def _band_error(tau: float, zeta: float, delay: float, lag: float) -> float:
+    """Summed squared complex error of ``exp(-delay s) / (1 + lag s)`` against the second-order
+    response over the fit band."""
+    wn = 2.0 * zeta / tau
+    s = 1j * np.linspace(*ATTITUDE_FIT_BAND_RAD_S, 500)
+    second = 1.0 / (1.0 + 2.0 * zeta * s / wn + (s / wn) ** 2)
+    return float(np.sum(np.abs(np.exp(-delay * s) / (1.0 + lag * s) - second) ** 2))
+
+
+@pytest.mark.parametrize("tau, zeta", [(0.147, 0.7), (0.16, 0.72), (0.21, 0.75), (0.25, 0.8), (0.09, 0.7), (0.15, 1.2)])
+def test_attitude_delay_and_lag_fits_the_second_order_response(tau: float, zeta: float) -> None:
+    delay, lag = attitude_delay_and_lag(tau, zeta)
+    assert delay > 0.0 and lag >= 0.0
+    assert delay + lag == pytest.approx(tau)  # the low-frequency lag 2 zeta / omega_n is kept
+    fitted, first_order = _band_error(tau, zeta, delay, lag), _band_error(tau, zeta, 0.0, tau)
+    assert fitted < 0.25 * first_order
+    # the best delay on the grid: its neighbours fit no better
+    for step in (-tau / 400, tau / 400):
+        if 0.0 <= delay + step <= tau:
+            assert fitted <= _band_error(tau, zeta, delay + step, lag - step) + 1e-12
+
+
+def test_attitude_delay_and_lag_the_bebop_like_vehicle_and_the_limits() -> None:
+    delay, lag = attitude_delay_and_lag(0.147, 0.7)  # omega_n 9.5 rad/s
+    assert delay == pytest.approx(0.105, abs=0.003) and lag == pytest.approx(0.042, abs=0.003)
+    # a better damped response is more lag and less delay
+    assert attitude_delay_and_lag(0.15, 1.5)[0] < attitude_delay_and_lag(0.15, 0.7)[0]
+    assert attitude_delay_and_lag(0.15, None) == (0.0, 0.15)  # no damping ratio: the first-order lag
+    assert attitude_delay_and_lag(0.0, 0.7) == (0.0, 0.0)
+    for bad in ((-0.1, 0.7), (math.nan, 0.7), (0.15, 0.0), (0.15, -1.0), (0.15, math.inf)):
+        with pytest.raises(ValueError, match="attitude"):
+            attitude_delay_and_lag(*bad)
+
+
+def test_axis_delays_act_as_a_longer_latency_on_their_axes() -> None:
+    rng = np.random.default_rng(3)
+    times = [0.033 * k for k in range(25)]
+    h = CommandHistory()
+    for t in times:
+        h = push_command(h, t, rng.uniform(-1, 1, 6), TAUS, keep_s=5.0)
+    a, b, c = np.full(6, 0.4), np.full(6, 0.2), np.zeros(6)
+    pos, vel = rng.normal(0, 1, 6), rng.normal(0, 0.5, 6)
+    t0 = times[-1] + 0.01
+    kw = dict(horizon_s=0.1, velocity_lag_s=0.025, taus=TAUS)
+    delays = np.array([0.1, 0.1, 0.0, 0.08, 0.08, 0.0])
+    got = predict(h, t0, pos, vel, a, b, c, latency_s=0.05, axis_delays_s=delays, **kw)
+    for i, d in enumerate(delays):
+        want = predict(h, t0, pos, vel, a, b, c, latency_s=0.05 + d, **kw)
+        assert got[0][i] == pytest.approx(want[0][i], abs=1e-12) and got[1][i] == pytest.approx(want[1][i], abs=1e-12)
+    # zero delays: the prediction without them, bit for bit
+    same = predict(h, t0, pos, vel, a, b, c, latency_s=0.05, axis_delays_s=np.zeros(6), **kw)
+    plain = predict(h, t0, pos, vel, a, b, c, latency_s=0.05, **kw)
+    np.testing.assert_array_equal(same[0], plain[0])
+    np.testing.assert_array_equal(same[1], plain[1])
+
+
+def test_the_delay_plus_lag_predicts_a_second_order_vehicle_better() -> None:
+    """A vehicle whose attitude follows a second-order response (omega_n 9.5 rad/s, zeta 0.7),
+    commanded at 30 Hz with tilts at 1.3, 2.9 and 4.7 rad/s (the outer loops' band, where a closed
+    loop's commands are): predicted 0.1 s ahead, the delay-plus-lag model of
+    :func:`attitude_delay_and_lag` misses its velocity by a quarter of what the first-order lag
+    misses (measured 0.0028 against 0.0119 m/s RMS)."""
+    wn, zeta, latency, a, b = 9.5, 0.7, 0.05, 0.39, 0.21
+    tau = 2 * zeta / wn
+    delay, lag = attitude_delay_and_lag(tau, zeta)
+    dt, n_cmd = 1e-4, 150
+    cmd_t = [k / 30.0 for k in range(n_cmd)]
+    tt = np.array(cmd_t)
+    cmds = 0.3 * np.sin(1.3 * tt) + 0.3 * np.sin(2.9 * tt + 1.0) + 0.3 * np.sin(4.7 * tt + 2.0)
+    # the plant, finely integrated: y'' = wn^2 (w(t - L) - y) - 2 zeta wn y', a x'' + b x' = y
+    steps = int((cmd_t[-1] + 0.5) / dt)
+    y = yd = x = xd = 0.0
+    xs, vs = np.zeros(steps), np.zeros(steps)
+    k = 0
+    for n in range(steps):
+        t = n * dt
+        while k + 1 < n_cmd and cmd_t[k + 1] + latency <= t:
+            k += 1
+        w = cmds[k] if t >= cmd_t[0] + latency else 0.0
+        ydd = wn * wn * (w - y) - 2 * zeta * wn * yd
+        yd += dt * ydd
+        y += dt * yd
+        xdd = (y - b * xd) / a
+        xd += dt * xdd
+        x += dt * xd
+        xs[n], vs[n] = x, xd
+    errs = {"first order": [], "delay + lag": []}
+    for split, name in (((0.0, tau), "first order"), ((delay, lag), "delay + lag")):
+        taus = np.array([split[1], 0.0, 0.0, 0.0, 0.0, 0.0])
+        h = CommandHistory()
+        for j in range(n_cmd - 3):
+            h = push_command(h, cmd_t[j], [cmds[j], 0, 0, 0, 0, 0], taus, keep_s=1.0)
+            if j < 60:  # let both settle on the history first
+                continue
+            t0 = cmd_t[j] + 0.005
+            n0, n1 = int(round(t0 / dt)), int(round((t0 + 0.1) / dt))
+            _, v = predict(
+                h,
+                t0,
+                [xs[n0], 0, 0, 0, 0, 0],
+                [vs[n0], 0, 0, 0, 0, 0],
+                [a] * 6,
+                [b] * 6,
+                [0.0] * 6,
+                latency_s=latency,
+                horizon_s=0.1,
+                velocity_lag_s=0.0,
+                taus=taus,
+                axis_delays_s=[split[0], 0, 0, 0, 0, 0],
+            )
+            errs[name].append(v[0] - vs[n1])
+    rms = {name: float(np.sqrt(np.mean(np.square(e)))) for name, e in errs.items()}
+    print(f"\nvelocity prediction error 0.1 s ahead, RMS: {rms}")
+    assert rms["delay + lag"] < 0.5 * rms["first order"]
 
 
 # --- closed loop on a plant with the latency and the lag the predictor models ------------------

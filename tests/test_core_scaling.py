@@ -22,6 +22,7 @@ from groundstation.core.params import (
     TiltLimit,
     VehicleModel,
 )
+from groundstation.core.predictor import attitude_delay_and_lag
 from groundstation.core.scaling import command_scales, scaled_for_vehicle
 from groundstation.core.types import AutopilotKind, PayloadReference, VehicleState
 
@@ -207,3 +208,23 @@ def test_vehicle_attitude_lag_overrides_the_preset() -> None:
     slow = dataclasses.replace(BEBOP, attitude_tau_s=0.25)
     ctrl = FormationController(p, (BEBOP, slow), PayloadGeometry())
     assert ctrl._lag_taus.tolist() == [0.15, 0.15, 0.0, 0.25, 0.25, 0.0]
+
+
+def test_vehicle_attitude_damping_ratio_splits_its_lag_into_a_delay_and_a_lag() -> None:
+    """A damping ratio (the vehicle's, else the preset's; 0 = none) makes the predictor model the
+    second-order attitude response as a delay on x, y plus a shorter lag (predictor.py)."""
+    dc = dataclasses.replace(ADAPTIVE.delay_compensation, enabled=True, attitude_tau_s=0.15, attitude_damping_ratio=0.7)
+    p = dataclasses.replace(ADAPTIVE, delay_compensation=dc)
+    first_order = dataclasses.replace(BEBOP, attitude_damping_ratio=0.0)
+    ctrl = FormationController(p, (BEBOP, first_order), PayloadGeometry())
+    delay, lag = attitude_delay_and_lag(0.15, 0.7)
+    assert ctrl._axis_delays_f == [delay, delay, 0.0, 0.0, 0.0, 0.0]
+    assert ctrl._lag_taus.tolist() == [lag, lag, 0.0, 0.15, 0.15, 0.0]
+    # the vehicle's own damping ratio wins over the preset's
+    damped = dataclasses.replace(BEBOP, attitude_damping_ratio=1.2)
+    ctrl = FormationController(p, (damped, damped), PayloadGeometry())
+    assert ctrl._axis_delays_f is not None and ctrl._axis_delays_f[0] == attitude_delay_and_lag(0.15, 1.2)[0]
+    # none anywhere: the first-order lag alone, no delays
+    plain = dataclasses.replace(p, delay_compensation=dataclasses.replace(dc, attitude_damping_ratio=0.0))
+    ctrl = FormationController(plain, (BEBOP, BEBOP), PayloadGeometry())
+    assert ctrl._axis_delays_f is None and ctrl._lag_taus.tolist() == [0.15, 0.15, 0.0, 0.15, 0.15, 0.0]

@@ -29,7 +29,9 @@ commands act in the current body heading.
 Cost (2-core shared x86_64 machine, Python 3.11, numpy 2.4, median per step, 2026-12-21,
 ``bench/run.py``, load ~1): 'paper' about 52-53 us, 'pid' 71-72 us, 'adaptive' (shaping, 9
 parameters, delay compensation at 100 Hz) 98-99 us, of which the predictor ~20-25 us (more
-segments at higher control rates). The hot paths run on plain floats (``formation_rates_f``,
+segments at higher control rates). Since 2026-12-24 the predictor builds a second command schedule
+for the attitude response's delay on x, y (``attitude_delay_and_lag``): 44 -> 55 us per call on
+that day's more loaded machine. The hot paths run on plain floats (``formation_rates_f``,
 ``predict_f``, ``map_command_f`` and the other ``*_f`` helpers; the array functions wrap them):
 six-element numpy arrays cost more in call overhead than in arithmetic; the step's own records
 are built with ``types.record`` (no per-field frozen ``__setattr__``); inputs are checked once,
@@ -68,6 +70,7 @@ from groundstation.core.predictor import (
     PendingRegressor,
     advance_reference,
     advance_reference_f,
+    attitude_delay_and_lag,
     lag_taus,
     predict_f,
     push_command,
@@ -358,9 +361,20 @@ class FormationController:
             scaled_for_vehicle(params, self.vehicles[0]),
             scaled_for_vehicle(params, self.vehicles[1]),
         )
-        tau = params.delay_compensation.attitude_tau_s
-        self._lag_taus = lag_taus(*(tau if v.attitude_tau_s is None else v.attitude_tau_s for v in self.vehicles))
+        # the attitude response per vehicle: a delay (x, y) and a lag (predictor.py)
+        dc = params.delay_compensation
+        splits = [
+            attitude_delay_and_lag(
+                dc.attitude_tau_s if v.attitude_tau_s is None else v.attitude_tau_s,
+                (dc.attitude_damping_ratio if v.attitude_damping_ratio is None else v.attitude_damping_ratio) or None,
+            )
+            for v in self.vehicles
+        ]
+        self._lag_taus = lag_taus(splits[0][1], splits[1][1])
         self._lag_taus_f: list[float] = self._lag_taus.tolist()
+        d0, d1 = splits[0][0], splits[1][0]
+        self._axis_delays_f: list[float] | None = [d0, d0, 0.0, d1, d1, 0.0] if d0 or d1 else None
+        self._history_keep_s = dc.latency_s + max(d0, d1) + dc.velocity_lag_s + 0.05
         self._a_floor = np.concatenate([model_floor(params, v) for v in self.vehicles])
         self._a_floor_f: list[float] = self._a_floor.tolist()
         # One compensator per vehicle, chosen once; its state type is opaque to the step.
@@ -507,6 +521,7 @@ class FormationController:
                 horizon_s=dc.horizon_s,
                 velocity_lag_s=dc.velocity_lag_s,
                 taus=self._lag_taus_f,
+                axis_delays_s=self._axis_delays_f,
             )
             x_pred, x_dot = np.array(xp), np.array(vp)
             predicted = (x_pred, x_dot)
@@ -622,7 +637,7 @@ class FormationController:
         t_clock = t if state.t_s is None or t > state.t_s else state.t_s
         history = state.history
         if dc.enabled:
-            history = push_command(history, t, w_sent, self._lag_taus_f, keep_s=dc.latency_s + dc.velocity_lag_s + 0.05)
+            history = push_command(history, t, w_sent, self._lag_taus_f, keep_s=self._history_keep_s)
         if delayed_adaptation:
             sat = (new_vs[0].saturated_axes, new_vs[1].saturated_axes)
             pending = pending + (

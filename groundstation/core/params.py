@@ -119,6 +119,10 @@ class VehicleModel:
         attitude_tau_s: first-order model of this vehicle's roll/pitch response [s] (about
             ``2 zeta / omega_n`` of its attitude loop), used by the delay compensation; None: the
             preset's ``delay_compensation.attitude_tau_s``.
+        attitude_damping_ratio: damping ratio zeta of that response, which is then modelled as
+            second order: the delay compensation predicts it as a delay followed by a shorter lag
+            (``predictor.attitude_delay_and_lag``); 0: the first-order lag alone; None: the
+            preset's ``delay_compensation.attitude_damping_ratio``.
     """
 
     autopilot: AutopilotKind = choice(AutopilotKind, AutopilotKind.CLIMB_RATE)
@@ -132,6 +136,7 @@ class VehicleModel:
     identified_b: tuple[float, float, float] = numbers((0.21, 0.20, 1.01), length=3, ge=0.0)
     yaw_deg: float = number(0.0)
     attitude_tau_s: float | None = non_negative(None, le=1.0)
+    attitude_damping_ratio: float | None = non_negative(None, le=2.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -275,6 +280,9 @@ class DelayCompensation:
         horizon_s: how far ahead of the measurement time the state is predicted [s].
         attitude_tau_s: first-order model of the autopilot's roll/pitch response [s] (0: none),
             for a vehicle whose model does not state its own (``VehicleModel.attitude_tau_s``).
+        attitude_damping_ratio: damping ratio of that response, for a vehicle whose model does
+            not state its own: in (0, 2], the response is second order and predicted as a delay
+            plus a shorter lag (``predictor.attitude_delay_and_lag``); 0: a first-order lag.
         velocity_lag_s: age of the velocity estimate relative to the position [s] (linear fit:
             half its window).
         delayed_adaptation: adapt (eq. (19)) with each cycle's regressor and velocity reference
@@ -297,6 +305,7 @@ class DelayCompensation:
     latency_s: float = non_negative(0.05, le=1.0)
     horizon_s: float = non_negative(0.1, le=1.0)
     attitude_tau_s: float = non_negative(0.15, le=1.0)
+    attitude_damping_ratio: float = non_negative(0.0, le=2.0)
     velocity_lag_s: float = non_negative(0.025, le=1.0)
     delayed_adaptation: bool = flag(False)
     horizon_from_latency: bool = flag(False)

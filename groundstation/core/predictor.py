@@ -21,6 +21,16 @@ measurement time to the setpoint acting (``latency_s``), and ``tau`` a first-ord
 attitude response (each vehicle's ``VehicleModel.attitude_tau_s``, else the preset's
 ``attitude_tau_s``; 0 = none).
 
+The attitude response of a PX4-class autopilot is second order, ``1 / (1 + 2 zeta s / omega_n +
+s^2 / omega_n^2)``, whose low-frequency lag is ``2 zeta / omega_n``. With its damping ratio known
+(``attitude_damping_ratio``) the predictor models it as a delay ``d`` followed by a shorter lag
+``tau - d`` (:func:`attitude_delay_and_lag`: the first-order-plus-delay model closest to the
+second-order response over the outer loops' band, 0.5-6 rad/s). For zeta 0.7 and omega_n 9.5
+rad/s (the Bebop-like vehicle: 2 zeta / omega_n = 0.147 s) that is 0.105 s of delay and a 0.042 s
+lag: the response's complex error over the band is 13 times smaller than the 0.147 s lag's, whose
+gain is 14 % low and phase 5 deg short at 4 rad/s. The x, y axes then act ``L + d`` after the
+measurement (:func:`predict_f`'s ``axis_delays_s``).
+
 Prediction: the measured velocity is ``velocity_lag_s`` old (linear-fit estimator: half its
 window), the measured position is current. From the measured state the model is integrated to
 ``t + horizon_s`` through the commands already sent; commands that would act after the last one
@@ -34,6 +44,7 @@ Everything here is pure: the command history is part of the controller state.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -105,6 +116,42 @@ def lag_taus(attitude_tau_s: float, attitude_tau_1_s: float | None = None) -> np
     """
     t1 = attitude_tau_s if attitude_tau_1_s is None else attitude_tau_1_s
     return np.array([attitude_tau_s, attitude_tau_s, 0.0, t1, t1, 0.0])
+
+
+ATTITUDE_FIT_BAND_RAD_S = (0.5, 6.0)
+"""Band of the delay-plus-lag fit of a second-order attitude response [rad/s]: where the outer
+loops (velocity, position, the cables' pendulum modes) cross over and need its phase."""
+
+
+@functools.lru_cache(maxsize=64)
+def attitude_delay_and_lag(attitude_tau_s: float, damping_ratio: float | None) -> tuple[float, float]:
+    """The delay and the first-order lag ``(d, tau - d)`` [s] that model a second-order attitude
+    response of low-frequency lag ``attitude_tau_s = 2 zeta / omega_n`` and damping ratio
+    ``damping_ratio`` (zeta) over :data:`ATTITUDE_FIT_BAND_RAD_S` (module docstring).
+
+    The delay minimizes the summed squared complex error of ``exp(-d s) / (1 + (tau - d) s)``
+    against ``1 / (1 + 2 zeta s / omega_n + s^2 / omega_n^2)`` at 221 frequencies of the band, ``d``
+    on a grid of ``tau / 400``; the low-frequency lag ``d + (tau - d) = tau`` is kept. None (no
+    damping ratio known) or a zero lag: the first-order lag alone, ``(0, tau)``.
+
+    Raises:
+        ValueError: the lag is negative or not finite, or the damping ratio is not positive.
+    """
+    if not (math.isfinite(attitude_tau_s) and attitude_tau_s >= 0.0):
+        raise ValueError(f"attitude lag: must be a finite number >= 0 s, got {attitude_tau_s!r}")
+    if damping_ratio is None or attitude_tau_s == 0.0:
+        return 0.0, float(attitude_tau_s)
+    if not (math.isfinite(damping_ratio) and damping_ratio > 0.0):
+        raise ValueError(f"attitude damping ratio: must be a finite number > 0, got {damping_ratio!r}")
+    tau = float(attitude_tau_s)
+    omega_n = 2.0 * damping_ratio / tau
+    s = 1j * np.linspace(*ATTITUDE_FIT_BAND_RAD_S, 221)
+    second_order = 1.0 / (1.0 + 2.0 * damping_ratio * s / omega_n + (s / omega_n) ** 2)
+    d = np.linspace(0.0, tau, 401)[:, None]
+    model = np.exp(-d * s) / (1.0 + (tau - d) * s)
+    best = int(np.argmin(np.sum(np.abs(model - second_order) ** 2, axis=1)))
+    delay = float(d[best, 0])
+    return delay, tau - delay
 
 
 def push_command(
@@ -197,6 +244,7 @@ def predict(
     horizon_s: float,
     velocity_lag_s: float,
     taus: np.ndarray | list[float],
+    axis_delays_s: np.ndarray | list[float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Predicted positions and velocities (6,) at ``t_s + horizon_s`` (:func:`predict_f` as arrays)."""
     xs, vs = predict_f(
@@ -211,6 +259,7 @@ def predict(
         horizon_s=horizon_s,
         velocity_lag_s=velocity_lag_s,
         taus=taus,
+        axis_delays_s=axis_delays_s,
     )
     return np.array(xs), np.array(vs)
 
@@ -228,6 +277,7 @@ def predict_f(
     horizon_s: float,
     velocity_lag_s: float,
     taus: np.ndarray | list[float],
+    axis_delays_s: np.ndarray | list[float] | None = None,
 ) -> tuple[list[float], list[float]]:
     """Predicted positions and velocities (6 floats each) at ``t_s + horizon_s``.
 
@@ -244,6 +294,8 @@ def predict_f(
         horizon_s: how far ahead of ``t_s`` to predict [s].
         velocity_lag_s: age of ``vel`` relative to ``pos`` [s].
         taus: per-axis lag time constants (6,) (:func:`lag_taus`).
+        axis_delays_s: per-axis delay added to ``latency_s`` (6,) [s] (the attitude response's
+            delay part on x, y, :func:`attitude_delay_and_lag`); None: none.
     """
     if len(history) == 0 or (horizon_s <= 0.0 and velocity_lag_s <= 0.0):
         return floats(pos), floats(vel)
@@ -253,50 +305,35 @@ def predict_f(
     lams = [bb * kk for bb, kk in zip(floats(b), ks)]
     cs = floats(c)
     mus = [1.0 / q if q > 0.0 else 0.0 for q in floats(taus)]
-    times = history.t_s
-    n = len(times)
+    delays = [latency_s] * 6 if axis_delays_s is None else [latency_s + dd for dd in floats(axis_delays_s)]
     s0 = t_s - velocity_lag_s
     s_end = t_s + horizon_s
-    # the segment in force at s0: the last command activated at or before s0 (or the first)
-    j = 0
-    while j + 1 < n and times[j + 1] + latency_s <= s0:
-        j += 1
-    j_start = j
-    act = times[j] + latency_s
-    # The schedule (common to the six axes): (span, move_x, command row in force) per segment.
     w_rows = history.w_rows
-    schedule: list[tuple[float, bool, tuple[float, ...]]] = []
-    s = s0
-    while s < s_end - 1e-12:
-        nxt = times[j + 1] + latency_s if j + 1 < n else math.inf
-        seg_end = min(nxt, s_end, t_s if s < t_s - 1e-12 else math.inf)
-        span = seg_end - s
-        if span > 1e-12:
-            schedule.append((span, s >= t_s - 1e-12, w_rows[j]))  # before t_s only the velocity catches up
-        s = seg_end
-        if j + 1 < n and s >= nxt - 1e-12:
-            j += 1
-    y0_row = history.y_rows[j_start]
     exp = math.exp
-    # the schedule with exp(-mu t) and (1 - exp(-mu t)) / mu per segment, once per distinct lag
-    # (shared by the axes)
-    lag_schedules: dict[float, list[tuple[float, bool, tuple[float, ...], float, float]]] = {}
-    for mu in mus:
-        if mu > 0.0 and mu not in lag_schedules:
-            lag_schedules[mu] = [
-                (t, mx, row, g, (1.0 - g) / mu) for t, mx, row, g in ((*seg, exp(-mu * seg[0])) for seg in schedule)
+    # the schedule per distinct delay (shared by the axes with that delay), and with exp(-mu t)
+    # and (1 - exp(-mu t)) / mu per segment once per distinct (delay, lag)
+    schedules: dict[float, tuple[int, float, list[tuple[float, bool, tuple[float, ...]]]]] = {}
+    lag_schedules: dict[tuple[float, float], list[tuple[float, bool, tuple[float, ...], float, float]]] = {}
+    for delay, mu in zip(delays, mus):
+        if delay not in schedules:
+            schedules[delay] = _schedule(history, t_s, s0, s_end, delay)
+        if mu > 0.0 and (delay, mu) not in lag_schedules:
+            lag_schedules[(delay, mu)] = [
+                (t, mx, row, g, (1.0 - g) / mu)
+                for t, mx, row, g in ((*seg, exp(-mu * seg[0])) for seg in schedules[delay][2])
             ]
     for i in range(6):
-        # Axis i through the schedule: _segment() inlined (the same operations, in the same order;
+        # Axis i through its schedule: _segment() inlined (the same operations, in the same order;
         # what does not change between segments is computed once).
         x, v, lam, k, c_i, mu = xs[i], vs[i], lams[i], ks[i], cs[i], mus[i]
+        j_start, act, schedule = schedules[delays[i]]
         w = w_rows[j_start][i]
-        y = y0_row[i]
+        y = history.y_rows[j_start][i]
         if s0 > act:
             y = w + (y - w) * exp(-mu * (s0 - act)) if mu > 0.0 else w
         if mu > 0.0:
             d = lam - mu
-            for t, move_x, row, g, e_mu in lag_schedules[mu]:
+            for t, move_x, row, g, e_mu in lag_schedules[(delays[i], mu)]:
                 w = row[i]
                 drive = k * (w - c_i)
                 lt = lam * t
@@ -341,6 +378,35 @@ def predict_f(
                 v = v * e + drive * big_e
         xs[i], vs[i] = x, v
     return xs, vs
+
+
+def _schedule(
+    history: CommandHistory, t_s: float, s0: float, s_end: float, latency_s: float
+) -> tuple[int, float, list[tuple[float, bool, tuple[float, ...]]]]:
+    """The command segments from ``s0`` to ``s_end`` for commands acting ``latency_s`` after their
+    time: the index of the command in force at ``s0`` (the last activated at or before it, or the
+    first), its activation time, and ``(span, move_x, command row)`` per segment (before ``t_s``
+    only the velocity catches up: ``move_x`` False)."""
+    times = history.t_s
+    n = len(times)
+    j = 0
+    while j + 1 < n and times[j + 1] + latency_s <= s0:
+        j += 1
+    j_start = j
+    act = times[j] + latency_s
+    w_rows = history.w_rows
+    schedule: list[tuple[float, bool, tuple[float, ...]]] = []
+    s = s0
+    while s < s_end - 1e-12:
+        nxt = times[j + 1] + latency_s if j + 1 < n else math.inf
+        seg_end = min(nxt, s_end, t_s if s < t_s - 1e-12 else math.inf)
+        span = seg_end - s
+        if span > 1e-12:
+            schedule.append((span, s >= t_s - 1e-12, w_rows[j]))
+        s = seg_end
+        if j + 1 < n and s >= nxt - 1e-12:
+            j += 1
+    return j_start, act, schedule
 
 
 ReferenceFloats = tuple[list[list[float]], tuple[float, float, float, float, float, float]]

@@ -190,15 +190,20 @@ presets:
       delayed_adaptation: false
       horizon_from_latency: true
       min_gain_scale: 0.5
-      # DEPARTURE: a pair whose attitude response lags more than attitude_tau_s above (the
-      # 0.15 s these gains were tuned with) runs the horizontal gains times s = max(reference /
-      # tau, min_gain_scale), the bias gains times s^2 (groundstation/core/latency.py): the
-      # X500-class pair (0.25 s) at 0.6, every other shipped pair at 1. Measured with the X500
-      # pair on random missions of the generalization benchmark (tuning seeds 0-9 + held-out
-      # 1000-1011): without it 9 crashes in 22, with a 0.2 s reference (s = 0.8) 5, with this
-      # one none; the price is accuracy on aggressive missions (the 4.1 m/s^2 circle
-      # 0.06 -> 0.16 m RMS; docs/tuning.md section 6).
+      # DEPARTURE: a pair whose attitude response lags more than attitude_reference_tau_s runs
+      # the horizontal gains times s = max(reference / tau, min_gain_scale), the bias gains
+      # times s^2 (groundstation/core/latency.py): the X500-class pair (0.25 s) at 0.68, every
+      # other shipped pair at 1. Measured with the X500 pair on random missions of the
+      # generalization benchmark, with the first-order lag model and the reference at the
+      # 0.15 s these gains were tuned with (tuning seeds 0-9 + held-out 1000-1011): without it 9
+      # crashes in 22, with a 0.2 s reference (s = 0.8) 5, with 0.15 s none; the price was
+      # accuracy on aggressive missions (the 4.1 m/s^2 circle 0.06 -> 0.16 m RMS; docs/tuning.md
+      # section 6). With the second-order attitude model (2026-12-24), tuning seeds 0-63:
+      # 0.17 s has the same 2 crashes as 0.15 s (seeds 56 and 60: 0.5 m cables, vehicle-bar
+      # contact) and 8-9 % lower payload RMS, the circle 0.141 -> 0.109 m; 0.19 s added a crash
+      # (seed 3, at the set-down).
       attitude_gain_scaling: true
+      attitude_reference_tau_s: 0.17
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover
     # thrust integral absorbs the payload weight and its task-5 changes. Gain and bounds are

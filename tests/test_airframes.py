@@ -145,23 +145,23 @@ def test_the_fast_missions_reach_4_m_s2_within_the_configured_tilt(mission: str)
 def test_the_default_controller_flies_the_fast_circle_and_the_attitude_scaling_costs_its_accuracy(
     tmp_path: Path,
 ) -> None:
-    """The X500's horizontal loop runs 0.6x slower for its attitude lag (no crash in 22 random
-    missions instead of 9, docs/tuning.md section 6); on this 4.1 m/s^2 circle that trade costs
-    accuracy: the issue's 0.10 m is met only without the scaling. Both sides are pinned."""
+    """The X500's horizontal loop runs 0.68x slower for its attitude lag (no crash in 22 random
+    missions instead of 9 at 0.6x, docs/tuning.md section 6); on this 4.1 m/s^2 circle that trade
+    costs accuracy: the issue's 0.10 m is met only without the scaling. Both sides are pinned."""
     from groundstation.sim.runner import run_simulation
 
     code, metrics, out = _sim([str(EXAMPLES / "x500-fast-circle.yaml"), "--config", "x500-pair"], tmp_path)
     assert code == 0, out
     assert metrics is not None and not metrics["crashed"]
     assert metrics["max_payload_accel_des_mps2"] >= 4.0
-    assert metrics["payload_error_norm_m"]["rms"] < 0.20  # measured 0.158 m (seed 0)
+    assert metrics["payload_error_norm_m"]["rms"] < 0.15  # measured 0.109 m (seed 0; 0.158 m before 2026-12-24)
     preset = load_controller("adaptive")
     unscaled = dataclasses.replace(
         preset, delay_compensation=dataclasses.replace(preset.delay_compensation, attitude_gain_scaling=False)
     )
     mission = load_mission(EXAMPLES / "x500-fast-circle.yaml")
     m = run_simulation(resolve_setup(load_pair_config("x500-pair"), unscaled, mission), seed=0).metrics
-    assert not m["crashed"] and m["payload_error_norm_m"]["rms"] < 0.10  # measured 0.062 m
+    assert not m["crashed"] and m["payload_error_norm_m"]["rms"] < 0.10  # measured 0.054 m (0.062 m before 2026-12-24)
 
 
 # ------------------------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import replace
 
@@ -128,11 +129,15 @@ def test_a_slower_attitude_response_slows_the_horizontal_loop_by_reference_over_
     preset = _auto_preset()
     dc = preset.delay_compensation
     assert dc.attitude_gain_scaling and dc.attitude_tau_s == pytest.approx(0.15)
-    assert attitude_gain_scale(dc, 0.25) == pytest.approx(0.6)  # the X500-class pair
+    assert dc.gain_reference_tau_s == pytest.approx(0.17)  # the preset's reference, not its default lag
+    assert attitude_gain_scale(dc, 0.25) == pytest.approx(0.68)  # the X500-class pair
     assert attitude_gain_scale(dc, 0.15) == 1.0  # the Bebop-like pairs keep the preset
+    assert attitude_gain_scale(dc, 0.17) == 1.0
     assert attitude_gain_scale(dc, 2.0) == dc.min_gain_scale  # never below the floor
+    # without a reference of its own the lag the gains were tuned with is the reference
+    assert attitude_gain_scale(dataclasses.replace(dc, attitude_reference_tau_s=None), 0.25) == pytest.approx(0.6)
     flown, s = with_attitude_lag(preset, 0.25)
-    assert s == pytest.approx(0.6)
+    assert s == pytest.approx(0.68)
     assert flown.kappa_d[:2] == pytest.approx((preset.kappa_d[0] * s, preset.kappa_d[1] * s))
     assert flown.kappa_d[2] == preset.kappa_d[2]  # vertical untouched
     assert flown.kappa_1[:2] == pytest.approx((preset.kappa_1[0] * s, preset.kappa_1[1] * s))
@@ -169,5 +174,5 @@ def test_the_flight_setup_slows_only_the_pair_that_lags() -> None:
     bebop = resolve_setup(load_pair_config("bebop2-pair"), preset, mission)
     assert bebop.controller.kappa_d == preset.kappa_d  # 0.15 s: the preset as tuned
     x500 = resolve_setup(load_pair_config("x500-pair"), preset, mission)  # 0.21 / 0.25 s: the slower counts
-    assert x500.controller.kappa_d[0] == pytest.approx(preset.kappa_d[0] * 0.6)
-    assert x500.preset.kappa_d[0] == pytest.approx(preset.kappa_d[0] * 0.6)  # the live follower's base
+    assert x500.controller.kappa_d[0] == pytest.approx(preset.kappa_d[0] * 0.68)
+    assert x500.preset.kappa_d[0] == pytest.approx(preset.kappa_d[0] * 0.68)  # the live follower's base

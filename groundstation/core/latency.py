@@ -35,16 +35,18 @@ Why (docs/tuning.md section 8, measured on task 1 with the Bebop-like pair):
 
 The same horizontal gains are also slowed for a slow attitude response
 (:func:`with_attitude_lag`, ``delay_compensation.attitude_gain_scaling``): a pair whose slower
-vehicle's roll/pitch lag (2 zeta / omega_n) ``tau`` exceeds the preset's ``attitude_tau_s`` (the
-lag its gains were tuned with) runs its horizontal loop ``s_att = clip(attitude_tau_s / tau,
-min_gain_scale, 1)`` times slower, with the same rule as above (``kappa_d``, ``kappa_1`` x, y and
-the a, b adaptation gains times ``s_att``, the c1, c2 gains times ``s_att^2``; the horizon is not changed: the predictor
-models the lag itself). Why: the velocity loop's crossover must stay below the attitude
-bandwidth, whose phase lag grows with ``tau``. A faster vehicle keeps the preset (``s_att = 1``).
-Measured with the X500-class pair (0.25 s; docs/tuning.md section 6): with the reference at the
-0.15 s the gains were tuned with (``s_att`` 0.6), no crash in 22 random missions (9 without the
-scaling, 5 with a 0.2 s reference), at the price of 0.16 m instead of 0.06 m RMS on the
-4.1 m/s^2 circle.
+vehicle's roll/pitch lag (2 zeta / omega_n) ``tau`` exceeds the preset's reference
+(``attitude_reference_tau_s``, else its ``attitude_tau_s``, the lag its gains were tuned with) runs
+its horizontal loop ``s_att = clip(reference / tau, min_gain_scale, 1)`` times slower, with the
+same rule as above (``kappa_d``, ``kappa_1`` x, y and the a, b adaptation gains times ``s_att``,
+the c1, c2 gains times ``s_att^2``; the horizon is not changed: the predictor models the lag
+itself). Why: the velocity loop's crossover must stay below the attitude bandwidth, whose phase
+lag grows with ``tau``. A faster vehicle keeps the preset (``s_att = 1``). Measured with the
+X500-class pair (0.25 s; docs/tuning.md section 6): with the reference at the 0.15 s the gains
+were tuned with (``s_att`` 0.6), no crash in 22 random missions (9 without the scaling, 5 with a
+0.2 s reference), at the price of 0.16 m instead of 0.06 m RMS on the 4.1 m/s^2 circle. With the
+second-order attitude model (2026-12-24) the reference is 0.17 s (``s_att`` 0.68): the same 2
+crashes as at 0.15 s in 64 tuning missions, 8-9 % lower payload RMS, the circle at 0.109 m.
 
 Everything here is pure.
 """
@@ -171,7 +173,7 @@ def attitude_gain_scale(dc: DelayCompensation, attitude_tau_s: float) -> float:
     """
     if not (math.isfinite(attitude_tau_s) and attitude_tau_s >= 0.0):
         raise ValueError(f"attitude lag: must be a finite number >= 0 s, got {attitude_tau_s!r}")
-    ref = dc.attitude_tau_s
+    ref = dc.gain_reference_tau_s
     if attitude_tau_s <= ref:
         return 1.0
     return max(dc.min_gain_scale, ref / attitude_tau_s)

@@ -297,8 +297,10 @@ class DelayCompensation:
             its gains are scaled by ``clip(latency_s / latency, min_gain_scale, 1)`` (in (0, 1]);
             also the floor of ``attitude_gain_scaling``'s factor.
         attitude_gain_scaling: slow the horizontal loop for a pair whose attitude response lags
-            more than ``attitude_tau_s``, the lag the preset's gains were tuned with
-            (``core/latency.py``, ``with_attitude_lag``).
+            more than ``attitude_reference_tau_s`` (``core/latency.py``, ``with_attitude_lag``).
+        attitude_reference_tau_s: the slowest attitude response the preset's horizontal gains fly
+            unchanged [s] (``attitude_gain_scaling``); None: ``attitude_tau_s``, the lag they
+            were tuned with.
     """
 
     enabled: bool = flag(False)
@@ -311,9 +313,15 @@ class DelayCompensation:
     horizon_from_latency: bool = flag(False)
     min_gain_scale: float = positive(0.5, le=1.0)
     attitude_gain_scaling: bool = flag(False)
+    attitude_reference_tau_s: float | None = positive(None, le=1.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)
+
+    @property
+    def gain_reference_tau_s(self) -> float:
+        """The attitude lag up to which the horizontal gains stay as they are [s]."""
+        return self.attitude_tau_s if self.attitude_reference_tau_s is None else self.attitude_reference_tau_s
 
 
 @dataclass(frozen=True)

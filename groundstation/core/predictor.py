@@ -63,8 +63,8 @@ class CommandHistory:
     Attributes:
         t_s: measurement time of the cycle that computed each command [s].
         w_rows: world-frame commands as sent, both vehicles stacked, one 6-tuple per command.
-        y_rows: attitude-lag model state at each command's activation time ``t_s + latency``,
-            one 6-tuple per command.
+        y_rows: attitude-lag model state at each command's activation time ``t_s + latency``
+            (plus the axis' attitude delay, :func:`predict_f`), one 6-tuple per command.
     """
 
     t_s: tuple[float, ...] = ()

@@ -93,9 +93,9 @@ presets:
     # rho_F 1.25 gave 5-8 % lower payload RMS on tuning seeds 0-31 of all three pairs and bar yaw
     # p95 4.1 -> 3.3 deg (Bebop-like). Not taken: on paper task 1 the bar's twist mode (1.45 Hz)
     # then grows through the whole flight (yaw error 0.1 deg at 10 s, 4.5 deg at 80 s; RMS 0.6 ->
-    # 1.3-1.8 deg), either gain alone doubles it, and kappa_D 1.0-1.5 makes an off-centre load's
-    # twist unstable on the tuning set (6.7 deg yaw RMS). The twist mode, not the vehicles'
-    # tracking, bounds these gains.
+    # 1.3-1.8 deg), either gain alone raises the RMS to 0.9 deg, and kappa_D 1.0-1.5 makes an
+    # off-centre load's twist unstable on the tuning set (6.7 deg yaw RMS). The twist mode, not
+    # the vehicles' tracking, bounds these gains (docs/tuning.md section 3).
     # x_F, y_F: the same small-signal gain kappa_1 kappa_2 = 3 /s as before, but the feedback
     # speed kappa_1 tanh(kappa_2 e) saturates at 1 m/s instead of 3 m/s (DEPARTURE: kappa_2 =
     # 3 instead of the paper's 1). A plan that starts a curve at full speed (a velocity step,

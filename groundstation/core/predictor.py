@@ -44,7 +44,6 @@ Everything here is pure: the command history is part of the controller state.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -123,16 +122,16 @@ ATTITUDE_FIT_BAND_RAD_S = (0.5, 6.0)
 loops (velocity, position, the cables' pendulum modes) cross over and need its phase."""
 
 
-@functools.lru_cache(maxsize=64)
 def attitude_delay_and_lag(attitude_tau_s: float, damping_ratio: float | None) -> tuple[float, float]:
     """The delay and the first-order lag ``(d, tau - d)`` [s] that model a second-order attitude
     response of low-frequency lag ``attitude_tau_s = 2 zeta / omega_n`` and damping ratio
     ``damping_ratio`` (zeta) over :data:`ATTITUDE_FIT_BAND_RAD_S` (module docstring).
 
     The delay minimizes the summed squared complex error of ``exp(-d s) / (1 + (tau - d) s)``
-    against ``1 / (1 + 2 zeta s / omega_n + s^2 / omega_n^2)`` at 221 frequencies of the band, ``d``
-    on a grid of ``tau / 400``; the low-frequency lag ``d + (tau - d) = tau`` is kept. None (no
-    damping ratio known) or a zero lag: the first-order lag alone, ``(0, tau)``.
+    against ``1 / (1 + 2 zeta s / omega_n + s^2 / omega_n^2)`` at 221 frequencies of the band: on
+    a grid of ``tau / 40`` over ``[0, tau]``, then of ``tau / 800`` around the best (~1 ms); the
+    low-frequency lag ``d + (tau - d) = tau`` is kept. None (no damping ratio known) or a zero
+    lag: the first-order lag alone, ``(0, tau)``.
 
     Raises:
         ValueError: the lag is negative or not finite, or the damping ratio is not positive.
@@ -147,10 +146,15 @@ def attitude_delay_and_lag(attitude_tau_s: float, damping_ratio: float | None) -
     omega_n = 2.0 * damping_ratio / tau
     s = 1j * np.linspace(*ATTITUDE_FIT_BAND_RAD_S, 221)
     second_order = 1.0 / (1.0 + 2.0 * damping_ratio * s / omega_n + (s / omega_n) ** 2)
-    d = np.linspace(0.0, tau, 401)[:, None]
-    model = np.exp(-d * s) / (1.0 + (tau - d) * s)
-    best = int(np.argmin(np.sum(np.abs(model - second_order) ** 2, axis=1)))
-    delay = float(d[best, 0])
+
+    def best_of(delays: np.ndarray) -> float:
+        d = delays[:, None]
+        model = np.exp(-d * s) / (1.0 + (tau - d) * s)
+        return float(delays[int(np.argmin(np.sum(np.abs(model - second_order) ** 2, axis=1)))])
+
+    coarse = best_of(np.linspace(0.0, tau, 41))
+    step = tau / 40.0
+    delay = best_of(np.linspace(max(0.0, coarse - step), min(tau, coarse + step), 41))
     return delay, tau - delay
 
 

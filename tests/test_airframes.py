@@ -145,9 +145,10 @@ def test_the_fast_missions_reach_4_m_s2_within_the_configured_tilt(mission: str)
 def test_the_default_controller_flies_the_fast_circle_and_the_attitude_scaling_costs_its_accuracy(
     tmp_path: Path,
 ) -> None:
-    """The X500's horizontal loop runs 0.68x slower for its attitude lag (no crash in 22 random
-    missions instead of 9 at 0.6x, docs/tuning.md section 6); on this 4.1 m/s^2 circle that trade
-    costs accuracy: the issue's 0.10 m is met only without the scaling. Both sides are pinned."""
+    """The X500's horizontal loop runs at 0.68 of the preset's speed for its attitude lag (at 0.6:
+    no crash in 22 random missions instead of 9 without the scaling; 2 in 64 tuning missions at
+    either speed, docs/tuning.md section 6); on this 4.1 m/s^2 circle that trade costs accuracy:
+    the issue's 0.10 m is met only without the scaling. Both sides are pinned."""
     from groundstation.sim.runner import run_simulation
 
     code, metrics, out = _sim([str(EXAMPLES / "x500-fast-circle.yaml"), "--config", "x500-pair"], tmp_path)

@@ -14,6 +14,7 @@ from groundstation.errors import InputError
 from groundstation.mission import (
     AddMass,
     DragPlates,
+    Mission,
     ModelError,
     PlateSpec,
     PointMass,
@@ -200,25 +201,28 @@ def test_transition_into_a_curve_at_full_speed_joins_its_motion(tmp_path: Path) 
     assert _kicks(m) == []
 
 
+def _circle_stopping_at_full_speed_then(
+    tmp_path: Path, goto: str, *, start_yaw_deg: float = 0.0, yaw: str = ""
+) -> Mission:
+    """A mission: a circle about the origin that ends at full speed (no ramp out), then ``goto``
+    (its YAML lines); ``yaw``: the circle's yaw line, if any."""
+    circle_yaw = f"\n    yaw: {yaw}" if yaw else ""
+    text = f"""\
+start: {{position_m: [0, 1, 0.6], yaw_deg: {start_yaw_deg!r}}}
+segments:
+  - type: circle
+    z0_m: 0.6
+    period_s: 8
+    ramp_in_s: 3
+    ramp_out_s: 0
+    cycles: 1{circle_yaw}
+  - type: goto
+{textwrap.indent(textwrap.dedent(goto), "    ")}"""
+    return load_mission(write(tmp_path, text))
+
+
 def test_goto_after_a_curve_at_full_speed_starts_from_its_motion(tmp_path: Path) -> None:
-    m = load_mission(
-        write(
-            tmp_path,
-            """\
-        start: {position_m: [0, 1, 0.6]}
-        segments:
-          - type: circle
-            z0_m: 0.6
-            period_s: 8
-            ramp_in_s: 3
-            ramp_out_s: 0
-            cycles: 1
-          - type: goto
-            position_m: [0, 0, 1.0]
-            duration_s: 5
-        """,
-        )
-    )
+    m = _circle_stopping_at_full_speed_then(tmp_path, "position_m: [0, 0, 1.0]\nduration_s: 5\n")
     circle, goto = m.trajectory.segments
     a, b = circle.sample(circle.duration_s), goto.sample(0.0)
     assert np.linalg.norm(a.vel_m_s) > 0.5
@@ -229,25 +233,12 @@ def test_goto_after_a_curve_at_full_speed_starts_from_its_motion(tmp_path: Path)
 
 
 def test_goto_with_a_radial_yaw_after_a_curve_keeps_its_profile(tmp_path: Path) -> None:
-    m = load_mission(
-        write(
-            tmp_path,
-            """\
-        start: {position_m: [0, 1, 0.6], yaw_deg: 161.56505117707798}
-        segments:
-          - type: circle
-            z0_m: 0.6
-            period_s: 8
-            ramp_in_s: 3
-            ramp_out_s: 0
-            cycles: 1
-            yaw: {mode: radial, centre_m: [3, 0]}
-          - type: goto
-            position_m: [1.5, 0, 1.0]
-            duration_s: 5
-            yaw: {mode: radial, centre_m: [3, 0]}
-        """,
-        )
+    radial = "{mode: radial, centre_m: [3, 0]}"
+    m = _circle_stopping_at_full_speed_then(
+        tmp_path,
+        f"position_m: [1.5, 0, 1.0]\nduration_s: 5\nyaw: {radial}\n",
+        start_yaw_deg=161.56505117707798,  # radial about (3, 0) at the start (0, 1)
+        yaw=radial,
     )
     circle, goto = m.trajectory.segments
     a, b = circle.sample(circle.duration_s), goto.sample(0.0)

@@ -142,27 +142,29 @@ def test_the_fast_missions_reach_4_m_s2_within_the_configured_tilt(mission: str)
     assert any(f.severity == "error" for f in check_mission(m, default.limits))
 
 
-def test_the_default_controller_flies_the_fast_circle_and_the_attitude_scaling_costs_its_accuracy(
+def test_the_default_controller_flies_the_fast_circle_within_the_target_by_its_feedforward_lead(
     tmp_path: Path,
 ) -> None:
-    """The X500's horizontal loop runs at 0.68 of the preset's speed for its attitude lag (at 0.6:
-    no crash in 22 random missions instead of 9 without the scaling; 2 in 64 tuning missions at
-    either speed, docs/tuning.md section 6); on this 4.1 m/s^2 circle that trade costs accuracy:
-    the issue's 0.10 m is met only without the scaling. Both sides are pinned."""
+    """The X500's horizontal loop runs at 0.68 of the preset's speed for its attitude lag (2 crashes
+    in 64 tuning missions instead of 9 in 22 without it, docs/tuning.md section 6); its
+    feed-forward takes the reference 0.03 / 0.05 s later for the same lag. On this 4.1 m/s^2
+    circle the issue's 0.10 m is met with the lead, and was not without it (the vehicles ran
+    32-44 ms ahead of their reference). Both sides are pinned."""
     from groundstation.sim.runner import run_simulation
 
     code, metrics, out = _sim([str(EXAMPLES / "x500-fast-circle.yaml"), "--config", "x500-pair"], tmp_path)
     assert code == 0, out
     assert metrics is not None and not metrics["crashed"]
     assert metrics["max_payload_accel_des_mps2"] >= 4.0
-    assert metrics["payload_error_norm_m"]["rms"] < 0.15  # measured 0.109 m (seed 0; 0.158 m before 2026-12-24)
+    assert metrics["payload_error_norm_m"]["rms"] < 0.07  # measured 0.042 m (seed 0)
     preset = load_controller("adaptive")
-    unscaled = dataclasses.replace(
-        preset, delay_compensation=dataclasses.replace(preset.delay_compensation, attitude_gain_scaling=False)
+    assert preset.delay_compensation.feedforward_lead_per_lag > 0.0
+    unled = dataclasses.replace(
+        preset, delay_compensation=dataclasses.replace(preset.delay_compensation, feedforward_lead_per_lag=0.0)
     )
     mission = load_mission(EXAMPLES / "x500-fast-circle.yaml")
-    m = run_simulation(resolve_setup(load_pair_config("x500-pair"), unscaled, mission), seed=0).metrics
-    assert not m["crashed"] and m["payload_error_norm_m"]["rms"] < 0.10  # measured 0.054 m (0.062 m before 2026-12-24)
+    m = run_simulation(resolve_setup(load_pair_config("x500-pair"), unled, mission), seed=0).metrics
+    assert not m["crashed"] and m["payload_error_norm_m"]["rms"] > 0.09  # measured 0.109 m
 
 
 # ------------------------------------------------------------------------------------------

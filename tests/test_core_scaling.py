@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -22,8 +23,9 @@ from groundstation.core.params import (
     TiltLimit,
     VehicleModel,
 )
-from groundstation.core.predictor import attitude_delay_and_lag
+from groundstation.core.predictor import advance_reference, attitude_delay_and_lag
 from groundstation.core.scaling import command_scales, scaled_for_vehicle
+from groundstation.core.shaping import shaped_vehicle_references
 from groundstation.core.types import AutopilotKind, PayloadReference, VehicleState
 
 REF = ReferenceLimits()  # 15 deg, 1 m/s, hover thrust 0.5
@@ -130,18 +132,28 @@ def test_hover_thrust_gain_and_bounds_follow_the_hover_thrust() -> None:
     assert s.hover_thrust_min < heavy.hover_thrust < s.hover_thrust_max
 
 
-def _run(ctrl: FormationController, vehicles: tuple[VehicleModel, VehicleModel], n: int = 60) -> list[np.ndarray]:
-    """Physical commands (roll, pitch, climb or thrust) of ``n`` steps along a synthetic flight."""
+def _run(
+    ctrl: FormationController,
+    vehicles: tuple[VehicleModel, VehicleModel],
+    n: int = 60,
+    reference: Callable[[float], PayloadReference] | None = None,
+) -> list[np.ndarray]:
+    """Physical commands (roll, pitch, climb or thrust) of ``n`` steps along a synthetic flight
+    (``reference``: the payload reference at a time; default a slow ellipse without jerk)."""
     geom = ctrl.payload
     state = ctrl.initial_state()
     out = []
     for k in range(n):
         t = 0.02 * k
-        ref = PayloadReference(
-            t_s=t,
-            pos_m=np.array([0.3 * math.sin(t), 0.2 * math.cos(t), 0.6]),
-            vel_m_s=np.array([0.3 * math.cos(t), -0.2 * math.sin(t), 0.0]),
-            acc_m_s2=np.array([-0.3 * math.sin(t), -0.2 * math.cos(t), 0.0]),
+        ref = (
+            PayloadReference(
+                t_s=t,
+                pos_m=np.array([0.3 * math.sin(t), 0.2 * math.cos(t), 0.6]),
+                vel_m_s=np.array([0.3 * math.cos(t), -0.2 * math.sin(t), 0.0]),
+                acc_m_s2=np.array([-0.3 * math.sin(t), -0.2 * math.cos(t), 0.0]),
+            )
+            if reference is None
+            else reference(t)
         )
         wobble = np.array([0.05 * math.sin(3 * t), -0.04 * math.cos(2 * t), 0.03 * math.sin(t)])
         h = geom.cable_length_m + 0.6
@@ -228,3 +240,52 @@ def test_vehicle_attitude_damping_ratio_splits_its_lag_into_a_delay_and_a_lag() 
     plain = dataclasses.replace(p, delay_compensation=dataclasses.replace(dc, attitude_damping_ratio=0.0))
     ctrl = FormationController(plain, (BEBOP, BEBOP), PayloadGeometry())
     assert ctrl._axis_delays_f is None and ctrl._lag_taus.tolist() == [0.15, 0.15, 0.0, 0.15, 0.15, 0.0]
+
+
+def _circle_reference(t: float, r: float = 1.0, w: float = 1.3) -> PayloadReference:
+    """A payload circle of radius ``r`` [m] at ``w`` [rad/s], its derivatives through snap."""
+    c, s = math.cos(w * t), math.sin(w * t)
+    return PayloadReference(
+        t_s=t,
+        pos_m=np.array([r * c, r * s, 1.0]),
+        vel_m_s=np.array([-r * w * s, r * w * c, 0.0]),
+        acc_m_s2=np.array([-r * w**2 * c, -r * w**2 * s, 0.0]),
+        jerk_m_s3=np.array([r * w**3 * s, -r * w**3 * c, 0.0]),
+        snap_m_s4=np.array([r * w**4 * c, r * w**4 * s, 0.0]),
+    )
+
+
+def test_feedforward_lead_follows_the_attitude_lag_beyond_the_tuned_one() -> None:
+    """A vehicle lagging more than the preset's attitude_tau_s takes its feed-forward acceleration
+    ``feedforward_lead_per_lag`` s per s of the excess later along the shaped reference; one at or
+    below it gets none, and its commands stay bit for bit those without the lead."""
+    dc = dataclasses.replace(ADAPTIVE.delay_compensation, enabled=True, attitude_tau_s=0.15)
+    assert dc.feedforward_lead_s(0.25) == 0.0  # the default: no lead
+    dc = dataclasses.replace(dc, feedforward_lead_per_lag=0.5)
+    assert dc.feedforward_lead_s(0.25) == pytest.approx(0.05)
+    assert dc.feedforward_lead_s(0.15) == 0.0 and dc.feedforward_lead_s(0.09) == 0.0
+    slow = dataclasses.replace(BEBOP, attitude_tau_s=0.25)
+    geom = PayloadGeometry()
+    led = FormationController(dataclasses.replace(ADAPTIVE, delay_compensation=dc), (BEBOP, slow), geom)
+    assert led._ff_leads is not None and led._ff_leads[0] == 0.0 and led._ff_leads[1] == pytest.approx(0.05)
+    # the shift is the slow vehicle's reference acceleration 0.05 s later minus the one it tracks,
+    # both on the reference previewed from the measurement time through its snap (as the
+    # horizon's): lead x that shaped reference's jerk to first order (central differences)
+    ref = _circle_reference(0.4)
+    shift = led._feedforward_shift(ref, True, dc.horizon_s, 0.0, 0.0)
+    assert shift is not None and shift[:3].tolist() == [0.0, 0.0, 0.0]
+    eps = 1e-3
+    acc = [shaped_vehicle_references(advance_reference(ref, dc.horizon_s + e), geom)[2] for e in (-eps, eps)]
+    jerk = (acc[1] - acc[0]) / (2 * eps)
+    assert np.linalg.norm(jerk[3:]) > 1.5  # a fast circle: the lead moves the feed-forward
+    np.testing.assert_allclose(shift[3:], 0.05 * jerk[3:], atol=0.03 * np.linalg.norm(0.05 * jerk[3:]) + 1e-3)
+    # no lead, or no prediction yet: nothing shifted
+    assert led._feedforward_shift(ref, False, dc.horizon_s, 0.0, 0.0) is None
+    plain = FormationController(dataclasses.replace(ADAPTIVE, delay_compensation=dc), (BEBOP, BEBOP), geom)
+    assert plain._ff_leads is None
+    # along a flight only the slow vehicle's commands change
+    unled = dataclasses.replace(ADAPTIVE, delay_compensation=dataclasses.replace(dc, feedforward_lead_per_lag=0.0))
+    a = _run(led, (BEBOP, slow), n=40, reference=_circle_reference)
+    b = _run(FormationController(unled, (BEBOP, slow), geom), (BEBOP, slow), n=40, reference=_circle_reference)
+    assert all(np.array_equal(x, y) for x, y in zip(a[0::2], b[0::2]))
+    assert max(float(np.max(np.abs(x - y))) for x, y in zip(a[1::2], b[1::2])) > 1e-4

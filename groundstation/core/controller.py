@@ -76,7 +76,11 @@ from groundstation.core.predictor import (
     push_command,
 )
 from groundstation.core.scaling import model_floor, scaled_for_vehicle
-from groundstation.core.shaping import shaped_formation_reference, shaped_formation_reference_f
+from groundstation.core.shaping import (
+    shaped_formation_reference,
+    shaped_formation_reference_f,
+    shaped_vehicle_references_f,
+)
 from groundstation.core.types import (
     GRAVITY_M_S2,
     AutopilotKind,
@@ -375,6 +379,10 @@ class FormationController:
         d0, d1 = splits[0][0], splits[1][0]
         self._axis_delays_f: list[float] | None = [d0, d0, 0.0, d1, d1, 0.0] if d0 or d1 else None
         self._history_keep_s = dc.latency_s + max(d0, d1) + dc.velocity_lag_s + 0.05
+        # the feed-forward lead per vehicle for a slower attitude response than the tuned one [s]
+        taus = [dc.attitude_tau_s if v.attitude_tau_s is None else v.attitude_tau_s for v in self.vehicles]
+        leads = (dc.feedforward_lead_s(taus[0]), dc.feedforward_lead_s(taus[1]))
+        self._ff_leads: tuple[float, float] | None = leads if dc.enabled and self._shaped and any(leads) else None
         self._a_floor = np.concatenate([model_floor(params, v) for v in self.vehicles])
         self._a_floor_f: list[float] = self._a_floor.tolist()
         # One compensator per vehicle, chosen once; its state type is opaque to the step.
@@ -384,6 +392,38 @@ class FormationController:
         self._compensators = (c0, c1)
         self._delayed_regressors = c0.delayed_regressors
         self.theta_names: tuple[str, ...] = c0.theta_names + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
+
+    def _feedforward_shift(
+        self, reference: PayloadReference, predicting: bool, horizon_s: float, lift: float, lift_rate: float
+    ) -> np.ndarray | None:
+        """The feed-forward lead's change of the vehicles' acceleration references (6,) [m/s^2]:
+        each vehicle's shaped reference acceleration ``lead_i`` later than the one it tracks
+        (the reference at ``t + horizon_s``) minus that one; None without a lead.
+
+        A slower attitude response than the preset was tuned with leaves the feed-forward late
+        by more than the delay compensation removes; the kinematic loop's correction of the lag
+        then puts the vehicles ahead of their reference on a fast path (X500 pair, 4.1 m/s^2
+        circle: 32-44 ms ahead, 0.11 m RMS; 8-12 ms and 0.037 m with the lead)."""
+        leads = self._ff_leads
+        if leads is None or not predicting:
+            return None
+        payload = self.payload
+        base = shaped_vehicle_references_f(
+            *advance_reference_f(reference, horizon_s), payload, lift, lift_rate, GRAVITY_M_S2
+        )[2]
+        out = [0.0] * 6
+        later: dict[float, list[float]] = {}
+        for i, lead in enumerate(leads):
+            if lead <= 0.0:
+                continue
+            if lead not in later:
+                vectors, angles = advance_reference_f(reference, horizon_s + lead)
+                later[lead] = shaped_vehicle_references_f(
+                    vectors, angles, payload, lift + lift_rate * lead, lift_rate, GRAVITY_M_S2
+                )[2]
+            for k in range(3 * i, 3 * i + 3):
+                out[k] = later[lead][k] - base[k]
+        return np.array(out)
 
     def _model_vectors(self, state: ControllerState) -> tuple[list[float], list[float], list[float]]:
         """The compensators' current model eq. (15), both vehicles stacked: ``a``, ``b``, ``c`` (6 floats).
@@ -540,6 +580,7 @@ class FormationController:
             q_ctrl = q
             fref = self.formation_reference(reference, lift, lift_rate)
             reference_pos = np.asarray(reference.pos_m, dtype=float)
+        ff_shift = self._feedforward_shift(reference, predicted is not None, dc.horizon_s, lift, lift_rate)
         kin = kinematic_reference(
             q_ctrl, vel_f if predicted is None else vp, fref, self._k1_f, self._k2_f
         )  # eqs. (3), (5)
@@ -550,6 +591,8 @@ class FormationController:
             )
         else:
             x_ddot_ref = kin.x_ddot_ref
+        if ff_shift is not None:
+            x_ddot_ref = x_ddot_ref + ff_shift
         v_all = kin.x_ref_dot - x_dot  # eq. (13)
 
         commands = []

@@ -301,6 +301,10 @@ class DelayCompensation:
         attitude_reference_tau_s: the slowest attitude response the preset's horizontal gains fly
             unchanged [s] (``attitude_gain_scaling``); None: ``attitude_tau_s``, the lag they
             were tuned with.
+        feedforward_lead_per_lag: for a vehicle whose attitude response lags more than
+            ``attitude_tau_s`` (the lag the preset was tuned with), its feed-forward acceleration
+            is taken from the shaped reference this many seconds later per second of the excess
+            lag [s/s] (``controller.py``; with ``cable_flatness`` shaping); 0: none.
     """
 
     enabled: bool = flag(False)
@@ -314,9 +318,15 @@ class DelayCompensation:
     min_gain_scale: float = positive(0.5, le=1.0)
     attitude_gain_scaling: bool = flag(False)
     attitude_reference_tau_s: float | None = positive(None, le=1.0)
+    feedforward_lead_per_lag: float = non_negative(0.0, le=2.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)
+
+    def feedforward_lead_s(self, attitude_tau_s: float) -> float:
+        """The feed-forward lead for a vehicle whose attitude response lags ``attitude_tau_s``
+        [s] (``feedforward_lead_per_lag``)."""
+        return self.feedforward_lead_per_lag * max(0.0, attitude_tau_s - self.attitude_tau_s)
 
     @property
     def gain_reference_tau_s(self) -> float:

@@ -202,10 +202,10 @@ def _shaped_vehicle_references_f(
         ref.pitch_rate_rad_s,
         ref.pitch_acc_rad_s2,
     )
-    return _shaped_from_floats(p, angles, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
+    return shaped_vehicle_references_f(p, angles, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
 
 
-def _shaped_from_floats(
+def shaped_vehicle_references_f(
     p: list[list[float]],
     angles: tuple[float, float, float, float, float, float],
     geometry: PayloadGeometry,
@@ -270,7 +270,9 @@ def shaped_formation_reference_f(
 ) -> FormationReference:
     """:func:`shaped_formation_reference` of a reference given as plain floats
     (``predictor.ReferenceFloats``: ``p`` position through snap, ``angles`` yaw and pitch jets)."""
-    x, x_dot, x_ddot = _shaped_from_floats(p, angles, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
+    x, x_dot, x_ddot = shaped_vehicle_references_f(
+        p, angles, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2
+    )
     q, q_dot, q_ddot = formation_rates_f(x, x_dot, x_ddot)
     return record(
         FormationReference, {"q_des": np.array(q), "q_des_dot": np.array(q_dot), "q_des_ddot": np.array(q_ddot)}

@@ -204,16 +204,18 @@ presets:
       # (seed 3, at the set-down).
       attitude_gain_scaling: true
       attitude_reference_tau_s: 0.17
-      # DEPARTURE: a vehicle whose attitude response lags more than attitude_tau_s takes its
-      # feed-forward acceleration from the shaped reference 0.5 s per second of the excess lag
-      # later than the reference it tracks (groundstation/core/controller.py): the X500-class
-      # pair 0.03 / 0.05 s, every other shipped pair none. The delay compensation leaves a
-      # slower vehicle's feed-forward late, and the kinematic loop's correction of that lag put
-      # the X500s 32-44 ms ahead of their reference on the 4.1 m/s^2 circle (0.109 m RMS; 0.042 m
-      # with the lead). Tuning seeds 0-31, X500 pair: payload RMS geometric mean 0.070 -> 0.065 m,
-      # p50 0.078 -> 0.072 m, p95 0.142 -> 0.158 m (two gusty Lissajous missions near the
-      # cables' pendulum frequency swing more); 1.0 s/s was worse than 0.5 (docs/tuning.md
-      # section 6).
+      # DEPARTURE: a vehicle whose attitude response lags more (less) than attitude_tau_s takes
+      # its feed-forward acceleration from the shaped reference 0.5 s per second of the
+      # difference later (earlier) than the reference it tracks (groundstation/core/
+      # controller.py): the X500-class pair 0.03 / 0.05 s later, the 250-class pair 0.03 /
+      # 0.025 s earlier, the Bebop-like and PX4 pairs (0.15 s) none. The delay compensation
+      # leaves a slower vehicle's feed-forward late, and the kinematic loop's correction of that
+      # lag put the X500s 32-44 ms ahead of their reference on the 4.1 m/s^2 circle (0.109 m RMS;
+      # with the lead 10-12 ms ahead and 0.042 m). Tuning seeds 0-31, X500 pair: payload RMS
+      # geometric mean 0.070 -> 0.065 m, p50 0.078 -> 0.072 m, p95 0.142 -> 0.158 m (two gusty
+      # Lissajous missions near the cables' pendulum frequency swing more); 1.0 s/s was worse
+      # than 0.5 (docs/tuning.md section 6). 250-class pair, the lead negative: tuning seeds 0-15
+      # geometric mean 0.043 -> 0.040 m, p95 0.077 -> 0.069 m; held-out p50 0.043 -> 0.037 m.
       feedforward_lead_per_lag: 0.5
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover

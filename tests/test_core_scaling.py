@@ -255,15 +255,16 @@ def _circle_reference(t: float, r: float = 1.0, w: float = 1.3) -> PayloadRefere
     )
 
 
-def test_feedforward_lead_follows_the_attitude_lag_beyond_the_tuned_one() -> None:
-    """A vehicle lagging more than the preset's attitude_tau_s takes its feed-forward acceleration
-    ``feedforward_lead_per_lag`` s per s of the excess later along the shaped reference; one at or
-    below it gets none, and its commands stay bit for bit those without the lead."""
+def test_feedforward_lead_follows_the_attitude_lag_against_the_tuned_one() -> None:
+    """A vehicle lagging more (less) than the preset's attitude_tau_s takes its feed-forward
+    acceleration ``feedforward_lead_per_lag`` s per s of the difference later (earlier) along the
+    shaped reference; one lagging exactly that gets none, and its commands stay bit for bit those
+    without the lead."""
     dc = dataclasses.replace(ADAPTIVE.delay_compensation, enabled=True, attitude_tau_s=0.15)
     assert dc.feedforward_lead_s(0.25) == 0.0  # the default: no lead
     dc = dataclasses.replace(dc, feedforward_lead_per_lag=0.5)
     assert dc.feedforward_lead_s(0.25) == pytest.approx(0.05)
-    assert dc.feedforward_lead_s(0.15) == 0.0 and dc.feedforward_lead_s(0.09) == 0.0
+    assert dc.feedforward_lead_s(0.15) == 0.0 and dc.feedforward_lead_s(0.09) == pytest.approx(-0.03)
     slow = dataclasses.replace(BEBOP, attitude_tau_s=0.25)
     geom = PayloadGeometry()
     led = FormationController(dataclasses.replace(ADAPTIVE, delay_compensation=dc), (BEBOP, slow), geom)
@@ -279,6 +280,15 @@ def test_feedforward_lead_follows_the_attitude_lag_beyond_the_tuned_one() -> Non
     jerk = (acc[1] - acc[0]) / (2 * eps)
     assert np.linalg.norm(jerk[3:]) > 1.5  # a fast circle: the lead moves the feed-forward
     np.testing.assert_allclose(shift[3:], 0.05 * jerk[3:], atol=0.03 * np.linalg.norm(0.05 * jerk[3:]) + 1e-3)
+    # a faster vehicle (0.09 s) takes it 0.03 s earlier
+    fast = FormationController(
+        dataclasses.replace(ADAPTIVE, delay_compensation=dc),
+        (dataclasses.replace(BEBOP, attitude_tau_s=0.09), BEBOP),
+        geom,
+    )
+    early = fast._feedforward_shift(ref, True, dc.horizon_s, 0.0, 0.0)
+    assert early is not None and early[3:].tolist() == [0.0, 0.0, 0.0]
+    np.testing.assert_allclose(early[:3], -0.03 * jerk[:3], atol=0.03 * np.linalg.norm(0.03 * jerk[:3]) + 1e-3)
     # no lead, or no prediction yet: nothing shifted
     assert led._feedforward_shift(ref, False, dc.horizon_s, 0.0, 0.0) is None
     plain = FormationController(dataclasses.replace(ADAPTIVE, delay_compensation=dc), (BEBOP, BEBOP), geom)

@@ -379,7 +379,7 @@ class FormationController:
         d0, d1 = splits[0][0], splits[1][0]
         self._axis_delays_f: list[float] | None = [d0, d0, 0.0, d1, d1, 0.0] if d0 or d1 else None
         self._history_keep_s = dc.latency_s + max(d0, d1) + dc.velocity_lag_s + 0.05
-        # the feed-forward lead per vehicle for a slower attitude response than the tuned one [s]
+        # the feed-forward lead per vehicle for another attitude response than the tuned one [s]
         taus = [dc.attitude_tau_s if v.attitude_tau_s is None else v.attitude_tau_s for v in self.vehicles]
         leads = (dc.feedforward_lead_s(taus[0]), dc.feedforward_lead_s(taus[1]))
         self._ff_leads: tuple[float, float] | None = leads if dc.enabled and self._shaped and any(leads) else None
@@ -401,9 +401,10 @@ class FormationController:
         (the reference at ``t + horizon_s``) minus that one; None without a lead.
 
         A slower attitude response than the preset was tuned with leaves the feed-forward late
-        by more than the delay compensation removes; the kinematic loop's correction of the lag
-        then puts the vehicles ahead of their reference on a fast path (X500 pair, 4.1 m/s^2
-        circle: 32-44 ms ahead, 0.11 m RMS; 8-12 ms and 0.037 m with the lead)."""
+        by more than the delay compensation removes (a faster one: by less, and the lead is
+        negative); the kinematic loop's correction of the lag then puts the vehicles ahead of
+        their reference on a fast path (X500 pair, 4.1 m/s^2
+        circle: 32-44 ms ahead, 0.11 m RMS; 10-12 ms and 0.042 m with the shipped lead)."""
         leads = self._ff_leads
         if leads is None or not predicting:
             return None
@@ -414,7 +415,7 @@ class FormationController:
         out = [0.0] * 6
         later: dict[float, list[float]] = {}
         for i, lead in enumerate(leads):
-            if lead <= 0.0:
+            if lead == 0.0:
                 continue
             if lead not in later:
                 vectors, angles = advance_reference_f(reference, horizon_s + lead)

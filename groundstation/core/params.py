@@ -301,10 +301,11 @@ class DelayCompensation:
         attitude_reference_tau_s: the slowest attitude response the preset's horizontal gains fly
             unchanged [s] (``attitude_gain_scaling``); None: ``attitude_tau_s``, the lag they
             were tuned with.
-        feedforward_lead_per_lag: for a vehicle whose attitude response lags more than
-            ``attitude_tau_s`` (the lag the preset was tuned with), its feed-forward acceleration
-            is taken from the shaped reference this many seconds later per second of the excess
-            lag [s/s] (``controller.py``; with ``cable_flatness`` shaping); 0: none.
+        feedforward_lead_per_lag: for a vehicle whose attitude response lags more (or less)
+            than ``attitude_tau_s`` (the lag the preset was tuned with), its feed-forward
+            acceleration is taken from the shaped reference this many seconds later (earlier)
+            per second of the difference [s/s] (``controller.py``; with ``cable_flatness``
+            shaping); 0: none.
     """
 
     enabled: bool = flag(False)
@@ -325,8 +326,8 @@ class DelayCompensation:
 
     def feedforward_lead_s(self, attitude_tau_s: float) -> float:
         """The feed-forward lead for a vehicle whose attitude response lags ``attitude_tau_s``
-        [s] (``feedforward_lead_per_lag``)."""
-        return self.feedforward_lead_per_lag * max(0.0, attitude_tau_s - self.attitude_tau_s)
+        [s] (``feedforward_lead_per_lag``; negative for a faster one: a delay)."""
+        return self.feedforward_lead_per_lag * (attitude_tau_s - self.attitude_tau_s)
 
     @property
     def gain_reference_tau_s(self) -> float:

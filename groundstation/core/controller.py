@@ -403,8 +403,8 @@ class FormationController:
         A slower attitude response than the preset was tuned with leaves the feed-forward late
         by more than the delay compensation removes (a faster one: by less, and the lead is
         negative); the kinematic loop's correction of the lag then puts the vehicles ahead of
-        their reference on a fast path (X500 pair, 4.1 m/s^2
-        circle: 32-44 ms ahead, 0.11 m RMS; 10-12 ms and 0.042 m with the shipped lead)."""
+        their reference on a fast path (X500 pair, 4.1 m/s^2 circle: 32-44 ms ahead, 0.11 m
+        RMS; 10-12 ms and 0.042 m with the shipped lead)."""
         leads = self._ff_leads
         if leads is None or not predicting:
             return None

@@ -273,8 +273,9 @@ def test_feedforward_lead_follows_the_attitude_lag_against_the_tuned_one() -> No
     # both on the reference previewed from the measurement time through its snap (as the
     # horizon's): lead x that shaped reference's jerk to first order (central differences)
     ref = _circle_reference(0.4)
-    shift = led._feedforward_shift(ref, True, dc.horizon_s, 0.0, 0.0)
-    assert shift is not None and shift[:3].tolist() == [0.0, 0.0, 0.0]
+    tracked = shaped_vehicle_references(advance_reference(ref, dc.horizon_s), geom)[2].tolist()
+    shift = led._feedforward_shift(ref, dc.horizon_s, 0.0, 0.0, tracked)
+    assert shift[:3].tolist() == [0.0, 0.0, 0.0]
     eps = 1e-3
     acc = [shaped_vehicle_references(advance_reference(ref, dc.horizon_s + e), geom)[2] for e in (-eps, eps)]
     jerk = (acc[1] - acc[0]) / (2 * eps)
@@ -286,11 +287,10 @@ def test_feedforward_lead_follows_the_attitude_lag_against_the_tuned_one() -> No
         (dataclasses.replace(BEBOP, attitude_tau_s=0.09), BEBOP),
         geom,
     )
-    early = fast._feedforward_shift(ref, True, dc.horizon_s, 0.0, 0.0)
-    assert early is not None and early[3:].tolist() == [0.0, 0.0, 0.0]
+    early = fast._feedforward_shift(ref, dc.horizon_s, 0.0, 0.0, tracked)
+    assert early[3:].tolist() == [0.0, 0.0, 0.0]
     np.testing.assert_allclose(early[:3], -0.03 * jerk[:3], atol=0.03 * np.linalg.norm(0.03 * jerk[:3]) + 1e-3)
-    # no lead, or no prediction yet: nothing shifted
-    assert led._feedforward_shift(ref, False, dc.horizon_s, 0.0, 0.0) is None
+    # a pair at the tuned lag has no lead at all
     plain = FormationController(dataclasses.replace(ADAPTIVE, delay_compensation=dc), (BEBOP, BEBOP), geom)
     assert plain._ff_leads is None
     # along a flight only the slow vehicle's commands change

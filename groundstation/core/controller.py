@@ -77,8 +77,8 @@ from groundstation.core.predictor import (
 )
 from groundstation.core.scaling import model_floor, scaled_for_vehicle
 from groundstation.core.shaping import (
+    formation_reference_of_vehicles,
     shaped_formation_reference,
-    shaped_formation_reference_f,
     shaped_vehicle_references_f,
 )
 from groundstation.core.types import (
@@ -365,14 +365,16 @@ class FormationController:
             scaled_for_vehicle(params, self.vehicles[0]),
             scaled_for_vehicle(params, self.vehicles[1]),
         )
-        # the attitude response per vehicle: a delay (x, y) and a lag (predictor.py)
+        # the attitude response per vehicle (its own, else the preset's): a delay (x, y) and a
+        # lag (predictor.py)
         dc = params.delay_compensation
+        taus = [dc.attitude_tau_s if v.attitude_tau_s is None else v.attitude_tau_s for v in self.vehicles]
         splits = [
             attitude_delay_and_lag(
-                dc.attitude_tau_s if v.attitude_tau_s is None else v.attitude_tau_s,
+                tau,
                 (dc.attitude_damping_ratio if v.attitude_damping_ratio is None else v.attitude_damping_ratio) or None,
             )
-            for v in self.vehicles
+            for tau, v in zip(taus, self.vehicles)
         ]
         self._lag_taus = lag_taus(splits[0][1], splits[1][1])
         self._lag_taus_f: list[float] = self._lag_taus.tolist()
@@ -380,7 +382,6 @@ class FormationController:
         self._axis_delays_f: list[float] | None = [d0, d0, 0.0, d1, d1, 0.0] if d0 or d1 else None
         self._history_keep_s = dc.latency_s + max(d0, d1) + dc.velocity_lag_s + 0.05
         # the feed-forward lead per vehicle for another attitude response than the tuned one [s]
-        taus = [dc.attitude_tau_s if v.attitude_tau_s is None else v.attitude_tau_s for v in self.vehicles]
         leads = (dc.feedforward_lead_s(taus[0]), dc.feedforward_lead_s(taus[1]))
         self._ff_leads: tuple[float, float] | None = leads if dc.enabled and self._shaped and any(leads) else None
         self._a_floor = np.concatenate([model_floor(params, v) for v in self.vehicles])
@@ -394,11 +395,13 @@ class FormationController:
         self.theta_names: tuple[str, ...] = c0.theta_names + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
 
     def _feedforward_shift(
-        self, reference: PayloadReference, predicting: bool, horizon_s: float, lift: float, lift_rate: float
-    ) -> np.ndarray | None:
+        self, reference: PayloadReference, horizon_s: float, lift: float, lift_rate: float, tracked: list[float]
+    ) -> np.ndarray:
         """The feed-forward lead's change of the vehicles' acceleration references (6,) [m/s^2]:
-        each vehicle's shaped reference acceleration ``lead_i`` later than the one it tracks
-        (the reference at ``t + horizon_s``) minus that one; None without a lead.
+        each vehicle's shaped reference acceleration ``lead_i`` later than ``tracked``, the one it
+        tracks (the reference at ``t + horizon_s``), minus that one (0 for a vehicle without a
+        lead). ``reference``: the payload reference at the measurement time; ``lift``: the lift
+        offset at ``t + horizon_s``.
 
         A slower attitude response than the preset was tuned with leaves the feed-forward late
         by more than the delay compensation removes (a faster one: by less, and the lead is
@@ -406,12 +409,8 @@ class FormationController:
         their reference on a fast path (X500 pair, 4.1 m/s^2 circle: 32-44 ms ahead, 0.11 m
         RMS; 10-12 ms and 0.042 m with the shipped lead)."""
         leads = self._ff_leads
-        if leads is None or not predicting:
-            return None
+        assert leads is not None, "called only for a pair with a lead"
         payload = self.payload
-        base = shaped_vehicle_references_f(
-            *advance_reference_f(reference, horizon_s), payload, lift, lift_rate, GRAVITY_M_S2
-        )[2]
         out = [0.0] * 6
         later: dict[float, list[float]] = {}
         for i, lead in enumerate(leads):
@@ -423,7 +422,7 @@ class FormationController:
                     vectors, angles, payload, lift + lift_rate * lead, lift_rate, GRAVITY_M_S2
                 )[2]
             for k in range(3 * i, 3 * i + 3):
-                out[k] = later[lead][k] - base[k]
+                out[k] = later[lead][k] - tracked[k]
         return np.array(out)
 
     def _model_vectors(self, state: ControllerState) -> tuple[list[float], list[float], list[float]]:
@@ -546,6 +545,7 @@ class FormationController:
                 due = pending[k_due - 1]
                 pending = pending[k_due:]
         predicted: tuple[np.ndarray, np.ndarray] | None = None
+        ff_shift: np.ndarray | None = None  # the feed-forward lead's (shaped, predicting, a lead)
         if dc.enabled and len(state.history) > 0:
             # Delay compensation (not in the paper): act on the state the vehicles will have when
             # this command takes effect, predicted through the commands already sent.
@@ -568,11 +568,14 @@ class FormationController:
             predicted = (x_pred, x_dot)
             q_ctrl: np.ndarray | list[float] = formation_from_positions_f(xp[:3], xp[3:])  # eq. (4)
             lift = lift + lift_rate * dc.horizon_s
-            if self._shaped and dc.horizon_s != 0.0:
+            if self._shaped:
                 # the advanced reference as plain floats, straight into the shaping
                 vectors, angles = advance_reference_f(reference, dc.horizon_s)
-                fref = shaped_formation_reference_f(vectors, angles, self.payload, lift, lift_rate)
+                shaped = shaped_vehicle_references_f(vectors, angles, self.payload, lift, lift_rate, GRAVITY_M_S2)
+                fref = formation_reference_of_vehicles(*shaped)
                 reference_pos = np.array(vectors[0])
+                if self._ff_leads is not None:
+                    ff_shift = self._feedforward_shift(reference, dc.horizon_s, lift, lift_rate, shaped[2])
             else:
                 reference = advance_reference(reference, dc.horizon_s)
                 fref = self.formation_reference(reference, lift, lift_rate)
@@ -581,7 +584,6 @@ class FormationController:
             q_ctrl = q
             fref = self.formation_reference(reference, lift, lift_rate)
             reference_pos = np.asarray(reference.pos_m, dtype=float)
-        ff_shift = self._feedforward_shift(reference, predicted is not None, dc.horizon_s, lift, lift_rate)
         kin = kinematic_reference(
             q_ctrl, vel_f if predicted is None else vp, fref, self._k1_f, self._k2_f
         )  # eqs. (3), (5)

@@ -253,26 +253,14 @@ def shaped_formation_reference(
     gravity_m_s2: float = GRAVITY_M_S2,
 ) -> FormationReference:
     """Formation reference from the shaped vehicle references: ``q_des = f(x)`` (eq. (4)) etc."""
-    x, x_dot, x_ddot = _shaped_vehicle_references_f(ref, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
-    q, q_dot, q_ddot = formation_rates_f(x, x_dot, x_ddot)
-    return record(
-        FormationReference, {"q_des": np.array(q), "q_des_dot": np.array(q_dot), "q_des_ddot": np.array(q_ddot)}
+    return formation_reference_of_vehicles(
+        *_shaped_vehicle_references_f(ref, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2)
     )
 
 
-def shaped_formation_reference_f(
-    p: list[list[float]],
-    angles: tuple[float, float, float, float, float, float],
-    geometry: PayloadGeometry,
-    lift_offset_m: float = 0.0,
-    lift_offset_rate_m_s: float = 0.0,
-    gravity_m_s2: float = GRAVITY_M_S2,
-) -> FormationReference:
-    """:func:`shaped_formation_reference` of a reference given as plain floats
-    (``predictor.ReferenceFloats``: ``p`` position through snap, ``angles`` yaw and pitch jets)."""
-    x, x_dot, x_ddot = shaped_vehicle_references_f(
-        p, angles, geometry, lift_offset_m, lift_offset_rate_m_s, gravity_m_s2
-    )
+def formation_reference_of_vehicles(x: list[float], x_dot: list[float], x_ddot: list[float]) -> FormationReference:
+    """The formation reference of shaped vehicle references (6 floats each, as
+    :func:`shaped_vehicle_references_f` gives them): eq. (4) and its derivatives."""
     q, q_dot, q_ddot = formation_rates_f(x, x_dot, x_ddot)
     return record(
         FormationReference, {"q_des": np.array(q), "q_des_dot": np.array(q_dot), "q_des_ddot": np.array(q_ddot)}

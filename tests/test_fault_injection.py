@@ -82,6 +82,11 @@ LINK_HOLD_S = 90.0
 ~10x faster than the wall clock here, so 90 s of simulated time outlast the link timeout on the
 wall clock on a fast machine; the flight ends at the failsafe anyway, so a slow one flies no
 more of it [s]."""
+SETTLE_WAIT_S = 20.0
+"""Wall time the flights wait, after ``fly`` returned, for both vehicles to land or hold still: a
+vehicle the ground station cannot hear lands in AUTO.LAND on the simulator's paced clock
+(``SPEED`` x real time, slower on a loaded machine), after ``fly`` stopped waiting for it; a
+settled flight ends the wait at once [s]."""
 COM_OF_LOSS_T_S = 1.0
 """PX4's offboard-loss timeout (simulated default) [s]."""
 
@@ -232,7 +237,7 @@ def _fly(
             finally:
                 if nudger is not None:
                     nudger.cancel()
-            deadline = time.monotonic() + 6.0
+            deadline = time.monotonic() + SETTLE_WAIT_S
             while time.monotonic() < deadline and not _settled(server):
                 await asyncio.sleep(0.05)
             await asyncio.sleep(0.3)  # a settled vehicle stays settled
@@ -243,6 +248,7 @@ def _fly(
                     "mode": v.nav_mode,
                     "pos": np.asarray(snap.vehicles[i].pos_m, dtype=float).copy(),
                     "speed": float(np.linalg.norm(snap.vehicles[i].vel_m_s)),
+                    "sim_t_s": server.backend.t_s,
                 }
                 for i, v in enumerate(server.vehicles)
             ]
@@ -373,7 +379,7 @@ def test_downlink_silent_lands_both_on_link_loss(tmp_path: Path, vehicle: int) -
     _assert_safe(f, expect=("link", "auto_land"))
     _detected(f, "link", "auto_land", configured_s=FS.link_timeout_s, report_period_s=HEARTBEAT_PERIOD_S, clock="wall")
     assert f.server.link_faults.counters[(vehicle, "downlink")].silenced > 50
-    assert all(not v["armed"] for v in f.final)  # the uplink works: the silent one got AUTO.LAND too
+    assert all(not v["armed"] for v in f.final), f.final  # the uplink works: the silent one got AUTO.LAND too
 
 
 @pytest.mark.parametrize("vehicle", [0, 1])

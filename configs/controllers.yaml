@@ -217,6 +217,35 @@ presets:
       # than 0.5 (docs/tuning.md section 6). 250-class pair, the lead negative: tuning seeds 0-15
       # geometric mean 0.043 -> 0.040 m, p95 0.077 -> 0.069 m; held-out p50 0.043 -> 0.037 m.
       feedforward_lead_per_lag: 0.5
+    # DEPARTURE: the cables' reaction in the feed-forward (groundstation/core/shaping.py,
+    # cable_feedforward_f). The autopilot's vertical loop carries each vehicle's share of the bar,
+    # so the thrust tilted for an acceleration also pushes that share, which the cable hands on
+    # only as fast as the bar follows; shaped, the vehicles lead the bar through every change of
+    # acceleration. The feed-forward becomes a_v - mu (a_v - a_end), mu = m_s / (m_v + m_s), m_s
+    # half the configured bar mass (payload.bar_mass_kg), m_v the vehicle's model.mass_kg, a_end
+    # the acceleration of its end of the bar (the ends as point masses). Tuning seeds 0-15
+    # (docs/tuning.md section 3, departure 8): payload RMS geometric mean 0.0394 -> 0.0374 m
+    # (Bebop-like pair), 0.0357 -> 0.0336 m (PX4 pair); a heavy bar's lemniscate (seed 7) 0.039 ->
+    # 0.021 m. Twice the share was worse (0.0401 m).
+    cable_feedforward: true
+    # DEPARTURE: a disturbance observer (groundstation/core/disturbance.py): the horizontal
+    # acceleration the predictor's model misses between two measurements, followed at rate_rad_s
+    # and cancelled in the command and in the predictor's model; one estimate for both vehicles
+    # (common: the wind is the same on both, and the bar's twist is then not in it). Wind on the
+    # vehicles was the largest cause of payload error on the generalization benchmark (no wind:
+    # the tuning set's geometric mean 0.039 -> 0.028 m); the bias terms c adapt to a change of it
+    # too slowly. 0.5 rad/s stays below the cables' pendulum modes, whose pull it would otherwise
+    # cancel too (1-2 rad/s: heavy bars swing, 0.04 -> 0.09 m); per vehicle it fed the twist
+    # (paper task 1's bar yaw 0.6 -> 1.1 deg). Its rate is slowed with the loop for a long
+    # latency; a pair slowed for its attitude lag flies without it (X500 pair: 2 crashes in 32
+    # tuning missions with it, none without). Limit: half the vehicle's acceleration at its tilt
+    # limit. Tuning seeds 0-15, with the feed-forward above (docs/tuning.md section 3, departure
+    # 9): geometric mean 0.0374 -> 0.0352 m (Bebop-like pair), 0.0336 -> 0.0321 m (PX4 pair).
+    disturbance_observer:
+      enabled: true
+      rate_rad_s: 0.5
+      limit_fraction: 0.5
+      common: true
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover
     # thrust integral absorbs the payload weight and its task-5 changes. Gain and bounds are

@@ -51,7 +51,7 @@ vehicles:
 payload:
   bar_length_m: 1.2            # = rho_des, the distance between the vehicles
   cable_length_m: 0.7
-  bar_mass_kg: 0.25
+  bar_mass_kg: 0.25   # known to the controller: half hangs from each vehicle (cable_feedforward)
 
 limits:                        # the default 6 x 6 x 3 m room
   max_acc_m_s2: 4.0

@@ -43,7 +43,7 @@ vehicles:
 payload:
   bar_length_m: 1.45           # = rho_des, the distance between the vehicles
   cable_length_m: 0.8          # l of eq. (2); task 5 overrides it with 1.15
-  bar_mass_kg: 0.155
+  bar_mass_kg: 0.155   # known to the controller: half hangs from each vehicle (cable_feedforward)
 
 control_rate_hz: 100.0         # PX4 OFFBOARD over a wired or 5 GHz link
 

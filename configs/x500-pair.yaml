@@ -53,7 +53,7 @@ vehicles:
 payload:
   bar_length_m: 2.0            # = rho_des, the distance between the vehicles (10" props: ~0.75 m clear)
   cable_length_m: 1.0
-  bar_mass_kg: 1.0
+  bar_mass_kg: 1.0   # known to the controller: half hangs from each vehicle (cable_feedforward)
 
 limits:                        # a 10 x 10 x 5 m flight hall
   max_acc_m_s2: 5.0            # tan(35 deg) g = 6.9 m/s^2 at the tilt limit

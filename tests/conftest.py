@@ -20,6 +20,7 @@ COMPUTE_ONLY = frozenset(
         "test_core_command_mapping.py",
         "test_core_compensator.py",
         "test_core_controller.py",
+        "test_core_disturbance.py",
         "test_core_estimator.py",
         "test_core_formation.py",
         "test_core_geometry.py",

@@ -361,9 +361,9 @@ def test_duplicate_timestamp_integrates_nothing() -> None:
 def test_telemetry_names_and_shapes() -> None:
     for preset, kind, n in (
         ("paper", AutopilotKind.CLIMB_RATE, 6),
-        ("adaptive", AutopilotKind.CLIMB_RATE, 9),
+        ("adaptive", AutopilotKind.CLIMB_RATE, 11),  # + the disturbance observer's d1, d2
         ("pid", AutopilotKind.CLIMB_RATE, 9),
-        ("adaptive", AutopilotKind.THRUST, 10),
+        ("adaptive", AutopilotKind.THRUST, 12),
     ):
         ctrl = FormationController(PRESETS[preset], _vehicles(kind), GEOM)
         out = ctrl.step(
@@ -371,6 +371,9 @@ def test_telemetry_names_and_shapes() -> None:
         )
         tel = out.telemetry
         assert len(tel.theta_names) == n and tel.theta[0].shape == (n,)
+        if preset == "adaptive":
+            i = tel.theta_names.index("d1")
+            assert tel.theta_names[i : i + 2] == ("d1", "d2") and list(tel.theta[0][i : i + 2]) == [0.0, 0.0]
         if kind is AutopilotKind.THRUST:
             assert tel.theta_names[-1] == "hover_thrust" and tel.theta[0][-1] == 0.5
             assert tel.hover_thrust == (0.5, 0.5)

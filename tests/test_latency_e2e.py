@@ -1,7 +1,7 @@
 """Task 1 with 100 ms more command latency (a Wi-Fi link): the default controller, its delay
 compensation derived from the configured latency, flies it without a crash or a limit cycle.
 
-Measured (seed 0): 0.031 m RMS, 0.083 m max, tilt oscillation 0.02 deg; the same preset with its
+Measured (seed 0): 0.027 m RMS, 0.071 m max, tilt oscillation 0.02 deg; the same preset with its
 fixed 50 ms / 0.1 s compensation crashes (0.75 m RMS, cable overload at 24 s). Margins: 0.075 m
 RMS, 1 deg of tilt oscillation (the 1.1 Hz limit cycle of an unstable loop is 3-15 deg).
 """

@@ -49,6 +49,7 @@ import numpy as np
 from groundstation.core.adaptive import AdaptiveCompensator, AdaptiveState
 from groundstation.core.command_mapping import map_command_f
 from groundstation.core.compensator import Compensator, CompensatorInput, DelayedSample
+from groundstation.core.disturbance import DisturbanceState, model_bias, updated_estimate
 from groundstation.core.formation import (
     FormationReference,
     formation_from_positions_f,
@@ -77,6 +78,8 @@ from groundstation.core.predictor import (
 )
 from groundstation.core.scaling import model_floor, scaled_for_vehicle
 from groundstation.core.shaping import (
+    cable_feedforward_f,
+    cable_shares,
     formation_reference_of_vehicles,
     shaped_formation_reference,
     shaped_vehicle_references_f,
@@ -92,6 +95,7 @@ from groundstation.core.types import (
 )
 
 __all__ = [
+    "DISTURBANCE_NAMES",
     "HOVER_THRUST_NAME",
     "PID_INTEGRAL_NAMES",
     "CompensatorState",
@@ -104,6 +108,9 @@ __all__ = [
 ]
 
 HOVER_THRUST_NAME = "hover_thrust"
+DISTURBANCE_NAMES = ("d1", "d2")
+"""Telemetry names of the disturbance observer's estimate, x and y, as a bias in the command's
+units like ``c1``, ``c2`` (``-a d``; the model's total bias is ``c + d``)."""
 
 CompensatorState = AdaptiveState | PidState
 """The per-vehicle state of the compensators (``adaptive.py``, ``pid.py``)."""
@@ -146,6 +153,7 @@ class ControllerState:
         history: commands sent, for the delay-compensation predictor (empty when it is off).
         pending_regressors: regressors waiting for the measurement of their prediction target
             (delayed-regressor adaptation with delay compensation; empty otherwise).
+        disturbance: the disturbance observer's memory (its estimate stays 0 when it is off).
     """
 
     t_s: float | None
@@ -154,6 +162,7 @@ class ControllerState:
     accel_filter: DifferenceFilterState
     history: CommandHistory = field(default_factory=CommandHistory)
     pending_regressors: tuple[PendingRegressor, ...] = ()
+    disturbance: DisturbanceState = field(default_factory=DisturbanceState)
 
 
 @dataclass(frozen=True, eq=False)
@@ -392,7 +401,25 @@ class FormationController:
         c1: Compensator[Any] = kind(self.vehicle_params[1], self.vehicles[1], 1)
         self._compensators = (c0, c1)
         self._delayed_regressors = c0.delayed_regressors
-        self.theta_names: tuple[str, ...] = c0.theta_names + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
+        # the cables' reaction in the feed-forward (shares of the bar per vehicle), and the
+        # disturbance observer (its rate [1/s] and per-axis limits [m/s^2])
+        self._cable_shares: tuple[float, float] | None = (
+            cable_shares(payload, (self.vehicles[0].mass_kg, self.vehicles[1].mass_kg))
+            if params.cable_feedforward
+            else None
+        )
+        dob = params.disturbance_observer
+        self._dob_rate: float | None = dob.rate_rad_s if dob.enabled and dc.enabled else None
+        self._dob_limits: list[float] = [
+            0.0 if k == 2 else dob.limit_fraction * GRAVITY_M_S2 * math.tan(self._max_tilt[i])
+            for i in (0, 1)
+            for k in (0, 1, 2)
+        ]
+        self.theta_names: tuple[str, ...] = (
+            c0.theta_names
+            + (DISTURBANCE_NAMES if self._dob_rate is not None else ())
+            + ((HOVER_THRUST_NAME,) if self._thrust_any else ())
+        )
 
     def _feedforward_shift(
         self, reference: PayloadReference, horizon_s: float, lift: float, lift_rate: float, tracked: list[float]
@@ -438,6 +465,64 @@ class FormationController:
         # np.maximum(a, floor): the larger, NaN propagated (a NaN parameter must not be hidden)
         a = [x if x >= f or x != x else f for x, f in zip(a, self._a_floor_f)]
         return a, b, c
+
+    def _shaped_references(
+        self,
+        vectors: list[list[float]],
+        angles: tuple[float, float, float, float, float, float],
+        lift: float,
+        lift_rate: float,
+    ) -> tuple[tuple[list[float], list[float], list[float]], list[float] | None]:
+        """The shaped vehicle references of a reference given as floats, and the cables'
+        feed-forward correction (None when the preset has none)."""
+        if self._cable_shares is None:
+            return shaped_vehicle_references_f(vectors, angles, self.payload, lift, lift_rate, GRAVITY_M_S2), None
+        ends: list[float] = []
+        shaped = shaped_vehicle_references_f(vectors, angles, self.payload, lift, lift_rate, GRAVITY_M_S2, ends)
+        return shaped, cable_feedforward_f(shaped[2], ends, self._cable_shares)
+
+    def _observe_disturbance(
+        self,
+        state: ControllerState,
+        t: float,
+        vel_f: list[float],
+        a_m: list[float],
+        b_m: list[float],
+        c_m: list[float],
+        hold: bool,
+    ) -> tuple[float, ...]:
+        """The disturbance estimate updated with the measurement at ``t`` (``core/disturbance.py``):
+        the velocity the model (with the estimate, without the cables' feed-forward) predicts for
+        this measurement from the previous one, against the measured one. Held while the
+        adaptation is held (near the ground) and across a gap longer than ``max_dt_s``."""
+        dist = state.disturbance
+        if hold or dist.t_s is None or not 0.0 < t - dist.t_s <= self.params.max_dt_s:
+            return dist.estimate
+        dc = self.params.delay_compensation
+        ff = dist.feedforward_m_s2
+        c_obs = model_bias(c_m, a_m, [d - f for d, f in zip(dist.estimate, ff)])
+        _, v_pred = predict_f(
+            state.history,
+            dist.t_s,
+            list(dist.pos_m),
+            list(dist.vel_m_s),
+            a_m,
+            b_m,
+            c_obs,
+            latency_s=dc.latency_s,
+            horizon_s=t - dist.t_s - dc.velocity_lag_s,
+            velocity_lag_s=dc.velocity_lag_s,
+            taus=self._lag_taus_f,
+            axis_delays_s=self._axis_delays_f,
+        )
+        return updated_estimate(
+            dist.estimate,
+            vel_f,
+            v_pred,
+            self._dob_rate or 0.0,
+            self._dob_limits,
+            common=self.params.disturbance_observer.common,
+        )
 
     def initial_state(self) -> ControllerState:
         """State before the first measurement: identified parameters, empty filters."""
@@ -546,10 +631,17 @@ class FormationController:
                 pending = pending[k_due:]
         predicted: tuple[np.ndarray, np.ndarray] | None = None
         ff_shift: np.ndarray | None = None  # the feed-forward lead's (shaped, predicting, a lead)
+        cable_ff: list[float] | None = None  # the cables' reaction in the feed-forward
+        disturbance = state.disturbance
+        estimate = disturbance.estimate
+        a_m: list[float] | None = None
         if dc.enabled and len(state.history) > 0:
             # Delay compensation (not in the paper): act on the state the vehicles will have when
             # this command takes effect, predicted through the commands already sent.
             a_m, b_m, c_m = self._model_vectors(state)
+            if self._dob_rate is not None:
+                estimate = self._observe_disturbance(state, t, vel_f, a_m, b_m, c_m, hold_adaptation)
+                c_m = model_bias(c_m, a_m, estimate)
             xp, vp = predict_f(
                 state.history,
                 t,
@@ -571,7 +663,7 @@ class FormationController:
             if self._shaped:
                 # the advanced reference as plain floats, straight into the shaping
                 vectors, angles = advance_reference_f(reference, dc.horizon_s)
-                shaped = shaped_vehicle_references_f(vectors, angles, self.payload, lift, lift_rate, GRAVITY_M_S2)
+                shaped, cable_ff = self._shaped_references(vectors, angles, lift, lift_rate)
                 fref = formation_reference_of_vehicles(*shaped)
                 reference_pos = np.array(vectors[0])
                 if self._ff_leads is not None:
@@ -580,6 +672,12 @@ class FormationController:
                 reference = advance_reference(reference, dc.horizon_s)
                 fref = self.formation_reference(reference, lift, lift_rate)
                 reference_pos = np.asarray(reference.pos_m, dtype=float)
+        elif self._cable_shares is not None:  # shaped, not predicting: the same at horizon 0
+            q_ctrl = q
+            vectors, angles = advance_reference_f(reference, 0.0)
+            shaped, cable_ff = self._shaped_references(vectors, angles, lift, lift_rate)
+            fref = formation_reference_of_vehicles(*shaped)
+            reference_pos = np.array(vectors[0])
         else:
             q_ctrl = q
             fref = self.formation_reference(reference, lift, lift_rate)
@@ -596,6 +694,8 @@ class FormationController:
             x_ddot_ref = kin.x_ddot_ref
         if ff_shift is not None:
             x_ddot_ref = x_ddot_ref + ff_shift
+        if cable_ff is not None:
+            x_ddot_ref = x_ddot_ref + np.array(cable_ff)
         v_all = kin.x_ref_dot - x_dot  # eq. (13)
 
         commands = []
@@ -633,6 +733,14 @@ class FormationController:
             )
             w = comp.w
             theta_tel = comp.theta
+            if self._dob_rate is not None:
+                # the estimate cancelled in the command, as the bias c - a d (eq. (17)'s c);
+                # before the first prediction (no command sent yet) it is still 0
+                d_bias = [0.0, 0.0]
+                if a_m is not None:
+                    d_bias = [-a_m[3 * i] * estimate[3 * i], -a_m[3 * i + 1] * estimate[3 * i + 1]]
+                    w = np.array([w[0] + d_bias[0], w[1] + d_bias[1], w[2]])
+                theta_tel = np.concatenate((theta_tel, d_bias))
             if comp.regressor is not None:
                 gs.append(comp.regressor)
             thrust_kind = self._thrust_kind[i]
@@ -708,6 +816,18 @@ class FormationController:
                 "accel_filter": accel_state,
                 "history": history,
                 "pending_regressors": pending,
+                "disturbance": disturbance
+                if self._dob_rate is None or (disturbance.t_s is not None and t <= disturbance.t_s)
+                else record(
+                    DisturbanceState,
+                    {
+                        "estimate": estimate,
+                        "t_s": t,
+                        "pos_m": tuple(pos_f),
+                        "vel_m_s": tuple(vel_f),
+                        "feedforward_m_s2": (0.0,) * 6 if cable_ff is None else tuple(cable_ff),
+                    },
+                ),
             },
         )
         telemetry = record(

@@ -15,8 +15,8 @@ latency ``L`` (:func:`delay_for_latency`):
     horizon_s = latency_s + (h_ref - L_ref) / s
 
 and the horizontal loop runs ``s`` times slower (:func:`with_latency`): ``kappa_d`` x, y and
-``kappa_1`` of x_F, y_F times ``s``, the adaptation gains of a1, b1, a2, b2 times ``s`` and of the
-bias terms c1, c2 times ``s^2`` (an integrator: the error equation ``a v' = -kappa_d v - c~``,
+``kappa_1`` of x_F, y_F times ``s``, the adaptation gains of a1, b1, a2, b2 and the disturbance
+observer's rate times ``s`` and of the bias terms c1, c2 times ``s^2`` (an integrator: the error equation ``a v' = -kappa_d v - c~``,
 ``c~' = kappa_c v`` keeps its damping when ``kappa_c`` scales with ``kappa_d^2``); the horizon's
 lead beyond the latency, a time constant of the loop, stretches by ``1 / s``.
 
@@ -47,6 +47,10 @@ were tuned with (``s_att`` 0.6), no crash in 22 random missions (9 without the s
 0.2 s reference), at the price of 0.16 m instead of 0.06 m RMS on the 4.1 m/s^2 circle. With the
 second-order attitude model (2026-12-24) the reference is 0.17 s (``s_att`` 0.68): the same 2
 crashes as at 0.15 s in 64 tuning missions, 8-9 % lower payload RMS, the circle at 0.109 m.
+A pair slowed this way flies without the disturbance observer (``core/disturbance.py``): with
+it, the X500-class pair crashed 2 of 32 tuning missions (none without), and a PX4 pair with
+attitude loops at 6 rad/s 2 of 16 (also at a quarter of its rate), its adapted ``a``, ``b`` and
+the estimate running to their bounds together.
 
 Everything here is pure.
 """
@@ -156,12 +160,14 @@ def _horizontal_slower(params: ControllerParams, s: float, dc: DelayCompensation
     if params.bias_terms:
         for i in (6, 7):  # c1, c2
             kappa_theta[i] *= s * s
+    dob = params.disturbance_observer
     return replace(
         params,
         kappa_1=kappa_1,
         kappa_d=(kd[0] * s, kd[1] * s, kd[2]),
         kappa_theta=tuple(kappa_theta),
         delay_compensation=dc,
+        disturbance_observer=replace(dob, rate_rad_s=dob.rate_rad_s * s),
     )
 
 
@@ -193,4 +199,7 @@ def with_attitude_lag(params: ControllerParams, attitude_tau_s: float) -> tuple[
     s = attitude_gain_scale(dc, attitude_tau_s)
     if s == 1.0:
         return params, 1.0
-    return _horizontal_slower(params, s, replace(dc, attitude_gain_scaling=False)), s
+    slowed = _horizontal_slower(params, s, replace(dc, attitude_gain_scaling=False))
+    if slowed.disturbance_observer.enabled:  # not on a slowed loop (module docstring)
+        slowed = replace(slowed, disturbance_observer=replace(slowed.disturbance_observer, enabled=False))
+    return slowed, s

@@ -108,7 +108,8 @@ class VehicleModel:
 
     Attributes:
         autopilot: command style (climb rate or collective thrust).
-        mass_kg: vehicle mass [kg] (reporting).
+        mass_kg: vehicle mass [kg]: its share of the thrust that also pushes the bar
+            (``cable_feedforward``), and reporting.
         max_tilt_deg: |roll|, |pitch| (and, with ``tilt_limit: combined``, combined) tilt limit
             [deg], at most 45 (the small-angle model eq. (14)); ``u = 1`` <-> this tilt.
         max_climb_rate_m_s: ``u_z = 1`` <-> this climb rate [m/s].
@@ -165,7 +166,8 @@ class PayloadGeometry:
     Attributes:
         bar_length_m: bar length, ``rho_des`` (paper Section VI) [m].
         cable_length_m: ``l`` in eq. (2) [m].
-        bar_mass_kg: nominal bar mass [kg] (reporting).
+        bar_mass_kg: nominal bar mass [kg], the part of the payload the controller is told of
+            (``cable_feedforward``: half of it hangs from each vehicle), and reporting.
     """
 
     bar_length_m: float = positive(1.45)
@@ -336,6 +338,34 @@ class DelayCompensation:
 
 
 @dataclass(frozen=True)
+class DisturbanceObserver:
+    """A per-vehicle estimate of the horizontal acceleration the model eq. (15) does not explain
+    (wind on the vehicles, mostly), from the predictor's own model: ``core/disturbance.py``; not
+    in the paper. Needs ``delay_compensation``.
+
+    Attributes:
+        enabled: estimate and cancel it (True) or not (False, the paper).
+        rate_rad_s: how fast the estimate follows the disturbance (a first-order lag of
+            ``1 / rate_rad_s``) [rad/s], in (0, 20]; slowed with the horizontal loop for a long
+            latency (``core/latency.py``). A pair whose loop is slowed for its attitude lag flies
+            without the observer.
+        limit_fraction: the largest estimate, per axis, as a fraction of the vehicle's
+            acceleration at its tilt limit ``g tan(max_tilt)``, in (0, 1].
+        common: one estimate for both vehicles, from the mean of their innovations (True: the
+            wind is the same on both, and the bar's twist, in which they move in opposite
+            directions, is not in it), or one per vehicle (False).
+    """
+
+    enabled: bool = flag(False)
+    rate_rad_s: float = positive(0.5, le=20.0)
+    limit_fraction: float = positive(0.5, le=1.0)
+    common: bool = flag(True)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass(frozen=True)
 class ControllerParams:
     """One controller preset (``configs/controllers.yaml``: 'paper', 'adaptive', 'pid').
 
@@ -364,6 +394,12 @@ class ControllerParams:
         pid: PID baseline gains (used when ``compensator`` is pid).
         thrust: climb-rate emulation for THRUST autopilots.
         delay_compensation: state prediction across the loop delay (off in the paper).
+        cable_feedforward: the feed-forward acceleration of each vehicle accounts for the
+            cables' reaction: the thrust that accelerates a vehicle also accelerates its share
+            of the bar (``shaping.cable_feedforward_f``; needs ``cable_flatness`` shaping; off
+            in the paper).
+        disturbance_observer: the estimate of the unmodelled horizontal acceleration (off in
+            the paper).
         tilt_limit: per-axis roll/pitch limits only (the paper) or also the combined tilt.
         reference_limits: the vehicle limits the command-side numbers (``kappa_d``,
             ``kappa_theta``, ``theta_initial``, ``theta_min``, ``theta_max``, ``pid``, the
@@ -392,6 +428,8 @@ class ControllerParams:
     pid: PidGains = field(default_factory=PidGains)
     thrust: ThrustEmulation = field(default_factory=ThrustEmulation)
     delay_compensation: DelayCompensation = field(default_factory=DelayCompensation)
+    cable_feedforward: bool = flag(False)
+    disturbance_observer: DisturbanceObserver = field(default_factory=DisturbanceObserver)
     tilt_limit: TiltLimit = choice(TiltLimit, TiltLimit.COMBINED)
     reference_limits: ReferenceLimits | None = None
 
@@ -421,6 +459,12 @@ class ControllerParams:
             raise ValueError("thrust: must be a thrust-emulation mapping")
         if not isinstance(self.delay_compensation, DelayCompensation):
             raise ValueError("delay_compensation: must be a delay-compensation mapping")
+        if not isinstance(self.disturbance_observer, DisturbanceObserver):
+            raise ValueError("disturbance_observer: must be a disturbance-observer mapping")
+        if self.disturbance_observer.enabled and not self.delay_compensation.enabled:
+            raise ValueError("disturbance_observer: needs delay_compensation (its model is the predictor's)")
+        if self.cable_feedforward and self.shaping is not ReferenceShaping.CABLE_FLATNESS:
+            raise ValueError("cable_feedforward: needs shaping: cable_flatness (the cables' forces come from it)")
         if self.reference_limits is not None and not isinstance(self.reference_limits, ReferenceLimits):
             raise ValueError("reference_limits: must be a reference-limits mapping")
 

@@ -1,18 +1,23 @@
 """The disturbance observer: what the model eq. (15) does not explain, estimated and cancelled.
 
-Why (docs/tuning.md section 3, departure 8): on the generalization benchmark the largest single
-cause of payload error is wind on the vehicles. A vehicle's drag in a gust of ``w`` is ``D w``,
-0.1-0.3 m/s^2 for the Bebop-like vehicle; the bias terms ``c`` of eq. (18) adapt to it, but
+Why (docs/tuning.md section 3, departure 9): on the generalization benchmark the largest single
+cause of payload error is wind on the vehicles. The drag a wind ``w`` adds is ``D w``: over the
+Bebop-like vehicle's mass 0.1-0.8 m/s^2 for the benchmark's winds and gusts; the bias terms ``c``
+of eq. (18) adapt to it, but
 they are integrators of the velocity error at about 0.6 rad/s with ``kappa_D``, and a wind that
 changes (a gust, a wind set in flight) is not cancelled before the payload has moved. Fed the
 simulator's true wind force, the payload RMS of the tuning set dropped by a fifth.
 
-The observer (per vehicle and horizontal axis, plain floats): at each measurement the velocity
-the model predicts for it is computed from the previous measurement, through the commands sent
-in between (``predictor.predict_f``, with the estimate ``d`` in the model as a bias ``c - a d``),
-and the difference from the measured velocity is the innovation ``e``:
+The observer (per horizontal axis, plain floats): at each measurement the velocity the model
+predicts for it is computed from the previous measurement, through the commands sent in between
+(``predictor.predict_f``, with the estimate ``d`` in the model as a bias ``c - a d``), and the
+difference from the measured velocity is the innovation ``e``:
 
     d <- clip(d + rate e, +-limit)
+
+The shipped preset keeps one estimate for both vehicles (``common``), moved by the mean of their
+innovations: the wind is the same on both, and the bar's twist, in which the vehicles move in
+opposite directions, is then not in it (per vehicle, paper task 1's bar yaw went 0.6 -> 1.1 deg).
 
 Since ``e ~ (d_true - d) dt``, ``d`` follows the disturbance with a first-order lag of
 ``1 / rate``. The controller adds ``-a d`` to the command and to the predictor's model
@@ -24,7 +29,9 @@ estimate it as a disturbance and cancel it.
 What it is blind to, and must be: it estimates every unmodelled force, the cables' too. With a
 fast rate it cancels the cables' swinging pull as well, and a heavy bar's swing and twist then
 grow (rate 1-2 rad/s on the tuning set's heavy lemniscates: 0.04 -> 0.09 m). 0.5 rad/s is
-below the pendulum modes (2.7-4.4 rad/s) and follows the gusts' correlation time (2 s).
+below the pendulum modes (2.7-4.4 rad/s) and follows the gusts' correlation time (2 s). It is
+slowed with the loop for a long latency, and off on a pair slowed for its attitude lag
+(``core/latency.py``).
 
 Everything here is pure.
 """

@@ -339,9 +339,9 @@ class DelayCompensation:
 
 @dataclass(frozen=True)
 class DisturbanceObserver:
-    """A per-vehicle estimate of the horizontal acceleration the model eq. (15) does not explain
-    (wind on the vehicles, mostly), from the predictor's own model: ``core/disturbance.py``; not
-    in the paper. Needs ``delay_compensation``.
+    """An estimate of the horizontal acceleration the model eq. (15) does not explain (wind on the
+    vehicles, mostly), from the predictor's own model, cancelled in the command:
+    ``core/disturbance.py``; not in the paper. Needs ``delay_compensation``.
 
     Attributes:
         enabled: estimate and cancel it (True) or not (False, the paper).

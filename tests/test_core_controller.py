@@ -14,6 +14,7 @@ import pytest
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from references import paper_circle
 
 from groundstation.core.adaptive import AdaptiveState, body_to_world
 from groundstation.core.controller import ControllerState, ControlOutput, FormationController, VehicleControllerState
@@ -72,16 +73,7 @@ def _hover_ref(t: float = 0.0) -> PayloadReference:
 
 def _circle_ref(t: float, r: float = 1.0, period: float = 9.0, z0: float = 0.55) -> PayloadReference:
     """Paper eq. (27) circle, with all derivatives."""
-    w = 2 * math.pi / period
-    s, c = math.sin(w * t), math.cos(w * t)
-    return PayloadReference(
-        t_s=t,
-        pos_m=np.array([r * s, r * c, z0]),
-        vel_m_s=np.array([r * w * c, -r * w * s, 0.0]),
-        acc_m_s2=np.array([-r * w * w * s, -r * w * w * c, 0.0]),
-        jerk_m_s3=np.array([-r * w**3 * c, r * w**3 * s, 0.0]),
-        snap_m_s4=np.array([r * w**4 * s, r * w**4 * c, 0.0]),
-    )
+    return paper_circle(t, r, period, z0)
 
 
 def _states(

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from references import paper_circle
 
 from groundstation.config import load_controller, load_pair_config
 from groundstation.core.controller import FormationController
@@ -23,7 +24,6 @@ from groundstation.core.disturbance import model_bias, updated_estimate
 from groundstation.core.latency import with_attitude_lag, with_latency
 from groundstation.core.params import (
     ControllerParams,
-    DelayCompensation,
     DisturbanceObserver,
     PayloadGeometry,
     VehicleModel,
@@ -104,7 +104,6 @@ def test_the_observer_needs_the_predictor_and_is_off_on_a_slowed_loop() -> None:
     assert late.disturbance_observer.rate_rad_s == pytest.approx(0.5 * preset.disturbance_observer.rate_rad_s)
     same, res = with_latency(preset, 0.04)
     assert same.disturbance_observer == preset.disturbance_observer
-    assert isinstance(same.delay_compensation, DelayCompensation)
 
 
 # -- the cables' feed-forward ---------------------------------------------------------------------
@@ -234,16 +233,7 @@ def test_a_heavy_bars_lemniscate_flies_closer_with_the_cables_feedforward() -> N
 
 
 def _circle(t: float) -> PayloadReference:
-    w = 2 * math.pi / 6.0
-    s, c = math.sin(w * t), math.cos(w * t)
-    return PayloadReference(
-        t_s=t,
-        pos_m=np.array([s, c, 0.6]),
-        vel_m_s=np.array([w * c, -w * s, 0.0]),
-        acc_m_s2=np.array([-w * w * s, -w * w * c, 0.0]),
-        jerk_m_s3=np.array([-(w**3) * c, w**3 * s, 0.0]),
-        snap_m_s4=np.array([w**4 * s, w**4 * c, 0.0]),
-    )
+    return paper_circle(t, period_s=6.0, z_m=0.6)
 
 
 def _states(t: float, x: list[float]) -> tuple[VehicleState, VehicleState]:

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from references import paper_circle
 
 from groundstation.core.adaptive import AdaptiveState, body_to_world
 from groundstation.core.controller import FormationController
@@ -279,16 +280,7 @@ GEOM = PayloadGeometry()
 
 
 def _circle_ref(t: float, period: float = 9.0) -> PayloadReference:
-    w = 2 * math.pi / period
-    s, c = math.sin(w * t), math.cos(w * t)
-    return PayloadReference(
-        t_s=t,
-        pos_m=np.array([s, c, 0.55]),
-        vel_m_s=np.array([w * c, -w * s, 0.0]),
-        acc_m_s2=np.array([-w * w * s, -w * w * c, 0.0]),
-        jerk_m_s3=np.array([-(w**3) * c, w**3 * s, 0.0]),
-        snap_m_s4=np.array([w**4 * s, w**4 * c, 0.0]),
-    )
+    return paper_circle(t, period_s=period)
 
 
 def _delayed_plant_run(

@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from references import paper_circle
 
 from groundstation.core.adaptive import AdaptiveState
 from groundstation.core.command_mapping import map_command
@@ -242,17 +243,9 @@ def test_vehicle_attitude_damping_ratio_splits_its_lag_into_a_delay_and_a_lag() 
     assert ctrl._axis_delays_f is None and ctrl._lag_taus.tolist() == [0.15, 0.15, 0.0, 0.15, 0.15, 0.0]
 
 
-def _circle_reference(t: float, r: float = 1.0, w: float = 1.3) -> PayloadReference:
-    """A payload circle of radius ``r`` [m] at ``w`` [rad/s], its derivatives through snap."""
-    c, s = math.cos(w * t), math.sin(w * t)
-    return PayloadReference(
-        t_s=t,
-        pos_m=np.array([r * c, r * s, 1.0]),
-        vel_m_s=np.array([-r * w * s, r * w * c, 0.0]),
-        acc_m_s2=np.array([-r * w**2 * c, -r * w**2 * s, 0.0]),
-        jerk_m_s3=np.array([r * w**3 * s, -r * w**3 * c, 0.0]),
-        snap_m_s4=np.array([r * w**4 * c, r * w**4 * s, 0.0]),
-    )
+def _circle_reference(t: float) -> PayloadReference:
+    """A fast payload circle (1 m at 1.3 rad/s), its derivatives through snap."""
+    return paper_circle(t, period_s=2 * math.pi / 1.3, z_m=1.0)
 
 
 def test_feedforward_lead_follows_the_attitude_lag_against_the_tuned_one() -> None:

@@ -409,7 +409,7 @@ class FormationController:
             else None
         )
         dob = params.disturbance_observer
-        self._dob_rate: float | None = dob.rate_rad_s if dob.enabled and dc.enabled else None
+        self._dob_rate: float | None = dob.rate_rad_s if dob.enabled else None  # needs dc (params)
         self._dob_limits: list[float] = [
             0.0 if k == 2 else dob.limit_fraction * GRAVITY_M_S2 * math.tan(self._max_tilt[i])
             for i in (0, 1)
@@ -519,7 +519,7 @@ class FormationController:
             dist.estimate,
             vel_f,
             v_pred,
-            self._dob_rate or 0.0,
+            self._dob_rate or 0.0,  # not None: called only with the observer
             self._dob_limits,
             common=self.params.disturbance_observer.common,
         )
@@ -660,26 +660,20 @@ class FormationController:
             predicted = (x_pred, x_dot)
             q_ctrl: np.ndarray | list[float] = formation_from_positions_f(xp[:3], xp[3:])  # eq. (4)
             lift = lift + lift_rate * dc.horizon_s
-            if self._shaped:
-                # the advanced reference as plain floats, straight into the shaping
-                vectors, angles = advance_reference_f(reference, dc.horizon_s)
-                shaped, cable_ff = self._shaped_references(vectors, angles, lift, lift_rate)
-                fref = formation_reference_of_vehicles(*shaped)
-                reference_pos = np.array(vectors[0])
-                if self._ff_leads is not None:
-                    ff_shift = self._feedforward_shift(reference, dc.horizon_s, lift, lift_rate, shaped[2])
-            else:
-                reference = advance_reference(reference, dc.horizon_s)
-                fref = self.formation_reference(reference, lift, lift_rate)
-                reference_pos = np.asarray(reference.pos_m, dtype=float)
-        elif self._cable_shares is not None:  # shaped, not predicting: the same at horizon 0
+        else:
             q_ctrl = q
-            vectors, angles = advance_reference_f(reference, 0.0)
+        horizon = 0.0 if predicted is None else dc.horizon_s
+        if self._shaped:
+            # the reference advanced by the horizon (exact at 0) as plain floats, into the shaping
+            vectors, angles = advance_reference_f(reference, horizon)
             shaped, cable_ff = self._shaped_references(vectors, angles, lift, lift_rate)
             fref = formation_reference_of_vehicles(*shaped)
             reference_pos = np.array(vectors[0])
+            if self._ff_leads is not None and predicted is not None:
+                ff_shift = self._feedforward_shift(reference, horizon, lift, lift_rate, shaped[2])
         else:
-            q_ctrl = q
+            if predicted is not None:
+                reference = advance_reference(reference, horizon)
             fref = self.formation_reference(reference, lift, lift_rate)
             reference_pos = np.asarray(reference.pos_m, dtype=float)
         kin = kinematic_reference(

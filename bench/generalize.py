@@ -19,7 +19,9 @@ ran.
 Printed (and written to ``--json``): per config and preset the crash count (and refused setups),
 payload error norm RMS and max percentiles over the missions (p50, p95, max; over the flights
 that did not crash), bar yaw and pitch RMS percentiles; the issue's targets for the default
-preset; and which generator features go with the largest errors: for each feature the geometric
+preset; the missions flown to the end with a vehicle's commanded tilt at its limit for over 10 %
+of the window (``sat``: a limit cycle can keep the payload error small while the vehicles orbit at
+full tilt); and which generator features go with the largest errors: for each feature the geometric
 mean of the payload RMS (each normalized by its config's median for that preset) with the feature
 over without it (numeric features: above over below their median), and the crash counts.
 Runs the flights in at most ``--jobs`` processes (default 2: the machine is shared).
@@ -38,6 +40,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from groundstation.sim.metrics import SUSTAINED_TILT_AT_LIMIT
 
 SETS = {"tune": (0, 1000), "heldout": (1000, 2000)}
 """Seed ranges [first, end) of the tuning and held-out sets."""
@@ -76,6 +80,7 @@ def _flight(row: dict[str, Any]) -> dict[str, Any]:
         "yaw_max": nan if row["yaw_max_deg"] is None else row["yaw_max_deg"],
         "pitch_rms": nan if row["pitch_rms_deg"] is None else row["pitch_rms_deg"],
         "pitch_max": nan if row["pitch_max_deg"] is None else row["pitch_max_deg"],
+        "tilt_at_limit": nan if row.get("tilt_at_limit") is None else row["tilt_at_limit"],
         "wall_s": row["wall_s"],
     }
 
@@ -157,6 +162,14 @@ def summarize(cases: list[dict[str, Any]], configs: Sequence[str], presets: Sequ
                 "max_m": _pct([f["max"] for f in ok]),
                 "yaw_rms_deg": _pct([f["yaw_rms"] for f in ok]),
                 "pitch_rms_deg": _pct([f["pitch_rms"] for f in ok]),
+                # flown to the end with a vehicle's tilt at its limit for over 10 % of the window
+                "saturated": [
+                    c["seed"]
+                    for c in cases
+                    if c["config"] == config
+                    for f in c["flights"]
+                    if f["preset"] == preset and _ok(f) and f.get("tilt_at_limit", 0.0) > SUSTAINED_TILT_AT_LIMIT
+                ],
             }
     return out
 
@@ -247,7 +260,7 @@ def print_report(report: dict[str, Any], top: int = 8) -> None:
     head = (
         f"{'config':<13} {'preset':<9} {'n':>3} {'crash':>5} {'ref':>3} "
         f"{'rms p50':>8} {'rms p95':>8} {'rms max':>8} {'max p50':>8} {'max p95':>8} {'max max':>8} "
-        f"{'yaw p50':>8} {'yaw p95':>8} {'pit p50':>8} {'pit p95':>8}"
+        f"{'yaw p50':>8} {'yaw p95':>8} {'pit p50':>8} {'pit p95':>8} {'sat':>3}"
     )
     print(head + "\n" + "-" * len(head))
     for s in report["summary"].values():
@@ -256,13 +269,18 @@ def print_report(report: dict[str, Any], top: int = 8) -> None:
             f"{s['config']:<13} {s['preset']:<9} {s['n']:>3} {s['crashes']:>5} {s['refused'] + s['errors']:>3} "
             f"{_f(r['p50']):>8} {_f(r['p95']):>8} {_f(r['max']):>8} {_f(mx['p50']):>8} {_f(mx['p95']):>8} "
             f"{_f(mx['max']):>8} {_f(y['p50'], 2):>8} {_f(y['p95'], 2):>8} {_f(p['p50'], 2):>8} {_f(p['p95'], 2):>8}"
+            f" {len(s['saturated']):>3}"
         )
     print(
-        "\n(payload error norm [m]: RMS and max per mission, percentiles over missions that did not crash; yaw/pitch RMS [deg])"
+        "\n(payload error norm [m]: RMS and max per mission, percentiles over missions that did not crash; yaw/pitch RMS [deg];"
+        f"\n sat: missions flown to the end with a vehicle's commanded tilt at its limit for over"
+        f" {100 * SUSTAINED_TILT_AT_LIMIT:.0f} % of the window)"
     )
     for s in report["summary"].values():
         for reason in s["crash_reasons"]:
             print(f"  crash {s['config']}/{s['preset']}: {reason}")
+        if s["saturated"]:
+            print(f"  tilt at its limit {s['config']}/{s['preset']}: seeds {', '.join(map(str, s['saturated']))}")
     print(f"\nTargets for the default preset ({report['default_preset']}):")
     for config, rows in report["targets"].items():
         items = ", ".join(

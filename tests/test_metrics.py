@@ -66,7 +66,7 @@ def short_flight(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Any]:
 def test_shared_functions_give_the_simulator_s_metrics_exactly(short_flight: tuple[Any, Any]) -> None:
     """What runner._metrics computes from its series, the shared functions compute bit for bit
     (so `groundstation log` and `sim --json` report the same figures)."""
-    from groundstation.sim.metrics import mass_event_recovery, named_params, tracking_metrics
+    from groundstation.sim.metrics import mass_event_recovery, named_params, tilt_at_limit, tracking_metrics
 
     setup, result = short_flight
     mission = setup.require_mission()
@@ -74,6 +74,12 @@ def test_shared_functions_give_the_simulator_s_metrics_exactly(short_flight: tup
     shared = tracking_metrics(series, (mission.evaluation_start_s, mission.evaluation_end_s))
     assert shared == {k: m[k] for k in shared}
     assert list(shared) == [k for k in m if k in shared]  # the order of --json
+    tilts = tilt_at_limit(
+        series,
+        (mission.evaluation_start_s, mission.evaluation_end_s),
+        [v.max_tilt_rad for v in setup.pair.vehicle_models],
+    )
+    assert tilts == m["tilt_at_limit"] and tilts == [0.0, 0.0]  # a hover far from the tilt limit
     recoveries = mass_event_recovery(series["mission_t_s"], series["payload_error_norm_m"], mission.events)
     assert len(recoveries) == 2 and recoveries == m["mass_event_recovery"]
     names = tuple(k for k in m["params_final"][0])
@@ -137,3 +143,56 @@ def test_flight_summary_flattens_the_sim_metrics() -> None:
     s = flight_summary(m)
     assert s["crashed"] is False and (s["rms"], s["p95"], s["max"]) == (0.1, 0.2, 0.3)
     assert (s["yaw_rms"], s["yaw_max"], s["pitch_rms"], s["pitch_max"]) == (1.0, 3.0, 4.0, 6.0)
+
+
+def _commands(roll_deg: list[float], pitch_deg: list[float]) -> dict[str, np.ndarray]:
+    t = np.arange(len(roll_deg), dtype=float)
+    r, p = np.radians(roll_deg), np.radians(pitch_deg)
+    return {"mission_t_s": t, "cmd0_roll_rad": r, "cmd0_pitch_rad": p, "cmd1_roll_rad": -r, "cmd1_pitch_rad": 0.5 * p}
+
+
+def test_tilt_at_limit_counts_the_cycles_at_the_combined_or_a_per_axis_limit() -> None:
+    from groundstation.sim.metrics import tilt_at_limit
+
+    # 15 deg limit: a pure pitch at the limit, a diagonal at the combined limit (10.6 deg per
+    # axis), one just inside the 2 % tolerance, one outside it, and two at rest
+    roll = [0.0, 10.6, 0.0, 0.0, 0.0, 0.0]
+    pitch = [15.0, 10.6, 14.8, 14.5, 0.0, 0.0]
+    s = _commands(roll, pitch)
+    lim = math.radians(15.0)
+    assert tilt_at_limit(s, (0.0, 5.0), [lim, lim]) == [0.5, 0.0]  # vehicle 1 at half the pitch
+    # the paper's per-axis limiter: both angles at 15 deg is a combined tilt of 21 deg, counted
+    both = _commands([15.0, 0.0], [15.0, 0.0])
+    assert tilt_at_limit(both, (0.0, 1.0), [lim, lim])[0] == 0.5
+    assert tilt_at_limit(s, (0.0, 1.0), [lim, lim]) == [1.0, 0.0]  # the window only
+    assert tilt_at_limit(s, (0.0, 5.0), [None, 0.0]) == [None, None]  # limit unknown
+    nan = _commands([math.nan] * 3, [math.nan] * 3)
+    assert tilt_at_limit(nan, (0.0, 5.0), [lim, lim]) == [None, None]  # nothing sent
+    assert tilt_at_limit({}, (0.0, 5.0), [lim, lim]) == [None, None]
+
+
+def test_sustained_tilt_at_limit_is_flagged_in_the_summary_rows() -> None:
+    from groundstation.log.summary import metric_facts
+    from groundstation.sim.metrics import SUSTAINED_TILT_AT_LIMIT, flight_summary, sustained_tilt_at_limit
+
+    assert sustained_tilt_at_limit([0.43, SUSTAINED_TILT_AT_LIMIT, None]) == [0]
+    m = {
+        "evaluation_window_s": [0.0, 10.0],
+        "evaluation_covered": 1.0,
+        "max_payload_accel_des_mps2": 1.0,
+        "control_rate_hz": 30.0,
+        "params_initial": [],
+        "params_final": [],
+        "tilt_at_limit": [0.43, 0.02],
+    }
+    rows = dict(metric_facts(m))
+    assert rows["commanded tilt at its limit"].startswith(
+        "vehicle 0 43 %, vehicle 1 2 % — over 10 %: the loop is saturating"
+    )
+    assert "saturating" not in dict(metric_facts(m | {"tilt_at_limit": [0.05, 0.02]}))["commanded tilt at its limit"]
+    assert "commanded tilt at its limit" not in dict(metric_facts(m | {"tilt_at_limit": [None, None]}))
+    stats = {"rms": 0.1, "p95": 0.2, "max": 0.3}
+    flat = {"crashed": False, "crash_reason": None, "evaluation_covered": 1.0}
+    flat |= {k: stats for k in ("payload_error_norm_m", "payload_yaw_error_deg", "payload_pitch_error_deg")}
+    assert flight_summary(flat | {"tilt_at_limit": [0.43, None]})["tilt_at_limit"] == 0.43
+    assert flight_summary(flat)["tilt_at_limit"] is None

@@ -128,6 +128,7 @@ def summarize(data: FlightLogData) -> dict[str, Any]:
     result["crashed"] = crash is not None
     result["crash_reason"] = crash
     result.update(M.tracking_metrics(series, window))
+    result["tilt_at_limit"] = M.tilt_at_limit(series, window, _max_tilts_rad(data))
     result["max_payload_accel_des_mps2"] = (
         round(float(_max_accel(mission)), 3) if mission is not None else round(desired_acceleration_max(data), 3)
     )
@@ -271,6 +272,19 @@ def _weight_ratio(data: FlightLogData) -> float | None:
     return round(float(data.series["payload_mass_kg"][-1]) / total, 3) if total > 0 else None
 
 
+def _max_tilts_rad(data: FlightLogData) -> list[float | None]:
+    """Each vehicle's ``max_tilt_deg`` from the log's pair config, in radians (None: not there)."""
+    out: list[float | None] = []
+    for i in range(2):
+        try:
+            tilt = float(data.config()["vehicles"][i]["model"]["max_tilt_deg"])
+        except (KeyError, IndexError, TypeError, ValueError):
+            out.append(None)
+            continue
+        out.append(math.radians(tilt) if math.isfinite(tilt) and tilt > 0.0 else None)
+    return out
+
+
 def _crash(data: FlightLogData) -> str | None:
     for e in data.events:
         m = _CRASH.match(e.text)
@@ -301,6 +315,16 @@ def metric_facts(m: dict[str, Any]) -> list[tuple[str, str]]:
     if "weight_ratio" in m:
         rows.append(("payload / vehicles weight ratio", f"{m['weight_ratio']:.3f}"))
     rows.append(("control rate", f"{_fmt(m['control_rate_hz'], 1)} Hz"))
+    fractions = m.get("tilt_at_limit", [])
+    if any(f is not None for f in fractions):
+        text = ", ".join(f"vehicle {i} {'-' if f is None else f'{100 * f:.0f} %'}" for i, f in enumerate(fractions))
+        sustained = M.sustained_tilt_at_limit(fractions)
+        if sustained:
+            text += (
+                f" — over {100 * M.SUSTAINED_TILT_AT_LIMIT:.0f} %: the loop is saturating (a limit cycle"
+                " or too little tilt for the plan; check the identified model and the mission's accelerations)"
+            )
+        rows.append(("commanded tilt at its limit", text))
     for ev in m.get("mass_event_recovery", []):
         rec = "not recovered" if ev["recovery_s"] is None else f"{ev['recovery_s']:.2f} s"
         rows.append((f"recovery after +{1000 * ev['mass_kg']:.0f} g at {ev['t_s']:g} s", rec))

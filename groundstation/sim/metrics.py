@@ -29,6 +29,14 @@ before), or this [m] if that is smaller (so an accurate controller is not failed
 residual)."""
 RECOVERY_BASELINE_S = 10.0
 """How long before a mass event the baseline error is taken over [s]."""
+TILT_AT_LIMIT_TOLERANCE = 0.98
+"""A commanded tilt within 2 % of the vehicle's ``max_tilt_deg`` counts as at the limit (the
+combined-tilt limiter leaves a small margin below it, ``core/command_mapping.py``)."""
+SUSTAINED_TILT_AT_LIMIT = 0.1
+"""A vehicle whose commanded tilt sits at its limit for more than this fraction of the evaluation
+window is flagged: a loop that saturates that long is not tracking, it is oscillating or short of
+authority (a limit cycle of a wrongly identified model can keep the error small while the
+vehicles orbit at full tilt, docs/tuning.md section 3)."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +127,46 @@ def tracking_metrics(series: Mapping[str, np.ndarray], window_s: tuple[float, fl
     }
 
 
+def tilt_at_limit(
+    series: Mapping[str, np.ndarray], window_s: tuple[float, float], max_tilt_rad: Sequence[float | None]
+) -> list[float | None]:
+    """Per vehicle, the fraction of the evaluation window's control cycles whose commanded tilt is
+    at the vehicle's limit (3 decimals).
+
+    ``series`` needs ``mission_t_s`` and ``cmd{i}_roll_rad``, ``cmd{i}_pitch_rad``; ``max_tilt_rad``
+    is each vehicle's ``max_tilt_deg`` in radians. At the limit: the combined tilt
+    ``acos(cos(roll) cos(pitch))`` or either angle alone within :data:`TILT_AT_LIMIT_TOLERANCE` of
+    it (so it holds for both the combined and the paper's per-axis limiter). None for a vehicle
+    whose limit is unknown or which has no finite command in the window.
+    """
+    mt = np.asarray(series.get("mission_t_s", np.zeros(0)), dtype=float)
+    window = (mt >= window_s[0]) & (mt <= window_s[1])
+    out: list[float | None] = []
+    for i, limit in enumerate(max_tilt_rad):
+        roll = series.get(f"cmd{i}_roll_rad")
+        pitch = series.get(f"cmd{i}_pitch_rad")
+        if limit is None or not limit > 0.0 or roll is None or pitch is None or not mt.size:
+            out.append(None)
+            continue
+        r = np.asarray(roll, dtype=float)[window]
+        p = np.asarray(pitch, dtype=float)[window]
+        sent = np.isfinite(r) & np.isfinite(p)
+        if not np.any(sent):
+            out.append(None)
+            continue
+        r, p = r[sent], p[sent]
+        tilt = np.arccos(np.clip(np.cos(r) * np.cos(p), -1.0, 1.0))
+        at = np.maximum(tilt, np.maximum(np.abs(r), np.abs(p))) >= TILT_AT_LIMIT_TOLERANCE * limit
+        out.append(round(float(np.mean(at)), 3))
+    return out
+
+
+def sustained_tilt_at_limit(fractions: Sequence[float | None]) -> list[int]:
+    """The vehicles (indices) whose tilt sat at its limit for more than
+    :data:`SUSTAINED_TILT_AT_LIMIT` of the window."""
+    return [i for i, f in enumerate(fractions) if f is not None and f > SUSTAINED_TILT_AT_LIMIT]
+
+
 def mass_event_recovery(
     mission_t_s: np.ndarray, error_norm_m: np.ndarray, events: Iterable[object]
 ) -> list[dict[str, Any]]:
@@ -155,7 +203,8 @@ def named_params(names: Sequence[str], values: Sequence[float] | np.ndarray) -> 
 
 def flight_summary(metrics: Mapping[str, Any]) -> dict[str, Any]:
     """The flat figures benchmarks tabulate from one flight's ``sim --json`` metrics: crash,
-    coverage, payload error norm RMS/p95/max [m], yaw and pitch error RMS/max [deg]."""
+    coverage, payload error norm RMS/p95/max [m], yaw and pitch error RMS/max [deg], and the larger
+    of the two vehicles' fractions of the window at the tilt limit (None: not known)."""
     err, yaw, pitch = (metrics[k] for k in ("payload_error_norm_m", "payload_yaw_error_deg", "payload_pitch_error_deg"))
     return {
         "crashed": bool(metrics["crashed"]),
@@ -168,4 +217,5 @@ def flight_summary(metrics: Mapping[str, Any]) -> dict[str, Any]:
         "yaw_max": yaw["max"],
         "pitch_rms": pitch["rms"],
         "pitch_max": pitch["max"],
+        "tilt_at_limit": max((f for f in metrics.get("tilt_at_limit", []) if f is not None), default=None),
     }

@@ -162,9 +162,14 @@ METRIC_COLUMNS = (
     "payload_des_yaw_rad",
     "payload_pitch_rad",
     "payload_des_pitch_rad",
+    "cmd0_roll_rad",
+    "cmd0_pitch_rad",
+    "cmd1_roll_rad",
+    "cmd1_pitch_rad",
 )
 """The columns the metrics need (:func:`groundstation.sim.metrics.tracking_metrics`,
-``mass_event_recovery``): all that a run with ``keep_series=False`` keeps in memory."""
+``mass_event_recovery``, ``tilt_at_limit``): all that a run with ``keep_series=False`` keeps in
+memory."""
 
 
 class _Recorder:
@@ -217,7 +222,7 @@ def run_simulation(
     ``on_message``: what the operator is told (operator actions, phases); ``sink_factories``:
     further sinks of the flight log, made from its columns (``sim --realtime --foxglove``).
     ``keep_series=False``: keep in memory only the columns the metrics need
-    (:data:`METRIC_COLUMNS`, 48 bytes per control cycle), the rest going only to the log:
+    (:data:`METRIC_COLUMNS`, 80 bytes per control cycle), the rest going only to the log:
     ``SimulationResult.series`` then holds only those (long flights, sweeps). Without a log,
     a dashboard or the series, the control ticks also skip the world's full snapshot (the
     metrics read :meth:`sitl.World.bar_truth`): the same flight and metrics, bit for bit, faster.
@@ -391,7 +396,7 @@ def run_simulation(
                 if full_truth:
                     recorder.append(_truth_row(snapshot, result.plan, out, (s0, s1)))
                 else:
-                    recorder.append_kept(_metric_values(result.plan, bar))
+                    recorder.append_kept(_metric_values(result.plan, bar, out.commands))
                 far = far_from_plan(t, result.plan, bar)
                 if far is not None:
                     world.declare_crash("far_from_plan", far)
@@ -530,11 +535,23 @@ def _setpoints(
     return out[0], out[1]
 
 
-def _metric_values(ps: PlanSample, bar: BarPose) -> tuple[float, ...]:
+def _metric_values(ps: PlanSample, bar: BarPose, cmds: tuple[VehicleCommand, VehicleCommand]) -> tuple[float, ...]:
     """The :data:`METRIC_COLUMNS` of one cycle: the values :func:`_truth_row` gives them."""
     ref = ps.reference
     err = float(np.linalg.norm(np.asarray(ref.pos_m) - np.asarray(bar.centre_m)))
-    return (ps.mission_t_s, err, bar.yaw_rad, ref.yaw_rad, bar.pitch_rad, ref.pitch_rad)
+    c0, c1 = cmds
+    return (
+        ps.mission_t_s,
+        err,
+        bar.yaw_rad,
+        ref.yaw_rad,
+        bar.pitch_rad,
+        ref.pitch_rad,
+        c0.roll_rad,
+        c0.pitch_rad,
+        c1.roll_rad,
+        c1.pitch_rad,
+    )
 
 
 def _truth_row(
@@ -572,6 +589,7 @@ def _metrics(
     names = controller.theta_names
     vehicles_mass = sum(v.mass_kg for v in setup.truth.world.vehicles)
     physics_hz = setup.truth.world.physics_rate_hz
+    window = (mission.evaluation_start_s, mission.evaluation_end_s)
     result: dict[str, Any] = {
         "mission": mission.name,
         "mission_file": mission.source,
@@ -582,7 +600,8 @@ def _metrics(
         "real_time_factor": round(world.t_s / wall_s, 1) if wall_s > 0 else None,
         "crashed": crash is not None,
         "crash_reason": None if crash is None else f"{crash.kind} at t = {crash.t_s:.2f} s: {crash.reason}",
-        **M.tracking_metrics(series, (mission.evaluation_start_s, mission.evaluation_end_s)),
+        **M.tracking_metrics(series, window),
+        "tilt_at_limit": M.tilt_at_limit(series, window, [v.max_tilt_rad for v in controller.vehicles]),
         "max_payload_accel_des_mps2": round(float(max_acceleration(mission.trajectory)), 3),
         "weight_ratio": round(world.payload_mass_kg / vehicles_mass, 3),
         "control_rate_hz": round(physics_hz / max(1, int(round(physics_hz / setup.control_rate_hz))), 3),

@@ -214,6 +214,7 @@ def fly_run(run: Run) -> dict[str, Any]:
         "yaw_max_deg": _finite(s["yaw_max"]),
         "pitch_rms_deg": _finite(s["pitch_rms"]),
         "pitch_max_deg": _finite(s["pitch_max"]),
+        "tilt_at_limit": _finite(s["tilt_at_limit"]),
         "sim_time_s": _finite(metrics.get("sim_time_s")),
         "wall_s": round(time.perf_counter() - wall0, 3),
         "cpu_s": round(time.process_time() - cpu0, 3),

@@ -41,6 +41,7 @@ METRIC_COLUMNS = (
     "yaw_max_deg",
     "pitch_rms_deg",
     "pitch_max_deg",
+    "tilt_at_limit",
     "sim_time_s",
     "wall_s",
     "cpu_s",

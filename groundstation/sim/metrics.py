@@ -35,8 +35,8 @@ combined-tilt limiter leaves a small margin below it, ``core/command_mapping.py`
 SUSTAINED_TILT_AT_LIMIT = 0.1
 """A vehicle whose commanded tilt sits at its limit for more than this fraction of the evaluation
 window is flagged: a loop that saturates that long is not tracking, it is oscillating or short of
-authority (a limit cycle of a wrongly identified model can keep the error small while the
-vehicles orbit at full tilt, docs/tuning.md section 3)."""
+authority (a limit cycle of the vehicles against a heavy load can keep the payload error small
+while they orbit at full tilt, docs/tuning.md section 3)."""
 
 
 @dataclass(frozen=True)

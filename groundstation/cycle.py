@@ -45,6 +45,7 @@ from groundstation.mission.flightplan import (
     PlanSample,
     TouchdownDetector,
 )
+from groundstation.sim.metrics import command_at_tilt_limit
 
 VEHICLE_BODIES = ("vehicle0", "vehicle1")
 """Rigid-body names of the two vehicles, index 0 the paper's vehicle 1 (every source uses these)."""
@@ -104,12 +105,48 @@ class CycleResult:
         output: the control core's commands, new state and telemetry.
         phase_changed: the flight phase differs from the previous cycle's.
         touched_down: in the landed phase, both vehicles have been down long enough.
+        tilt_at_limit: per vehicle, the fraction of the last :data:`TILT_WINDOW_S` of cycles
+            whose commanded tilt was at the vehicle's limit (:class:`TiltLimitMonitor`).
     """
 
     plan: PlanSample
     output: ControlOutput
     phase_changed: bool
     touched_down: bool
+    tilt_at_limit: tuple[float, float] = (math.nan, math.nan)
+
+
+TILT_WINDOW_S = 5.0
+"""How far back the live fraction of cycles at the tilt limit looks [s; measurement clock]."""
+
+
+class TiltLimitMonitor:
+    """Per vehicle, the fraction of the recent cycles (the last ``window_s`` of measurement time)
+    whose commanded tilt was at the vehicle's limit (``sim.metrics.command_at_tilt_limit``, the
+    criterion of the flight's ``tilt_at_limit``), for the operator: a loop at its limit that long
+    is oscillating or short of tilt, even while the payload error is small."""
+
+    def __init__(self, max_tilt_rad: tuple[float, float], window_s: float = TILT_WINDOW_S) -> None:
+        self.max_tilt_rad = max_tilt_rad
+        self.window_s = window_s
+        self._cycles: deque[tuple[float, bool, bool]] = deque()
+        self._at = [0, 0]
+
+    def update(self, t_s: float, commands: tuple[VehicleCommand, VehicleCommand]) -> tuple[float, float]:
+        """Book the commands of the cycle at ``t_s`` [s]; the fractions over the window."""
+        at = tuple(
+            command_at_tilt_limit(c.roll_rad, c.pitch_rad, lim)
+            for c, lim in zip(commands, self.max_tilt_rad, strict=True)
+        )
+        self._cycles.append((t_s, at[0], at[1]))
+        self._at[0] += at[0]
+        self._at[1] += at[1]
+        while self._cycles and self._cycles[0][0] <= t_s - self.window_s:
+            _, a0, a1 = self._cycles.popleft()
+            self._at[0] -= a0
+            self._at[1] -= a1
+        n = len(self._cycles)
+        return (self._at[0] / n, self._at[1] / n)
 
 
 class ControlCycle:
@@ -133,6 +170,7 @@ class ControlCycle:
         self.phase: Phase = Phase.TAKEOFF
         self.cycles = 0
         self._touchdown = TouchdownDetector()
+        self._tilt = TiltLimitMonitor((controller.vehicles[0].max_tilt_rad, controller.vehicles[1].max_tilt_rad))
 
     def plan_time_s(self, t_meas_s: float) -> float:
         """The plan clock at measurement time ``t_meas_s`` [s]."""
@@ -181,7 +219,7 @@ class ControlCycle:
         touched = ps.phase is Phase.LANDED and self._touchdown.update(
             t_meas, (float(states[0].pos_m[2]), float(states[1].pos_m[2])), (_vz(states[0]), _vz(states[1]))
         )
-        return CycleResult(ps, out, changed, touched)
+        return CycleResult(ps, out, changed, touched, self._tilt.update(t_meas, out.commands))
 
 
 def _vz(state: VehicleState) -> float:
@@ -287,6 +325,8 @@ class CycleSnapshot:
         measurement_age_ms: age of the measurement this cycle acted on, from capture [ms] (NaN:
             not measured).
         dropped_frames: stale measurements dropped so far (superseded before a cycle used them).
+        tilt_at_limit: per vehicle, the fraction of the last :data:`TILT_WINDOW_S` of cycles with
+            the commanded tilt at its limit (NaN: none yet).
     """
 
     t_s: float
@@ -305,6 +345,7 @@ class CycleSnapshot:
     failsafe: str = ""
     measurement_age_ms: float = math.nan
     dropped_frames: int = 0
+    tilt_at_limit: tuple[float, float] = (math.nan, math.nan)
 
 
 def cycle_snapshot(
@@ -347,4 +388,5 @@ def cycle_snapshot(
         failsafe=failsafe,
         measurement_age_ms=measurement_age_ms,
         dropped_frames=dropped_frames,
+        tilt_at_limit=result.tilt_at_limit,
     )

@@ -1,5 +1,6 @@
 """The operator's terminal dashboard (rich): formation and payload errors, adapted parameters,
-vehicle modes and links, the control loop's timing, the keys, and the last messages.
+vehicle modes and links, a vehicle whose tilt has sat at its limit, the control loop's timing,
+the keys, and the last messages.
 
 :func:`render` is a pure function of a snapshot; :class:`Dashboard` only keeps the latest one and
 draws it from a thread of its own at a bounded rate (10 Hz by default), never from the control
@@ -42,8 +43,9 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
-from groundstation.cycle import CycleSnapshot, OperatorInbox
+from groundstation.cycle import TILT_WINDOW_S, CycleSnapshot, OperatorInbox
 from groundstation.runtime.keys import KEY_HELP, KeyReader
+from groundstation.sim.metrics import SUSTAINED_TILT_AT_LIMIT
 
 REFRESH_HZ = 10.0
 """Frames per second at most."""
@@ -64,6 +66,23 @@ def _command_text(c: Any) -> str:
     if c.thrust is not None:
         return _num(c.thrust, "{:.3f}")
     return _num(c.climb_rate_m_s, "{:+.2f} m/s")
+
+
+def _tilt_limit_warning(s: CycleSnapshot) -> Text | None:
+    """One red line naming the vehicles whose commanded tilt sat at its limit for more than
+    ``SUSTAINED_TILT_AT_LIMIT`` of the last ``TILT_WINDOW_S`` (None: no such vehicle)."""
+    names = [
+        f"{v.name} {100 * f:.0f} %"
+        for v, f in zip(s.vehicles, s.tilt_at_limit)
+        if math.isfinite(f) and f > SUSTAINED_TILT_AT_LIMIT
+    ]
+    if not names:
+        return None
+    return Text(
+        f"TILT AT LIMIT {', '.join(names)} of the last {TILT_WINDOW_S:g} s: the loop is saturating"
+        " (a limit cycle or too little tilt for the plan)",
+        style="bold red",
+    )
 
 
 def _degrees(x: float | None) -> float | None:
@@ -183,6 +202,9 @@ def render(snapshot: CycleSnapshot | None, messages: list[str], status: Dashboar
                 _command_text(c),
             )
         parts.append(veh)
+        saturated = _tilt_limit_warning(s)
+        if saturated is not None:
+            parts.append(saturated)
         labels = [s.vehicles[i].name if i < len(s.vehicles) else str(i) for i in range(len(s.theta))]
         parts.append(_ParameterTables(tuple(s.theta_names), list(zip(labels, s.theta))))
     if messages:

@@ -271,3 +271,13 @@ def test_dashboard_in_a_process_of_its_own_shows_what_it_was_sent(capfd: pytest.
     assert process is not None and not process.is_alive() and process.exitcode == 0
     out = capfd.readouterr().out
     assert "4321 cycles" in out and "uav1: link up" in out and f"keys: {KEY_HELP}" in out, out
+
+
+def test_dashboard_warns_of_a_vehicle_at_its_tilt_limit() -> None:
+    """A vehicle whose commanded tilt sat at its limit for over 10 % of the last 5 s gets one red
+    line by name; below that, or not known yet, nothing."""
+    text = _render_text(dataclasses.replace(_snapshot(), tilt_at_limit=(0.43, 0.02)), [], width=80)
+    assert "TILT AT LIMIT uav1 43 % of the last 5 s: the loop is saturating" in text, text
+    assert "uav2 2 %" not in text
+    for quiet in ((0.1, 0.02), (math.nan, math.nan)):
+        assert "TILT AT LIMIT" not in _render_text(dataclasses.replace(_snapshot(), tilt_at_limit=quiet), [])

@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from groundstation.sim.metrics import error_stats, recovery_time_s, wrapped_difference
 
@@ -196,3 +198,47 @@ def test_sustained_tilt_at_limit_is_flagged_in_the_summary_rows() -> None:
     flat |= {k: stats for k in ("payload_error_norm_m", "payload_yaw_error_deg", "payload_pitch_error_deg")}
     assert flight_summary(flat | {"tilt_at_limit": [0.43, None]})["tilt_at_limit"] == 0.43
     assert flight_summary(flat)["tilt_at_limit"] is None
+
+
+@given(
+    st.lists(st.tuples(st.floats(-0.6, 0.6), st.floats(-0.6, 0.6)), min_size=1, max_size=30),
+    st.floats(0.05, 0.6),
+)
+def test_one_command_at_the_limit_is_counted_as_the_flight_counts_it(
+    commands: list[tuple[float, float]], limit: float
+) -> None:
+    """The live monitor's criterion (one command) and the flight's figure (the series) agree."""
+    from groundstation.sim.metrics import command_at_tilt_limit, tilt_at_limit
+
+    r = np.array([c[0] for c in commands])
+    p = np.array([c[1] for c in commands])
+    series = {"mission_t_s": np.arange(len(r), dtype=float), "cmd0_roll_rad": r, "cmd0_pitch_rad": p}
+    expected = round(float(np.mean([command_at_tilt_limit(a, b, limit) for a, b in commands])), 3)
+    assert tilt_at_limit(series, (0.0, float(len(r))), [limit]) == [expected]
+    assert not command_at_tilt_limit(math.nan, 0.0, limit)
+
+
+def test_the_live_monitor_counts_the_last_window_of_cycles() -> None:
+    from groundstation.core.types import VehicleCommand
+    from groundstation.cycle import TiltLimitMonitor
+
+    lim = math.radians(15.0)
+    mon = TiltLimitMonitor((lim, lim), window_s=1.0)
+    at = VehicleCommand(0.0, 0.0, lim, 0.0, climb_rate_m_s=0.0)
+    level = VehicleCommand(0.0, 0.0, 0.0, 0.0, climb_rate_m_s=0.0)
+    fractions = [mon.update(0.1 * k, (at if k < 5 else level, level)) for k in range(20)]
+    assert fractions[0] == (1.0, 0.0) and fractions[4] == (1.0, 0.0)
+    assert fractions[9] == (0.5, 0.0)  # cycles 0.0-0.9 s: five of ten at the limit
+    assert fractions[14] == (0.0, 0.0)  # the window has moved past them
+
+
+def test_the_dashboard_s_snapshots_carry_the_recent_fraction_at_the_limit(short_flight: tuple[Any, Any]) -> None:
+    """Every simulated cycle's snapshot has each vehicle's fraction of the last 5 s at the tilt
+    limit (a hover: none), and the flight is the same with a dashboard watching."""
+    from groundstation.sim.runner import run_simulation
+
+    setup, full = short_flight
+    seen: list[tuple[float, float]] = []
+    watched = run_simulation(setup, seed=1, on_cycle=lambda snap: seen.append(snap.tilt_at_limit))
+    assert len(seen) == len(full.series["mission_t_s"]) and set(seen) == {(0.0, 0.0)}
+    assert watched.metrics["tilt_at_limit"] == full.metrics["tilt_at_limit"] == [0.0, 0.0]

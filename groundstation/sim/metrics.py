@@ -161,6 +161,14 @@ def tilt_at_limit(
     return out
 
 
+def command_at_tilt_limit(roll_rad: float, pitch_rad: float, max_tilt_rad: float) -> bool:
+    """Whether one command's tilt is at the limit, as :func:`tilt_at_limit` counts it (NaN: no)."""
+    if not (math.isfinite(roll_rad) and math.isfinite(pitch_rad)):
+        return False
+    tilt = math.acos(min(1.0, max(-1.0, math.cos(roll_rad) * math.cos(pitch_rad))))
+    return max(tilt, abs(roll_rad), abs(pitch_rad)) >= TILT_AT_LIMIT_TOLERANCE * max_tilt_rad
+
+
 def sustained_tilt_at_limit(fractions: Sequence[float | None]) -> list[int]:
     """The vehicles (indices) whose tilt sat at its limit for more than
     :data:`SUSTAINED_TILT_AT_LIMIT` of the window."""

@@ -21,7 +21,7 @@ from typer.testing import CliRunner
 from groundstation.cli import app
 from groundstation.errors import InputError
 from groundstation.sweep import results
-from groundstation.sweep.engine import SweepError, run_sweep
+from groundstation.sweep.engine import MANIFEST_FILE, SweepError, run_sweep
 from groundstation.sweep.flight import STATUS_OK, STATUS_REFUSED, fly_run
 from groundstation.sweep.report import build_report, markdown, write_report
 from groundstation.sweep.spec import expand, load_spec, make_run
@@ -227,6 +227,13 @@ def test_resume_after_a_kill_flies_only_the_missing_runs(
     # another spec does not resume into it
     with pytest.raises(SweepError, match="another spec"):
         run_sweep(tiny_runs[:2], backend="sequential", out_dir=out, resume=True)
+    # nor does a sweep whose results another version wrote (a column it did not have)
+    manifest_path = out / MANIFEST_FILE
+    manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    manifest["columns"].remove("tilt_at_limit")
+    manifest_path.write_text(json.dumps(manifest), encoding="utf-8")
+    with pytest.raises(SweepError, match=r"without tilt_at_limit\): made by another version of groundstation"):
+        run_sweep(tiny_runs, backend="sequential", out_dir=out, resume=True)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -230,10 +230,17 @@ def _prepare_dir(
             old = json.loads(manifest_path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
             raise SweepError(f"{manifest_path}: unreadable: {exc}") from None
-        if old.get("runs") != manifest["runs"] or old.get("columns") != manifest["columns"]:
+        if old.get("runs") != manifest["runs"]:
             raise SweepError(
                 f"{out_dir}: its results are of another spec (other runs); resume with the spec that made them, "
                 "or choose another --out"
+            )
+        if old.get("columns") != manifest["columns"]:
+            missing = [c for c in manifest["columns"] if c not in (old.get("columns") or [])]
+            raise SweepError(
+                f"{out_dir}: its results have other columns than this version writes"
+                + (f" (without {', '.join(missing)})" if missing else "")
+                + ": made by another version of groundstation; resume with that version, or choose another --out"
             )
         header, rows = results.read_rows(results_path)
         if header != list(columns):

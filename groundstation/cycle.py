@@ -45,7 +45,7 @@ from groundstation.mission.flightplan import (
     PlanSample,
     TouchdownDetector,
 )
-from groundstation.sim.metrics import command_at_tilt_limit
+from groundstation.sim.metrics import command_at_tilt_limit, tilt_limit_thresholds
 
 VEHICLE_BODIES = ("vehicle0", "vehicle1")
 """Rigid-body names of the two vehicles, index 0 the paper's vehicle 1 (every source uses these)."""
@@ -124,29 +124,33 @@ class TiltLimitMonitor:
     """Per vehicle, the fraction of the recent cycles (the last ``window_s`` of measurement time)
     whose commanded tilt was at the vehicle's limit (``sim.metrics.command_at_tilt_limit``, the
     criterion of the flight's ``tilt_at_limit``), for the operator: a loop at its limit that long
-    is oscillating or short of tilt, even while the payload error is small."""
+    is oscillating or short of tilt, even while the payload error is small. About 1 us a cycle."""
 
     def __init__(self, max_tilt_rad: tuple[float, float], window_s: float = TILT_WINDOW_S) -> None:
-        self.max_tilt_rad = max_tilt_rad
+        if not window_s > 0.0:
+            raise ValueError(f"window_s: must be > 0, got {window_s!r}")
         self.window_s = window_s
+        self._thresholds = (tilt_limit_thresholds(max_tilt_rad[0]), tilt_limit_thresholds(max_tilt_rad[1]))
         self._cycles: deque[tuple[float, bool, bool]] = deque()
-        self._at = [0, 0]
+        self._at0 = 0
+        self._at1 = 0
 
     def update(self, t_s: float, commands: tuple[VehicleCommand, VehicleCommand]) -> tuple[float, float]:
         """Book the commands of the cycle at ``t_s`` [s]; the fractions over the window."""
-        at = tuple(
-            command_at_tilt_limit(c.roll_rad, c.pitch_rad, lim)
-            for c, lim in zip(commands, self.max_tilt_rad, strict=True)
-        )
-        self._cycles.append((t_s, at[0], at[1]))
-        self._at[0] += at[0]
-        self._at[1] += at[1]
-        while self._cycles and self._cycles[0][0] <= t_s - self.window_s:
-            _, a0, a1 = self._cycles.popleft()
-            self._at[0] -= a0
-            self._at[1] -= a1
-        n = len(self._cycles)
-        return (self._at[0] / n, self._at[1] / n)
+        c0, c1 = commands
+        a0 = command_at_tilt_limit(c0.roll_rad, c0.pitch_rad, self._thresholds[0])
+        a1 = command_at_tilt_limit(c1.roll_rad, c1.pitch_rad, self._thresholds[1])
+        cycles = self._cycles
+        cycles.append((t_s, a0, a1))
+        self._at0 += a0
+        self._at1 += a1
+        start = t_s - self.window_s
+        while cycles[0][0] <= start:
+            _, old0, old1 = cycles.popleft()
+            self._at0 -= old0
+            self._at1 -= old1
+        n = len(cycles)
+        return (self._at0 / n, self._at1 / n)
 
 
 class ControlCycle:

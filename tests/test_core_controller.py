@@ -15,6 +15,7 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from references import paper_circle
+from references import vehicle_states as _states
 
 from groundstation.core.adaptive import AdaptiveState, body_to_world
 from groundstation.core.controller import ControllerState, ControlOutput, FormationController, VehicleControllerState
@@ -29,7 +30,7 @@ from groundstation.core.params import (
     VehicleModel,
 )
 from groundstation.core.pid import PidState
-from groundstation.core.types import AutopilotKind, NonFiniteInputError, PayloadReference, VehicleState
+from groundstation.core.types import AutopilotKind, NonFiniteInputError, PayloadReference
 
 PRESETS_FILE = Path(__file__).resolve().parents[1] / "configs" / "controllers.yaml"
 GEOM = PayloadGeometry()
@@ -74,15 +75,6 @@ def _hover_ref(t: float = 0.0) -> PayloadReference:
 def _circle_ref(t: float, r: float = 1.0, period: float = 9.0, z0: float = 0.55) -> PayloadReference:
     """Paper eq. (27) circle, with all derivatives."""
     return paper_circle(t, r, period, z0)
-
-
-def _states(
-    t: float, x: np.ndarray, xd: np.ndarray, yaws: tuple[float, float] = (0.0, 0.0)
-) -> tuple[VehicleState, VehicleState]:
-    return (
-        VehicleState(t_s=t, pos_m=x[:3].copy(), vel_m_s=xd[:3].copy(), yaw_rad=yaws[0]),
-        VehicleState(t_s=t, pos_m=x[3:].copy(), vel_m_s=xd[3:].copy(), yaw_rad=yaws[1]),
-    )
 
 
 def _simulate(

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from references import paper_circle
+from references import paper_circle, vehicle_states
 
 from groundstation.config import load_controller, load_pair_config
 from groundstation.core.controller import FormationController
@@ -30,7 +30,7 @@ from groundstation.core.params import (
 )
 from groundstation.core.predictor import CommandHistory, predict_f, push_command
 from groundstation.core.shaping import cable_feedforward_f, cable_shares, shaped_vehicle_references_f
-from groundstation.core.types import GRAVITY_M_S2, PayloadReference, VehicleState
+from groundstation.core.types import GRAVITY_M_S2, PayloadReference
 from groundstation.mission import load_mission
 from groundstation.setup import resolve_setup
 from groundstation.sim.runner import run_simulation
@@ -236,13 +236,6 @@ def _circle(t: float) -> PayloadReference:
     return paper_circle(t, period_s=6.0, z_m=0.6)
 
 
-def _states(t: float, x: list[float]) -> tuple[VehicleState, VehicleState]:
-    return (
-        VehicleState(t_s=t, pos_m=np.array(x[:3]), vel_m_s=np.zeros(3)),
-        VehicleState(t_s=t, pos_m=np.array(x[3:]), vel_m_s=np.zeros(3)),
-    )
-
-
 GEOM_HEAVY = PayloadGeometry(bar_length_m=1.4, cable_length_m=0.8, bar_mass_kg=0.5)
 VEHICLES = (VehicleModel(mass_kg=0.5), VehicleModel(mass_kg=0.5))
 X0 = [0.0, 0.3, 1.4, 0.0, 1.7, 1.4]
@@ -259,7 +252,7 @@ def test_the_feedforward_correction_reaches_the_acceleration_reference_with_or_w
             ctrl = FormationController(preset, VEHICLES, GEOM_HEAVY)
             s = ctrl.initial_state()
             for k in range(3):  # the third cycle predicts (a command history exists)
-                res = ctrl.step(_states(0.1 * k, X0), _circle(0.1 * k), s)
+                res = ctrl.step(vehicle_states(0.1 * k, X0), _circle(0.1 * k), s)
                 s = res.state
             out[on] = res.telemetry.x_ddot_ref
         diff = out[True] - out[False]
@@ -271,7 +264,7 @@ def test_an_older_measurement_leaves_the_observers_memory_as_it_was() -> None:
     ctrl = FormationController(load_controller("adaptive"), VEHICLES, GEOM_HEAVY)
     s = ctrl.initial_state()
     for k in range(4):
-        s = ctrl.step(_states(0.1 * k, X0), _circle(0.1 * k), s).state
+        s = ctrl.step(vehicle_states(0.1 * k, X0), _circle(0.1 * k), s).state
     assert s.disturbance.t_s == pytest.approx(0.3)
-    late = ctrl.step(_states(0.25, X0), _circle(0.25), s).state  # out of order
+    late = ctrl.step(vehicle_states(0.25, X0), _circle(0.25), s).state  # out of order
     assert late.disturbance is s.disturbance

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from groundstation.core.geometry import tilt_from_roll_pitch
 from groundstation.sim.metrics import error_stats, recovery_time_s, wrapped_difference
 
 
@@ -208,14 +209,19 @@ def test_one_command_at_the_limit_is_counted_as_the_flight_counts_it(
     commands: list[tuple[float, float]], limit: float
 ) -> None:
     """The live monitor's criterion (one command) and the flight's figure (the series) agree."""
-    from groundstation.sim.metrics import command_at_tilt_limit, tilt_at_limit
+    from groundstation.sim.metrics import command_at_tilt_limit, tilt_at_limit, tilt_limit_thresholds
 
     r = np.array([c[0] for c in commands])
     p = np.array([c[1] for c in commands])
     series = {"mission_t_s": np.arange(len(r), dtype=float), "cmd0_roll_rad": r, "cmd0_pitch_rad": p}
-    expected = round(float(np.mean([command_at_tilt_limit(a, b, limit) for a, b in commands])), 3)
+    edges = tilt_limit_thresholds(limit)
+    expected = round(float(np.mean([command_at_tilt_limit(a, b, edges) for a, b in commands])), 3)
     assert tilt_at_limit(series, (0.0, float(len(r))), [limit]) == [expected]
-    assert not command_at_tilt_limit(math.nan, 0.0, limit)
+    assert not command_at_tilt_limit(math.nan, 0.0, edges)
+    # the combined tilt of the two angles, as the core's geometry computes it
+    for a, b in commands:
+        if abs(a) < edges[0] and abs(b) < edges[0] and abs(tilt_from_roll_pitch(a, b) - edges[0]) > 1e-9:
+            assert command_at_tilt_limit(a, b, edges) == (tilt_from_roll_pitch(a, b) >= edges[0])
 
 
 def test_the_live_monitor_counts_the_last_window_of_cycles() -> None:

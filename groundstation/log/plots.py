@@ -229,7 +229,7 @@ def commands_figure(logs: Sequence[FlightLogData]) -> Figure:
                 vertical_unit[i] = vertical_unit[i] or "thrust [1]"
     if logs:
         for i in range(2):
-            model = _vehicle_model(logs[0], i)
+            model = logs[0].vehicle_model(i)
             tilt = _number(model.get("max_tilt_deg"))
             for ax in grid[i][:2]:
                 if tilt is not None:
@@ -365,14 +365,6 @@ def _desired_label(logs: Sequence[FlightLogData], k: int, cols: Sequence[str]) -
         np.allclose(first.column(c), data.column(c), equal_nan=True, atol=1e-9) for c in ("mission_t_s", *cols)
     )
     return None if same else f"{data.name} desired"
-
-
-def _vehicle_model(data: FlightLogData, i: int) -> dict[str, Any]:
-    try:
-        model = data.config()["vehicles"][i]["model"]
-    except (KeyError, IndexError, TypeError):
-        return {}
-    return model if isinstance(model, dict) else {}
 
 
 def _vehicle_name(data: FlightLogData, i: int) -> str:

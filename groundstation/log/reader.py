@@ -93,6 +93,14 @@ class FlightLogData:
         """``config.yaml`` as plain data ({} if absent or unreadable)."""
         return _yaml_mapping(self.config_text)
 
+    def vehicle_model(self, vehicle: int) -> dict[str, Any]:
+        """``vehicles[vehicle].model`` of ``config.yaml`` as plain data ({} if it is not there)."""
+        try:
+            model = self.config()["vehicles"][vehicle]["model"]
+        except (KeyError, IndexError, TypeError):
+            return {}
+        return model if isinstance(model, dict) else {}
+
     def controller(self) -> dict[str, Any]:
         """``controller.yaml`` as plain data ({} if absent or unreadable)."""
         return _yaml_mapping(self.controller_text)

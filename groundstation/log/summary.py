@@ -276,12 +276,11 @@ def _max_tilts_rad(data: FlightLogData) -> list[float | None]:
     """Each vehicle's ``max_tilt_deg`` from the log's pair config, in radians (None: not there)."""
     out: list[float | None] = []
     for i in range(2):
-        try:
-            tilt = float(data.config()["vehicles"][i]["model"]["max_tilt_deg"])
-        except (KeyError, IndexError, TypeError, ValueError):
+        tilt = data.vehicle_model(i).get("max_tilt_deg")
+        if isinstance(tilt, (int, float)) and not isinstance(tilt, bool) and math.isfinite(tilt) and tilt > 0.0:
+            out.append(math.radians(tilt))
+        else:
             out.append(None)
-            continue
-        out.append(math.radians(tilt) if math.isfinite(tilt) and tilt > 0.0 else None)
     return out
 
 

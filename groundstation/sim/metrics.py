@@ -127,17 +127,31 @@ def tracking_metrics(series: Mapping[str, np.ndarray], window_s: tuple[float, fl
     }
 
 
+def tilt_limit_thresholds(max_tilt_rad: float) -> tuple[float, float]:
+    """What a command at the limit ``max_tilt_rad`` reaches: either angle alone at least the first,
+    or ``cos(roll) cos(pitch)`` (the cosine of the combined tilt) at most the second, within
+    :data:`TILT_AT_LIMIT_TOLERANCE` of the limit (so that it holds for both the combined and the
+    paper's per-axis limiter)."""
+    edge = TILT_AT_LIMIT_TOLERANCE * max_tilt_rad
+    return edge, math.cos(edge)
+
+
+def command_at_tilt_limit(roll_rad: float, pitch_rad: float, thresholds: tuple[float, float]) -> bool:
+    """Whether one command's tilt is at the limit of :func:`tilt_limit_thresholds` (NaN: no); the
+    criterion of :func:`tilt_at_limit`, per cycle (the dashboard's live figure, ``cycle.py``)."""
+    edge, cos_edge = thresholds
+    return abs(roll_rad) >= edge or abs(pitch_rad) >= edge or math.cos(roll_rad) * math.cos(pitch_rad) <= cos_edge
+
+
 def tilt_at_limit(
     series: Mapping[str, np.ndarray], window_s: tuple[float, float], max_tilt_rad: Sequence[float | None]
 ) -> list[float | None]:
     """Per vehicle, the fraction of the evaluation window's control cycles whose commanded tilt is
-    at the vehicle's limit (3 decimals).
+    at the vehicle's limit (:func:`command_at_tilt_limit`; 3 decimals).
 
     ``series`` needs ``mission_t_s`` and ``cmd{i}_roll_rad``, ``cmd{i}_pitch_rad``; ``max_tilt_rad``
-    is each vehicle's ``max_tilt_deg`` in radians. At the limit: the combined tilt
-    ``acos(cos(roll) cos(pitch))`` or either angle alone within :data:`TILT_AT_LIMIT_TOLERANCE` of
-    it (so it holds for both the combined and the paper's per-axis limiter). None for a vehicle
-    whose limit is unknown or which has no finite command in the window.
+    is each vehicle's ``max_tilt_deg`` in radians. None for a vehicle whose limit is unknown or
+    which has no finite command in the window.
     """
     mt = np.asarray(series.get("mission_t_s", np.zeros(0)), dtype=float)
     window = (mt >= window_s[0]) & (mt <= window_s[1])
@@ -155,18 +169,10 @@ def tilt_at_limit(
             out.append(None)
             continue
         r, p = r[sent], p[sent]
-        tilt = np.arccos(np.clip(np.cos(r) * np.cos(p), -1.0, 1.0))
-        at = np.maximum(tilt, np.maximum(np.abs(r), np.abs(p))) >= TILT_AT_LIMIT_TOLERANCE * limit
+        edge, cos_edge = tilt_limit_thresholds(limit)
+        at = (np.abs(r) >= edge) | (np.abs(p) >= edge) | (np.cos(r) * np.cos(p) <= cos_edge)
         out.append(round(float(np.mean(at)), 3))
     return out
-
-
-def command_at_tilt_limit(roll_rad: float, pitch_rad: float, max_tilt_rad: float) -> bool:
-    """Whether one command's tilt is at the limit, as :func:`tilt_at_limit` counts it (NaN: no)."""
-    if not (math.isfinite(roll_rad) and math.isfinite(pitch_rad)):
-        return False
-    tilt = math.acos(min(1.0, max(-1.0, math.cos(roll_rad) * math.cos(pitch_rad))))
-    return max(tilt, abs(roll_rad), abs(pitch_rad)) >= TILT_AT_LIMIT_TOLERANCE * max_tilt_rad
 
 
 def sustained_tilt_at_limit(fractions: Sequence[float | None]) -> list[int]:

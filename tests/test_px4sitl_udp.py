@@ -211,3 +211,51 @@ def test_cli_main_runs_and_rejects_bad_input():
     with pytest.raises(SystemExit) as exc:
         main(["--speed", "-1"])
     assert exc.value.code == 2
+
+
+async def test_a_busy_simulator_still_answers_at_once():
+    """Ticks that take longer than their period (a loaded machine) must not starve the event loop:
+    the simulator rests between them, so a command's ACK and the telemetry of a client sharing
+    the loop are not held in the socket buffers (seconds late, before the rest)."""
+    opts = options(gcs_link=False, vehicles=2, speed=4.0)
+    async with SitlServer(opts) as sim:
+        period_wall = opts.control_period_s / opts.speed
+        advance = sim._advance
+        turns = [0]  # passes of another task on the loop
+        run = {"last_turns": -1, "without_a_turn": 0, "longest": 0}
+
+        def slow_advance() -> None:
+            advance()
+            run["without_a_turn"] = run["without_a_turn"] + 1 if turns[0] == run["last_turns"] else 0
+            run["last_turns"] = turns[0]
+            run["longest"] = max(run["longest"], run["without_a_turn"])
+            if run["longest"] < 20:  # (a starving loop would never end the test: stop overrunning)
+                time.sleep(1.5 * period_wall)  # every tick overruns its period
+
+        async def other_task() -> None:
+            while True:
+                turns[0] += 1
+                await asyncio.sleep(0)
+
+        sim._advance = slow_advance  # type: ignore[method-assign]
+        other = asyncio.get_running_loop().create_task(other_task())
+        clients = [await client(BASE + 40), await client(BASE + 41)]
+        try:
+            for c in clients:
+                await c.wait_for(lambda m: m.get_type() == "HEARTBEAT")
+            await asyncio.sleep(1.0)  # the telemetry of both vehicles flowing, the clock behind
+            latencies = []
+            for k in range(6):
+                c = clients[k % 2]
+                seen = len(c.messages)
+                t0 = time.monotonic()
+                c.send(cmd(512, 148, target_system=1 + k % 2), ("127.0.0.1", BASE + 80 + k % 2))  # AUTOPILOT_VERSION
+                await c.wait_for(lambda m: m.get_type() == "COMMAND_ACK" and m.command == 512, after=seen)
+                latencies.append(time.monotonic() - t0)
+            assert run["longest"] < 20, run  # ticks back to back, nothing else ran between them
+            latencies.sort()
+            assert latencies[len(latencies) // 2] < 0.15, latencies  # one overrun tick is ~4 ms
+        finally:
+            other.cancel()
+            for c in clients:
+                c.close()

@@ -55,6 +55,8 @@ from .vehicle import Px4Vehicle
 log = logging.getLogger(__name__)
 
 _SETPOINT_TYPES = frozenset(("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED"))
+MIN_REST_PERIODS = 0.25
+"""Real-time pacing: the least rest between two ticks, in tick periods (see ``_run``)."""
 
 
 def _is_setpoint(msg: MavMessage) -> bool:
@@ -499,8 +501,12 @@ class SitlServer:
                 await asyncio.sleep(0)  # let the datagrams in
                 continue
             now = time.monotonic()
-            if next_wall > now:
-                await asyncio.sleep(next_wall - now)
+            # Behind schedule (a busy machine) the loop still rests a quarter of a period between
+            # ticks: an event-loop pass reads one datagram per socket, so ticks back to back would
+            # let the commands and a client sharing the loop (its telemetry piling up in the
+            # socket buffers, a COMMAND_ACK seconds late) starve; the clock then runs slower
+            # than ``speed``, as it must when the machine cannot keep up.
+            await asyncio.sleep(max(next_wall - now, MIN_REST_PERIODS * period_wall))
             now = time.monotonic()
             if now - next_wall > 0.25:  # far behind (machine busy): do not burst to catch up
                 next_wall = now

@@ -135,6 +135,20 @@ def test_pitch_and_yaw_rate_limits(tmp_path: Path) -> None:
     assert "yaw_rate" in kinds(check_mission(m, limits()))  # peak 2.46 * 90 deg/s
 
 
+@pytest.mark.parametrize(("by_deg", "warned"), [(360, False), (720, True)])
+def test_fast_yaw_warning(tmp_path: Path, by_deg: int, warned: bool) -> None:
+    # a spin in place over 30 s: peak 2.46 x the mean rate, 30 / 59 deg/s (warned above 45)
+    text = (
+        "segments:\n  - type: hold\n    duration_s: 30\n    position_m: [0, 0, 1]\n    yaw: {mode: ramp, by_deg: %d}\n"
+    )
+    findings = check_mission(mission(tmp_path, text % by_deg), limits())
+    assert "yaw_rate" not in kinds(findings)
+    assert ("yaw_rate" in kinds(findings, "warning")) is warned
+    assert "yaw_rate" not in kinds(
+        check_mission(mission(tmp_path, text % 720), limits(yaw_rate_warning_deg_s=60.0)), "warning"
+    )
+
+
 def test_velocity_jump_warnings(tmp_path: Path) -> None:
     m = mission(tmp_path, "segments:\n  - type: circle\n    z0_m: 1\n    period_s: 10\n    cycles: 1\n")
     w = [f for f in check_mission(m, limits()) if f.kind == "velocity_jump"]

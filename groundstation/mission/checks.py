@@ -53,6 +53,8 @@ class RoomLimits:
         tilt_warning_fraction: warn above this fraction of the tilt limit (feedback needs margin).
         max_speed_m_s: largest payload/vehicle speed [m/s].
         max_yaw_rate_deg_s: largest bar yaw rate [deg/s].
+        yaw_rate_warning_deg_s: warn above this bar yaw rate [deg/s]: the formation's turn lags
+            behind a faster one (docs/missions.md, "Checks before flying").
         max_pitch_deg: largest |bar pitch| [deg].
         min_clearance_m: the bar's lowest point stays this high above the floor [m] (paper task 5
             flies it 0.10 m above the floor).
@@ -69,6 +71,7 @@ class RoomLimits:
     tilt_warning_fraction: float = number(0.8, gt=0.0, le=1.0)
     max_speed_m_s: float = positive(2.0)
     max_yaw_rate_deg_s: float = positive(90.0)
+    yaw_rate_warning_deg_s: float = positive(45.0)
     max_pitch_deg: float = positive(60.0, lt=90.0)
     min_clearance_m: float = number(0.05)
     floor_z_m: float = number(0.0)
@@ -434,6 +437,13 @@ def check_mission(mission: Mission, limits: MissionLimits, *, real_flight: bool 
     yr, t_yr = st.max_yaw_rate_deg_s
     if yr > lim.max_yaw_rate_deg_s:
         err("yaw_rate", t_yr, f"bar yaw rate {yr:.1f} deg/s exceeds the limit {lim.max_yaw_rate_deg_s:g} deg/s")
+    elif yr > lim.yaw_rate_warning_deg_s:
+        warn(
+            "yaw_rate",
+            t_yr,
+            f"bar yaw rate {yr:.1f} deg/s: above {lim.yaw_rate_warning_deg_s:g} deg/s the bar's yaw lags the turn "
+            f"by several degrees and its centre strays (simulated spin in place: 3 deg RMS at 60 deg/s, 8 at 90)",
+        )
     pitch, t_p = st.max_abs_pitch_deg
     if pitch >= lim.max_pitch_deg:
         err("pitch", t_p, f"bar pitch {pitch:.1f} deg reaches the limit {lim.max_pitch_deg:g} deg")

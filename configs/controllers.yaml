@@ -246,6 +246,17 @@ presets:
       rate_rad_s: 0.5
       limit_fraction: 0.5
       common: true
+    # DEPARTURE: a second feedback on the line's yaw error alpha_F, low-passed (gain_1_s times
+    # the error through a first-order lag of tau_s, the error held within limit_rad): gain at a
+    # turn's frequencies, little at the bar's twist mode, which bounds kappa_1 of alpha_F
+    # (above). Chosen on the generalization benchmark's tuning seeds 0-31 (Bebop-like pair):
+    # payload RMS geometric mean 0.0421 -> 0.0411 m, bar yaw p50 1.42 -> 1.23 deg, p95 3.82 ->
+    # 3.77 deg; paper tasks the same or better (task 4 bar yaw 1.41 -> 1.06 deg); a spin in
+    # place at 89 deg/s 7.5 -> 4.7 deg. A gain of 1 was worse on the tuning set (docs/tuning.md).
+    line_yaw_low_band:
+      gain_1_s: 0.5
+      tau_s: 0.6
+      limit_rad: 0.3
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover
     # thrust integral absorbs the payload weight and its task-5 changes. Gain and bounds are

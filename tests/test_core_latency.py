@@ -93,6 +93,9 @@ def test_with_latency_slows_the_horizontal_loop_by_the_gain_scale() -> None:
     assert kt[:4] == pytest.approx(tuple(k * s for k in kt0[:4]))  # a1, b1, a2, b2
     assert kt[4:6] == kt0[4:6]  # a3, b3: the vertical loop
     assert kt[6:8] == pytest.approx(tuple(k * s * s for k in kt0[6:8]))  # c1, c2: integrators
+    assert preset.line_yaw_low_band.gain_1_s > 0.0
+    assert flown.line_yaw_low_band.gain_1_s == pytest.approx(preset.line_yaw_low_band.gain_1_s * s)
+    assert flown.line_yaw_low_band.tau_s == preset.line_yaw_low_band.tau_s
     dc = flown.delay_compensation
     assert (dc.latency_s, dc.horizon_s) == (res.latency_s, res.horizon_s)
     assert not dc.horizon_from_latency

@@ -114,10 +114,10 @@ README_TABLE: dict[tuple[str, str], ReadmeFigures] = {
     ("task3", "adaptive"): R(0.011, 0.04, yaw_rms_deg=0.1),
     ("task3", "pid"): R(0.282, 0.34, yaw_rms_deg=0.7),
     ("task4", "paper"): R(0.198, 0.42, yaw_rms_deg=7.2, pitch_rms_deg=1.9),
-    ("task4", "adaptive"): R(0.016, 0.03, yaw_rms_deg=1.4, pitch_rms_deg=0.1),
+    ("task4", "adaptive"): R(0.015, 0.03, yaw_rms_deg=1.1, pitch_rms_deg=0.1),
     ("task4", "pid"): R(0.109, 0.14, yaw_rms_deg=6.8, pitch_rms_deg=1.2),
     ("task5", "paper"): R(0.092, 0.28, recovery_s=(1.8, 3.3)),
-    ("task5", "adaptive"): R(0.008, 0.06, recovery_s=(0.7, 1.2)),
+    ("task5", "adaptive"): R(0.008, 0.06, recovery_s=(0.7, 1.3)),
     ("task5", "pid"): R(0.085, 0.23, recovery_s=(1.2, 0.0)),
 }
 README_ROW_LABELS = {

@@ -154,6 +154,7 @@ class ControllerState:
         pending_regressors: regressors waiting for the measurement of their prediction target
             (delayed-regressor adaptation with delay compensation; empty otherwise).
         disturbance: the disturbance observer's memory (its estimate stays 0 when it is off).
+        line_yaw_filter: the low-passed alpha_F error of ``line_yaw_low_band`` [rad] (0 when off).
     """
 
     t_s: float | None
@@ -163,6 +164,7 @@ class ControllerState:
     history: CommandHistory = field(default_factory=CommandHistory)
     pending_regressors: tuple[PendingRegressor, ...] = ()
     disturbance: DisturbanceState = field(default_factory=DisturbanceState)
+    line_yaw_filter: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -336,6 +338,29 @@ def check_reference(reference: PayloadReference) -> None:
     _check_vectors([(f"reference.{name}", getattr(reference, name)) for name in _REF_VECTORS])
 
 
+def _with_line_yaw_band(
+    fref: FormationReference,
+    q: np.ndarray | list[float],
+    filtered: float,
+    dt_s: float,
+    band: tuple[float, float, float],
+) -> tuple[FormationReference, float]:
+    """The formation reference with ``gain * y`` added to alpha_F's rate, and the new ``y``: the
+    error ``alpha_des - alpha`` on the circle, held within the limit, through a first-order
+    low-pass of time constant ``tau`` (``dt_s`` 0: held) [rad]. ``band``: (gain [1/s], tau [s],
+    limit [rad])."""
+    gain, tau, limit = band
+    error = math.remainder(float(fref.q_des[3]) - float(q[3]), math.tau)
+    error = min(limit, max(-limit, error))
+    if dt_s > 0.0:
+        filtered += dt_s / (tau + dt_s) * (error - filtered)
+    q_des_dot = np.array(fref.q_des_dot, dtype=float)
+    q_des_dot[3] += gain * filtered
+    return record(
+        FormationReference, {"q_des": fref.q_des, "q_des_dot": q_des_dot, "q_des_ddot": fref.q_des_ddot}
+    ), filtered
+
+
 class FormationController:
     """Virtual-structure formation control of two vehicles carrying a bar (paper Sections II-V).
 
@@ -362,6 +387,10 @@ class FormationController:
         self._k1_f: list[float] = self._k1.tolist()
         self._k2_f: list[float] = self._k2.tolist()
         self._shaped = params.shaping is ReferenceShaping.CABLE_FLATNESS
+        band = params.line_yaw_low_band
+        self._line_yaw_band: tuple[float, float, float] | None = (
+            (band.gain_1_s, band.tau_s, band.limit_rad) if band.gain_1_s > 0.0 else None
+        )
         self._thrust_any = any(v.autopilot is AutopilotKind.THRUST for v in self.vehicles)
         # per-vehicle constants of the command mapping: THRUST autopilot, commanded heading (as
         # given and wrapped to [-pi, pi]), tilt limit [rad]
@@ -676,6 +705,10 @@ class FormationController:
                 reference = advance_reference(reference, horizon)
             fref = self.formation_reference(reference, lift, lift_rate)
             reference_pos = np.asarray(reference.pos_m, dtype=float)
+        line_yaw = state.line_yaw_filter
+        if self._line_yaw_band is not None:
+            # not in the paper: a low-passed second feedback on alpha_F's error (LineYawLowBand)
+            fref, line_yaw = _with_line_yaw_band(fref, q_ctrl, line_yaw, dt_int, self._line_yaw_band)
         kin = kinematic_reference(
             q_ctrl, vel_f if predicted is None else vp, fref, self._k1_f, self._k2_f
         )  # eqs. (3), (5)
@@ -822,6 +855,7 @@ class FormationController:
                         "feedforward_m_s2": (0.0,) * 6 if cable_ff is None else tuple(cable_ff),
                     },
                 ),
+                "line_yaw_filter": line_yaw,
             },
         )
         telemetry = record(

@@ -16,7 +16,7 @@ latency ``L`` (:func:`delay_for_latency`):
 
 and the horizontal loop runs ``s`` times slower (:func:`with_latency`): ``kappa_d`` x, y and
 ``kappa_1`` of x_F, y_F times ``s``, the adaptation gains of a1, b1, a2, b2 and the disturbance
-observer's rate times ``s`` and of the bias terms c1, c2 times ``s^2`` (an integrator: the error
+observer's rate and the gain of ``line_yaw_low_band`` times ``s``, and of the bias terms c1, c2 times ``s^2`` (an integrator: the error
 equation ``a v' = -kappa_d v - c~``, ``c~' = kappa_c v`` keeps its damping when ``kappa_c``
 scales with ``kappa_d^2``); the horizon's
 lead beyond the latency, a time constant of the loop, stretches by ``1 / s``.
@@ -162,6 +162,7 @@ def _horizontal_slower(params: ControllerParams, s: float, dc: DelayCompensation
         for i in (6, 7):  # c1, c2
             kappa_theta[i] *= s * s
     dob = params.disturbance_observer
+    band = params.line_yaw_low_band
     return replace(
         params,
         kappa_1=kappa_1,
@@ -169,6 +170,7 @@ def _horizontal_slower(params: ControllerParams, s: float, dc: DelayCompensation
         kappa_theta=tuple(kappa_theta),
         delay_compensation=dc,
         disturbance_observer=replace(dob, rate_rad_s=dob.rate_rad_s * s),
+        line_yaw_low_band=replace(band, gain_1_s=band.gain_1_s * s),
     )
 
 

@@ -366,6 +366,28 @@ class DisturbanceObserver:
 
 
 @dataclass(frozen=True)
+class LineYawLowBand:
+    """A second feedback on the line's yaw error ``alpha_F`` (not in the paper), low-passed:
+    ``alpha_F_dot_ref += gain_1_s * y``, ``y`` the error (on the circle, held within
+    ``limit_rad``) through a first-order low-pass of time constant ``tau_s``. It adds gain at the
+    frequencies of a turn (a bar following a curve's tangent, a spin) and little at the bar's
+    twist mode (1-1.5 Hz), which bounds ``kappa_1`` of alpha_F (docs/tuning.md section 3).
+
+    Attributes:
+        gain_1_s: the gain [rad/s per rad]; 0: off (the paper).
+        tau_s: the low-pass time constant [s].
+        limit_rad: the largest error the filter takes [rad].
+    """
+
+    gain_1_s: float = non_negative(0.0, le=5.0)
+    tau_s: float = positive(0.6, le=10.0)
+    limit_rad: float = positive(0.3, le=3.2)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass(frozen=True)
 class ControllerParams:
     """One controller preset (``configs/controllers.yaml``: 'paper', 'adaptive', 'pid').
 
@@ -400,6 +422,7 @@ class ControllerParams:
             in the paper).
         disturbance_observer: the estimate of the unmodelled horizontal acceleration (off in
             the paper).
+        line_yaw_low_band: the low-passed second feedback on alpha_F's error (off in the paper).
         tilt_limit: per-axis roll/pitch limits only (the paper) or also the combined tilt.
         reference_limits: the vehicle limits the command-side numbers (``kappa_d``,
             ``kappa_theta``, ``theta_initial``, ``theta_min``, ``theta_max``, ``pid``, the
@@ -430,6 +453,7 @@ class ControllerParams:
     delay_compensation: DelayCompensation = field(default_factory=DelayCompensation)
     cable_feedforward: bool = flag(False)
     disturbance_observer: DisturbanceObserver = field(default_factory=DisturbanceObserver)
+    line_yaw_low_band: LineYawLowBand = field(default_factory=LineYawLowBand)
     tilt_limit: TiltLimit = choice(TiltLimit, TiltLimit.COMBINED)
     reference_limits: ReferenceLimits | None = None
 
@@ -461,6 +485,8 @@ class ControllerParams:
             raise ValueError("delay_compensation: must be a delay-compensation mapping")
         if not isinstance(self.disturbance_observer, DisturbanceObserver):
             raise ValueError("disturbance_observer: must be a disturbance-observer mapping")
+        if not isinstance(self.line_yaw_low_band, LineYawLowBand):
+            raise ValueError("line_yaw_low_band: must be a mapping of gain_1_s, tau_s, limit_rad")
         if self.disturbance_observer.enabled and not self.delay_compensation.enabled:
             raise ValueError("disturbance_observer: needs delay_compensation (its model is the predictor's)")
         if self.cable_feedforward and self.shaping is not ReferenceShaping.CABLE_FLATNESS:

@@ -56,6 +56,7 @@ from groundstation.core.formation import (
     formation_reference,
     payload_from_formation_f,
 )
+from groundstation.core.geometry import angle_diff
 from groundstation.core.kinematic import DifferenceFilterState, filtered_difference, kinematic_reference
 from groundstation.core.params import (
     AccelerationReference,
@@ -350,7 +351,7 @@ def _with_line_yaw_band(
     low-pass of time constant ``tau`` (``dt_s`` 0: held) [rad]. ``band``: (gain [1/s], tau [s],
     limit [rad])."""
     gain, tau, limit = band
-    error = math.remainder(float(fref.q_des[3]) - float(q[3]), math.tau)
+    error = angle_diff(fref.q_des[3], q[3])
     error = min(limit, max(-limit, error))
     if dt_s > 0.0:
         filtered += dt_s / (tau + dt_s) * (error - filtered)

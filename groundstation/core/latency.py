@@ -15,11 +15,11 @@ latency ``L`` (:func:`delay_for_latency`):
     horizon_s = latency_s + (h_ref - L_ref) / s
 
 and the horizontal loop runs ``s`` times slower (:func:`with_latency`): ``kappa_d`` x, y and
-``kappa_1`` of x_F, y_F times ``s``, the adaptation gains of a1, b1, a2, b2 and the disturbance
-observer's rate and the gain of ``line_yaw_low_band`` times ``s``, and of the bias terms c1, c2 times ``s^2`` (an integrator: the error
-equation ``a v' = -kappa_d v - c~``, ``c~' = kappa_c v`` keeps its damping when ``kappa_c``
-scales with ``kappa_d^2``); the horizon's
-lead beyond the latency, a time constant of the loop, stretches by ``1 / s``.
+``kappa_1`` of x_F, y_F times ``s``, the adaptation gains of a1, b1, a2, b2, the disturbance
+observer's rate and the gain of ``line_yaw_low_band`` times ``s``, and the adaptation gains of
+the bias terms c1, c2 times ``s^2`` (an integrator: the error equation ``a v' = -kappa_d v -
+c~``, ``c~' = kappa_c v`` keeps its damping when ``kappa_c`` scales with ``kappa_d^2``); the
+horizon's lead beyond the latency, a time constant of the loop, stretches by ``1 / s``.
 
 Why (docs/tuning.md section 8, measured on task 1 with the Bebop-like pair):
 

@@ -381,7 +381,7 @@ class LineYawLowBand:
 
     gain_1_s: float = non_negative(0.0, le=5.0)
     tau_s: float = positive(0.6, le=10.0)
-    limit_rad: float = positive(0.3, le=3.2)
+    limit_rad: float = positive(0.3, le=math.pi)
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -180,6 +180,8 @@ def ablations() -> dict[str, dict[str, Any]]:
         "-projection": {"parameter_bounds": ParameterBounds.NONE},
         "paper gains": {"kappa_1": list(PAPER_KAPPA_1), "kappa_d": list(PAPER_KAPPA_D)},
         "c3 adapts": {"kappa_theta": c3_on},
+        "-line yaw band": {"line_yaw_low_band": {"gain_1_s": 0.0}},
+        "x_F fed back": {"origin_share": 0.0},
     }
 
 

@@ -81,9 +81,10 @@ presets:
     # which has no phase margin left behind that delay (limit cycle at ~1 Hz, docs/design.md
     # section 7). Lower kappa_D and higher kappa_1 on x_F, y_F; beta_F keeps the paper's gain (it
     # carries the vehicle-to-vehicle height difference, task 5's unbalanced load). alpha_F and
-    # rho_F: x_F is vehicle 1's position, so vehicle 2's sideways and lengthwise position
-    # loops run at kappa_1 of alpha_F and rho_F (rad/s per rad = m/s per m at the bar's end);
-    # gains of 0.5 left vehicle 2 six times slower than vehicle 1. From the generalization
+    # rho_F: x_F is vehicle 1's position (fed back until origin_share below), so vehicle 2's
+    # sideways and lengthwise position loops ran at kappa_1 of alpha_F and rho_F (rad/s per
+    # rad = m/s per m at the bar's end); gains of 0.5 left vehicle 2 six times slower than
+    # vehicle 1. From the generalization
     # benchmark's tuning set (bench/generalize.py --set tune, seeds 0-15, both pairs, geometric
     # mean of the payload RMS): 0.5 -> 1.0 took it 0.055 -> 0.047 m (Bebop-like pair) and
     # 0.047 -> 0.040 m (PX4 pair); 1.5-2.0 were no better then and the bar's twist mode (bifilar
@@ -257,6 +258,19 @@ presets:
       gain_1_s: 0.5
       tau_s: 0.6
       limit_rad: 0.3
+    # DEPARTURE: eq. (3) feeds back the position of the vehicles' midpoint, not vehicle 1's
+    # (x_F): origin_share 0.5 of rho_F from vehicle 1, where the planned payload hangs. With x_F
+    # fed back at 3 /s and alpha_F, rho_F at 1 /s, an error of vehicle 1 alone moves vehicle 2
+    # at 2 /s (through x_F, less through alpha_F: eq. (5)), an error of vehicle 2 alone moves
+    # only vehicle 2, at 1 /s: the payload's gain is 5 /s or 1 /s depending on which vehicle
+    # errs (a turning bar: vehicle 1 lags on its circle, vehicle 2 leads). About the midpoint
+    # both see 2 /s on their own error and 1 /s on the other's, and the payload 3 /s. The line's
+    # components, eq. (5) and the logged q_tilde are the paper's (kinematic.kinematic_reference).
+    # Tuning seeds 0-31, geometric mean of the payload RMS: Bebop-like 0.0410 -> 0.0381 m (p50
+    # 0.0433 -> 0.0414; bar yaw p95 3.73 -> 3.99 deg), PX4 0.0356 -> 0.0324 m (bar yaw p95
+    # 3.25 -> 2.91 deg); 250-class (0-15) 0.0341 -> 0.0311 m; X500 (0-15) 0.0597 -> 0.0547 m,
+    # (16-31) 0.0705 -> 0.0690 m. A share of 0.4 measured the same within 1 %, 0.3 half-way.
+    origin_share: 0.5
     # Climb-rate emulation for THRUST (PX4) autopilots (the paper's Bebop has its own):
     # tau_z = a3 / b3 = 0.25 / 1.01 s reproduces the paper's identified z model; the hover
     # thrust integral absorbs the payload weight and its task-5 changes. Gain and bounds are

@@ -527,29 +527,24 @@ def test_every_record_the_step_builds_has_all_its_fields(
 
 
 def test_line_yaw_band_is_a_first_order_lowpass_of_the_wrapped_held_error() -> None:
-    from groundstation.core.controller import _with_line_yaw_band
-    from groundstation.core.formation import FormationReference
+    from groundstation.core.controller import _line_yaw_band
 
     band = (0.5, 0.6, 0.3)  # gain [1/s], tau [s], limit [rad]
-    q_des = np.array([0.0, 0.0, 1.0, 0.1, 0.0, 1.45])
-    fref = FormationReference(q_des, np.arange(6.0), np.zeros(6))
-    q = q_des.copy()
-    q[3] = 0.1 - 0.05  # alpha lags 0.05 rad
-    out, y = _with_line_yaw_band(fref, q, 0.0, 0.02, band)
+    alpha_des = 0.1
+    alpha = 0.1 - 0.05  # alpha lags 0.05 rad
+    rate, y = _line_yaw_band(alpha_des, alpha, 0.0, 0.02, band)
     assert y == pytest.approx(0.02 / 0.62 * 0.05)
-    assert out.q_des_dot[3] == pytest.approx(3.0 + 0.5 * y)  # only alpha_F's rate changes
-    assert np.array_equal(np.delete(out.q_des_dot, 3), np.delete(fref.q_des_dot, 3))
-    assert out.q_des is fref.q_des and out.q_des_ddot is fref.q_des_ddot
+    assert rate == pytest.approx(0.5 * y)
     # converges to the error; dt 0 holds it
     for _ in range(2000):
-        out, y = _with_line_yaw_band(fref, q, y, 0.02, band)
+        rate, y = _line_yaw_band(alpha_des, alpha, y, 0.02, band)
     assert y == pytest.approx(0.05, rel=1e-6)
-    assert _with_line_yaw_band(fref, q, 0.01, 0.0, band)[1] == 0.01
+    assert _line_yaw_band(alpha_des, alpha, 0.01, 0.0, band)[1] == 0.01
     # on the circle, and held within the limit
-    q[3] = 0.1 - 2 * math.pi + 0.02  # the same angle as 0.12: the error is -0.02, not 2 pi
-    assert _with_line_yaw_band(fref, q, 0.0, 1e9, band)[1] == pytest.approx(-0.02)
-    q[3] = 0.1 + 1.0
-    assert _with_line_yaw_band(fref, q, 0.0, 1e9, band)[1] == pytest.approx(-0.3)
+    alpha = 0.1 - 2 * math.pi + 0.02  # the same angle as 0.12: the error is -0.02, not 2 pi
+    assert _line_yaw_band(alpha_des, alpha, 0.0, 1e9, band)[1] == pytest.approx(-0.02)
+    alpha = 0.1 + 1.0
+    assert _line_yaw_band(alpha_des, alpha, 0.0, 1e9, band)[1] == pytest.approx(-0.3)
 
 
 def test_line_yaw_band_off_in_the_paper_and_pid_presets_on_in_adaptive() -> None:
@@ -558,6 +553,15 @@ def test_line_yaw_band_off_in_the_paper_and_pid_presets_on_in_adaptive() -> None
     assert PRESETS["adaptive"].line_yaw_low_band.gain_1_s > 0.0
     with pytest.raises(ValueError, match="gain_1_s"):
         ControllerParams(line_yaw_low_band=dataclasses.replace(PRESETS["adaptive"].line_yaw_low_band, gain_1_s=-1.0))
+
+
+def test_origin_share_is_the_papers_vehicle_1_in_paper_and_pid_the_midpoint_in_adaptive() -> None:
+    assert PRESETS["paper"].origin_share == 0.0
+    assert PRESETS["pid"].origin_share == 0.0
+    assert PRESETS["adaptive"].origin_share == 0.5
+    for bad in (-0.1, 1.5, math.nan):
+        with pytest.raises(ValueError, match="origin_share"):
+            ControllerParams(origin_share=bad)
 
 
 def test_line_yaw_band_turns_the_line_towards_its_plan_and_remembers_the_filter() -> None:
@@ -578,8 +582,10 @@ def test_line_yaw_band_turns_the_line_towards_its_plan_and_remembers_the_filter(
     assert outs["off"].state.line_yaw_filter == 0.0
     y = outs["on"].state.line_yaw_filter
     assert 0.0 < y < 0.1  # following the error, low-passed
-    # vehicle 2 (at +x) is sent counter-clockwise (+y) faster than without the band; vehicle 1,
-    # the formation's origin, is not (eq. (5): alpha_F's rate moves vehicle 2 about it)
+    # vehicle 2 (at +x) is sent counter-clockwise (+y) faster than without the band, vehicle 1
+    # (at -x) clockwise: the line turns about the point eq. (3) feeds back (origin_share: the
+    # midpoint), which the band leaves alone (eq. (5))
+    assert params.origin_share == 0.5
     dv = outs["on"].telemetry.x_ref_dot - outs["off"].telemetry.x_ref_dot
-    assert dv[4] > 0.01
-    assert np.abs(dv[:3]).max() < 1e-3
+    assert dv[4] > 0.005 and dv[1] < -0.005
+    assert np.abs(0.5 * (dv[:3] + dv[3:])).max() < 1e-3

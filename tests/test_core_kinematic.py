@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from groundstation.core.formation import (
     FormationReference,
@@ -94,20 +95,21 @@ def _payload_ref(t: float) -> PayloadReference:
     )
 
 
-def _kin(t: float):
+def _kin(t: float, share: float = 0.0, alpha_rate_extra: float = 0.0):
     q = _q(t)
     x_dot = inverse_jacobian(q) @ _q_dot(t)  # measured velocities consistent with q(t)
     fref = formation_reference(_payload_ref(t), PayloadGeometry())
-    return kinematic_reference(q, x_dot, fref, K1, K2)
+    return kinematic_reference(q, x_dot, fref, K1, K2, origin_share=share, alpha_rate_extra=alpha_rate_extra)
 
 
-def test_analytic_x_ddot_ref_matches_numerical_differentiation() -> None:
+@pytest.mark.parametrize("share", [0.0, 0.5, 0.8])
+def test_analytic_x_ddot_ref_matches_numerical_differentiation(share: float) -> None:
     h = 1e-5
     for t in (0.0, 0.8, 2.5, 5.0):
-        out = _kin(t)
-        numeric = (_kin(t + h).x_ref_dot - _kin(t - h).x_ref_dot) / (2 * h)
+        out = _kin(t, share)
+        numeric = (_kin(t + h, share).x_ref_dot - _kin(t - h, share).x_ref_dot) / (2 * h)
         np.testing.assert_allclose(out.x_ddot_ref, numeric, atol=1e-6)
-        numeric_q = (_kin(t + h).q_ref_dot - _kin(t - h).q_ref_dot) / (2 * h)
+        numeric_q = (_kin(t + h, share).q_ref_dot - _kin(t - h, share).q_ref_dot) / (2 * h)
         np.testing.assert_allclose(out.q_ref_ddot, numeric_q, atol=1e-6)
         # q_dot = J(q) x_dot recovers the formation rate
         np.testing.assert_allclose(out.q_dot, _q_dot(t), atol=1e-12)
@@ -146,9 +148,77 @@ def test_perfect_velocity_tracking_formation_error_decays() -> None:
     assert -float(e0 @ (K1 * np.tanh(K2 * e0))) < 0.0
 
 
-def test_x_ref_dot_is_inverse_jacobian_of_q_ref_dot() -> None:
-    out = _kin(1.0)
-    np.testing.assert_allclose(out.x_ref_dot, inverse_jacobian(_q(1.0)) @ out.q_ref_dot, atol=1e-12)
+@pytest.mark.parametrize("share", [0.0, 0.5])
+def test_x_ref_dot_is_inverse_jacobian_of_q_ref_dot(share: float) -> None:
+    out = _kin(1.0, share)
+    np.testing.assert_allclose(out.x_ref_dot, inverse_jacobian(_q(1.0)) @ out.q_ref_dot, atol=1e-12)  # eq. (5)
+
+
+def test_the_fed_back_point_follows_eq3_and_the_line_is_unchanged() -> None:
+    """With ``origin_share`` s the point ``x_1 + s (x_2 - x_1)`` gets eq. (3)'s law that x_F gets
+    at 0; alpha, beta, rho are eq. (3) as published."""
+    t, s = 1.3, 0.5
+    q = _q(t)
+    x_dot = inverse_jacobian(q) @ _q_dot(t)
+    fref = formation_reference(_payload_ref(t), PayloadGeometry())
+    out = kinematic_reference(q, x_dot, fref, K1, K2, origin_share=s)
+    x1, x2 = positions_from_formation(q)
+    x1_des, x2_des = positions_from_formation(fref.q_des)
+    point, point_des = x1 + s * (x2 - x1), x1_des + s * (x2_des - x1_des)
+    v_des = inverse_jacobian(fref.q_des) @ fref.q_des_dot
+    point_des_dot = v_des[0:3] + s * (v_des[3:6] - v_des[0:3])
+    expected = point_des_dot + K1[0:3] * np.tanh(K2[0:3] * (point_des - point))  # eq. (3) on p
+    v = out.x_ref_dot
+    np.testing.assert_allclose(v[0:3] + s * (v[3:6] - v[0:3]), expected, atol=1e-12)
+    paper = kinematic_reference(q, x_dot, fref, K1, K2)
+    np.testing.assert_allclose(out.q_ref_dot[3:6], paper.q_ref_dot[3:6], atol=1e-15)
+    np.testing.assert_allclose(out.q_tilde, paper.q_tilde, atol=1e-15)  # x_F's error, as logged
+
+
+def test_origin_share_1_is_the_paper_law_with_the_vehicles_swapped() -> None:
+    t = 2.1
+    q = _q(t)
+    x_dot = inverse_jacobian(q) @ _q_dot(t)
+    fref = formation_reference(_payload_ref(t), PayloadGeometry())
+    out = kinematic_reference(q, x_dot, fref, K1, K2, origin_share=1.0)
+
+    def swapped(qq: np.ndarray) -> np.ndarray:
+        x1, x2 = positions_from_formation(qq)
+        return formation_from_positions(x2, x1)
+
+    h = 1e-5  # the swapped reference's derivatives by central differences of the swap
+    f_plus = formation_reference(_payload_ref(t + h), PayloadGeometry())
+    f_minus = formation_reference(_payload_ref(t - h), PayloadGeometry())
+    qs, qs_p, qs_m = swapped(fref.q_des), swapped(f_plus.q_des), swapped(f_minus.q_des)
+    qs_p[3] = qs[3] + math.remainder(qs_p[3] - qs[3], 2 * math.pi)  # alpha + pi may wrap: unwrap it
+    qs_m[3] = qs[3] + math.remainder(qs_m[3] - qs[3], 2 * math.pi)
+    f_swapped = FormationReference(
+        q_des=qs, q_des_dot=(qs_p - qs_m) / (2 * h), q_des_ddot=(qs_p - 2 * qs + qs_m) / h**2
+    )
+    mirror = kinematic_reference(swapped(q), np.concatenate((x_dot[3:6], x_dot[0:3])), f_swapped, K1, K2)
+    np.testing.assert_allclose(out.x_ref_dot, np.concatenate((mirror.x_ref_dot[3:6], mirror.x_ref_dot[0:3])), atol=1e-6)
+    np.testing.assert_allclose(
+        out.x_ddot_ref, np.concatenate((mirror.x_ddot_ref[3:6], mirror.x_ddot_ref[0:3])), atol=2e-3
+    )
+
+
+def test_alpha_rate_extra_turns_the_line_about_the_fed_back_point() -> None:
+    """A second feedback on alpha_F's rate (not a planned turn) leaves the fed-back point's
+    reference alone and turns the line about it."""
+    for s in (0.0, 0.5):
+        base, turned = _kin(0.7, s), _kin(0.7, s, alpha_rate_extra=0.2)
+        d = turned.x_ref_dot - base.x_ref_dot
+        np.testing.assert_allclose(d[0:3] + s * (d[3:6] - d[0:3]), 0.0, atol=1e-12)
+        assert turned.q_ref_dot[3] - base.q_ref_dot[3] == pytest.approx(0.2)
+    # at share 0 it is the desired rate of alpha_F raised (the paper's x_F is fed back)
+    q = _q(0.7)
+    fref = formation_reference(_payload_ref(0.7), PayloadGeometry())
+    raised = FormationReference(fref.q_des, fref.q_des_dot + np.array([0, 0, 0, 0.2, 0, 0]), fref.q_des_ddot)
+    x_dot = inverse_jacobian(q) @ _q_dot(0.7)
+    np.testing.assert_array_equal(
+        kinematic_reference(q, x_dot, raised, K1, K2).x_ddot_ref,
+        kinematic_reference(q, x_dot, fref, K1, K2, alpha_rate_extra=0.2).x_ddot_ref,
+    )
 
 
 def test_on_reference_x_ref_dot_is_the_reference_velocity() -> None:

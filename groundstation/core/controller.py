@@ -339,27 +339,23 @@ def check_reference(reference: PayloadReference) -> None:
     _check_vectors([(f"reference.{name}", getattr(reference, name)) for name in _REF_VECTORS])
 
 
-def _with_line_yaw_band(
-    fref: FormationReference,
-    q: np.ndarray | list[float],
+def _line_yaw_band(
+    alpha_des: float,
+    alpha: float,
     filtered: float,
     dt_s: float,
     band: tuple[float, float, float],
-) -> tuple[FormationReference, float]:
-    """The formation reference with ``gain * y`` added to alpha_F's rate, and the new ``y``: the
-    error ``alpha_des - alpha`` on the circle, held within the limit, through a first-order
-    low-pass of time constant ``tau`` (``dt_s`` 0: held) [rad]. ``band``: (gain [1/s], tau [s],
+) -> tuple[float, float]:
+    """The rate ``gain * y`` to add to alpha_F's desired rate, and the new ``y``: the error
+    ``alpha_des - alpha`` on the circle, held within the limit, through a first-order low-pass of
+    time constant ``tau`` (``dt_s`` 0: held) [rad/s, rad]. ``band``: (gain [1/s], tau [s],
     limit [rad])."""
     gain, tau, limit = band
-    error = angle_diff(fref.q_des[3], q[3])
+    error = angle_diff(alpha_des, alpha)
     error = min(limit, max(-limit, error))
     if dt_s > 0.0:
         filtered += dt_s / (tau + dt_s) * (error - filtered)
-    q_des_dot = np.array(fref.q_des_dot, dtype=float)
-    q_des_dot[3] += gain * filtered
-    return record(
-        FormationReference, {"q_des": fref.q_des, "q_des_dot": q_des_dot, "q_des_ddot": fref.q_des_ddot}
-    ), filtered
+    return gain * filtered, filtered
 
 
 class FormationController:
@@ -707,11 +703,20 @@ class FormationController:
             fref = self.formation_reference(reference, lift, lift_rate)
             reference_pos = np.asarray(reference.pos_m, dtype=float)
         line_yaw = state.line_yaw_filter
+        alpha_rate_extra = 0.0
         if self._line_yaw_band is not None:
             # not in the paper: a low-passed second feedback on alpha_F's error (LineYawLowBand)
-            fref, line_yaw = _with_line_yaw_band(fref, q_ctrl, line_yaw, dt_int, self._line_yaw_band)
+            alpha_rate_extra, line_yaw = _line_yaw_band(
+                float(fref.q_des[3]), float(q_ctrl[3]), line_yaw, dt_int, self._line_yaw_band
+            )
         kin = kinematic_reference(
-            q_ctrl, vel_f if predicted is None else vp, fref, self._k1_f, self._k2_f
+            q_ctrl,
+            vel_f if predicted is None else vp,
+            fref,
+            self._k1_f,
+            self._k2_f,
+            origin_share=p.origin_share,
+            alpha_rate_extra=alpha_rate_extra,
         )  # eqs. (3), (5)
         accel_state = state.accel_filter
         if p.acceleration_reference is AccelerationReference.FILTERED_DIFFERENCE:

@@ -11,6 +11,10 @@ Then ``x_ref_dot = J^{-1}(q) q_ref_dot`` (eq. (5)) and
 taken along the measured ``q_dot``. No measured signal is differentiated numerically: noise
 enters ``x_ddot_ref`` only through the measured velocities, multiplied by gains.
 
+With ``origin_share`` s > 0 (not in the paper) the position part of eq. (3) acts on the point
+``p = x_1 + s (x_2 - x_1)`` instead of ``x_F`` (s = 0.5: the vehicles' midpoint, above the
+planned payload); ``q`` and eq. (5) are unchanged (:func:`kinematic_reference`).
+
 The filtered finite difference (:func:`filtered_difference`) is the fallback the paper
 describes ("obtained by differentiating"): a first-order low-pass on the difference quotient of
 ``x_ref_dot`` over measurement time.
@@ -91,6 +95,9 @@ def kinematic_reference(
     reference: FormationReference,
     kappa_1: np.ndarray | list[float],
     kappa_2: np.ndarray | list[float],
+    *,
+    origin_share: float = 0.0,
+    alpha_rate_extra: float = 0.0,
 ) -> KinematicOutput:
     """Evaluate eq. (3), its derivative and the robot-space references eq. (5).
 
@@ -99,6 +106,14 @@ def kinematic_reference(
         x_dot: measured vehicle velocities stacked (6,) [m/s].
         reference: ``q_des`` and its first two derivatives.
         kappa_1, kappa_2: diagonals (6,) of the positive-definite gains of eq. (3).
+        origin_share: where on the line eq. (3)'s position feedback acts, as a share of
+            ``rho`` from vehicle 1: 0 is vehicle 1 (the paper, ``x_F``), 0.5 the midpoint,
+            1 vehicle 2. The point ``p = x_1 + s (x_2 - x_1)`` is fed back as eq. (3) feeds
+            back ``x_F``; the line's components are eq. (3) as published, and ``q_ref_dot``'s
+            position part is vehicle 1's ``p_ref_dot - s d/dt(x_2 - x_1)_ref`` (at 0 exactly
+            eq. (3)), so that eq. (5) maps it unchanged. Not in the paper (docs/tuning.md).
+        alpha_rate_extra: added to alpha_F's desired rate in the line's law only (a second
+            feedback, not a planned turn: it turns the line about the fed-back point) [rad/s].
     """
     # Plain floats (six-element numpy arrays cost more in overhead than in arithmetic).
     qm = floats(q)
@@ -115,17 +130,33 @@ def kinematic_reference(
     q_tilde = [q_des[i] - qm[i] for i in range(6)]
     for i in ANGLE_INDICES:
         q_tilde[i] = angle_diff(q_des[i], qm[i])
+    if alpha_rate_extra != 0.0:
+        q_des_dot = q_des_dot[0:3] + [q_des_dot[3] + alpha_rate_extra] + q_des_dot[4:6]
+    s = origin_share
+    fed_back, fed_back_dot, fed_back_des_dot, fed_back_des_ddot = q_tilde, q_dot, q_des_dot, q_des_ddot
+    if s != 0.0:
+        plan = _point_on_line(q_des, floats(reference.q_des_dot), q_des_ddot, s)
+        pd = [s * r * c for c in _direction(a, b)]
+        fed_back = [q_des[k] + plan[0][k] - qm[k] - pd[k] for k in range(3)]
+        fed_back_dot = [xd[k] + s * (xd[k + 3] - xd[k]) for k in range(3)]
+        fed_back_des_dot = [q_des_dot[k] + plan[1][k] for k in range(3)]
+        fed_back_des_ddot = [q_des_ddot[k] + plan[2][k] for k in range(3)]
     tanh = math.tanh
-    th = [tanh(k2[i] * q_tilde[i]) for i in range(6)]
-    q_ref_dot = [q_des_dot[i] + k1[i] * th[i] for i in range(6)]  # eq. (3)
+    th = [tanh(k2[i] * (fed_back[i] if i < 3 else q_tilde[i])) for i in range(6)]
+    des_dot = fed_back_des_dot[0:3] + q_des_dot[3:6]
+    q_ref_dot = [des_dot[i] + k1[i] * th[i] for i in range(6)]  # eq. (3)
     # time derivative of eq. (3): q_des_ddot + kappa_1 kappa_2 sech^2(kappa_2 q_tilde) q_tilde_dot
-    q_ref_ddot = [q_des_ddot[i] + k1[i] * k2[i] * (1.0 - th[i] * th[i]) * (q_des_dot[i] - q_dot[i]) for i in range(6)]
-    x_ref_dot = q_ref_dot[0:3] + [
-        q_ref_dot[k] + m for k, m in enumerate(matvec3(jc_inv, q_ref_dot[3:6]))
-    ]  # eqs. (5), (6)
+    des_ddot = fed_back_des_ddot[0:3] + q_des_ddot[3:6]
+    rate = fed_back_dot[0:3] + q_dot[3:6]
+    q_ref_ddot = [des_ddot[i] + k1[i] * k2[i] * (1.0 - th[i] * th[i]) * (des_dot[i] - rate[i]) for i in range(6)]
+    line_ref_dot = matvec3(jc_inv, q_ref_dot[3:6])  # d/dt (x_2 - x_1), eq. (6)
     jc_inv_dot = inverse_jacobian_c_dot_f(a, b, r, q_dot[3], q_dot[4], q_dot[5])
     m1 = matvec3(jc_inv, q_ref_ddot[3:6])
     m2 = matvec3(jc_inv_dot, q_ref_dot[3:6])
+    if s != 0.0:  # the fed-back point's reference back to vehicle 1's (x_F's)
+        q_ref_dot = [q_ref_dot[k] - s * line_ref_dot[k] for k in range(3)] + q_ref_dot[3:6]
+        q_ref_ddot = [q_ref_ddot[k] - s * (m1[k] + m2[k]) for k in range(3)] + q_ref_ddot[3:6]
+    x_ref_dot = q_ref_dot[0:3] + [q_ref_dot[k] + line_ref_dot[k] for k in range(3)]  # eqs. (5), (6)
     x_ddot_ref = q_ref_ddot[0:3] + [q_ref_ddot[k] + m1[k] + m2[k] for k in range(3)]
     return record(
         KinematicOutput,
@@ -138,6 +169,26 @@ def kinematic_reference(
             "x_ddot_ref": np.array(x_ddot_ref),
         },
     )
+
+
+def _direction(a: float, b: float) -> list[float]:
+    """``u(alpha, beta)`` as plain floats (formation.bar_direction)."""
+    cb = math.cos(b)
+    return [math.cos(a) * cb, math.sin(a) * cb, math.sin(b)]
+
+
+def _point_on_line(
+    q: list[float], q_dot: list[float], q_ddot: list[float], share: float
+) -> tuple[list[float], list[float], list[float]]:
+    """``s (x_2 - x_1)`` of a formation ``q`` and its first two time derivatives (eq. (6)) [m, m/s, m/s^2]."""
+    a, b, r = q[3], q[4], q[5]
+    j_inv = inverse_jacobian_c_f(a, b, r)
+    j_inv_dot = inverse_jacobian_c_dot_f(a, b, r, q_dot[3], q_dot[4], q_dot[5])
+    offset = [share * r * c for c in _direction(a, b)]
+    rate = [share * c for c in matvec3(j_inv, q_dot[3:6])]
+    m1 = matvec3(j_inv, q_ddot[3:6])
+    m2 = matvec3(j_inv_dot, q_dot[3:6])
+    return offset, rate, [share * (m1[k] + m2[k]) for k in range(3)]
 
 
 @dataclass(frozen=True)

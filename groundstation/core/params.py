@@ -423,6 +423,9 @@ class ControllerParams:
         disturbance_observer: the estimate of the unmodelled horizontal acceleration (off in
             the paper).
         line_yaw_low_band: the low-passed second feedback on alpha_F's error (off in the paper).
+        origin_share: where on the line eq. (3) feeds back the position, as a share of
+            ``rho_F`` from vehicle 1: 0 is ``x_F``, vehicle 1 (the paper), 0.5 the vehicles'
+            midpoint (``kinematic.kinematic_reference``).
         tilt_limit: per-axis roll/pitch limits only (the paper) or also the combined tilt.
         reference_limits: the vehicle limits the command-side numbers (``kappa_d``,
             ``kappa_theta``, ``theta_initial``, ``theta_min``, ``theta_max``, ``pid``, the
@@ -454,6 +457,7 @@ class ControllerParams:
     cable_feedforward: bool = flag(False)
     disturbance_observer: DisturbanceObserver = field(default_factory=DisturbanceObserver)
     line_yaw_low_band: LineYawLowBand = field(default_factory=LineYawLowBand)
+    origin_share: float = non_negative(0.0, le=1.0)
     tilt_limit: TiltLimit = choice(TiltLimit, TiltLimit.COMBINED)
     reference_limits: ReferenceLimits | None = None
 

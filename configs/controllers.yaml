@@ -126,6 +126,18 @@ presets:
     # up and unwinds slowly (task 5 recovery 12 s instead of 4.5 s with 0.4).
     #             a1    b1   a2    b2   a3   b3   c1   c2   c3
     kappa_theta: [0.05, 0.3, 0.05, 0.3, 0.1, 0.1, 0.4, 0.4, 0.0]
+    # DEPARTURE: b1, b2 start at the configured bar's load. The identified model is the
+    # vehicle's own (the paper's), or the load it was identified with (identified_load_kg,
+    # which `identify` writes); b = drag / ((m + load) g tan max_tilt), so a vehicle carrying
+    # half of a 244 g bar starts at 0.17 instead of 0.21 (scaling.drag_for_load). Started too
+    # high, the excess b x_dot runs the vehicles ahead of their velocity reference until b
+    # adapts (a spin in place: the whole line 12 deg ahead of its plan at 87 deg/s; docs/tuning.md
+    # section 8). Tuning seeds, geometric mean of the payload RMS: Bebop-like (0-31) 0.0381 ->
+    # 0.0351 m (bar yaw p50 1.35 -> 1.19, p95 3.99 -> 3.96 deg), PX4 (0-31) 0.0324 -> 0.0308
+    # (2.91 -> 2.78 deg), 250-class (0-15) 0.0311 -> 0.0305, X500 (0-15) 0.0547 -> 0.0528. A
+    # faster b instead (kappa 0.6 / 1.0) measured 0.0366 / 0.0356 m (Bebop-like) with one more
+    # mission at the tilt limit and the X500's bar yaw p95 6.95 / 7.26 deg.
+    drag_for_load: true
     adaptation_time_base: per_second
     # DEPARTURE: projection onto intervals. Eq. (19) alone drifts under noise and unmodelled
     # swing: after task5-abrupt's step halt the pendulum swing drives b1 down (to 0.03 without

@@ -25,7 +25,7 @@ from groundstation.core.params import (
     VehicleModel,
 )
 from groundstation.core.predictor import advance_reference, attitude_delay_and_lag
-from groundstation.core.scaling import command_scales, scaled_for_vehicle
+from groundstation.core.scaling import command_scales, drag_for_load, scaled_for_vehicle
 from groundstation.core.shaping import shaped_vehicle_references
 from groundstation.core.types import AutopilotKind, PayloadReference, VehicleState
 
@@ -292,3 +292,43 @@ def test_feedforward_lead_follows_the_attitude_lag_against_the_tuned_one() -> No
     b = _run(FormationController(unled, (BEBOP, slow), geom), (BEBOP, slow), n=40, reference=_circle_reference)
     assert all(np.array_equal(x, y) for x, y in zip(a[0::2], b[0::2]))
     assert max(float(np.max(np.abs(x - y))) for x, y in zip(a[1::2], b[1::2])) > 1e-4
+
+
+# --- the drag term at the carried load (drag_for_load) --------------------------------------------
+
+
+def test_drag_for_load_is_drag_over_the_thrust_that_carries_vehicle_and_load() -> None:
+    """b = c / ((m + m_l) g tan max_tilt): identified alone (0.21 at 0.5 kg), half of a 244 g bar
+    makes it 0.21 * 0.5 / 0.622; a and the vertical model stay."""
+    loaded = drag_for_load(BEBOP, 0.122)
+    assert loaded.identified_b[0] == pytest.approx(0.21 * 0.5 / 0.622)
+    assert loaded.identified_b[1] == pytest.approx(0.20 * 0.5 / 0.622)
+    assert loaded.identified_b[2] == BEBOP.identified_b[2]
+    assert loaded.identified_a == BEBOP.identified_a
+    assert loaded.identified_load_kg == 0.122
+    # the physics the simulator flies: c = 0.27 N s/m, 0.5 kg, 15 deg
+    c, m, tan_max = 0.27, 0.5, math.tan(math.radians(15.0))
+    alone = dataclasses.replace(BEBOP, identified_b=(c / (m * 9.81 * tan_max), 0.2, 1.01))
+    assert drag_for_load(alone, 0.122).identified_b[0] == pytest.approx(c / ((m + 0.122) * 9.81 * tan_max))
+
+
+def test_drag_for_load_converts_from_the_load_it_was_identified_with() -> None:
+    """Identified carrying 0.1 kg and flown with 0.1 kg: unchanged; back to none: the vehicle's own."""
+    with_bar = dataclasses.replace(BEBOP, identified_b=(0.18, 0.17, 1.01), identified_load_kg=0.1)
+    assert drag_for_load(with_bar, 0.1).identified_b == pytest.approx(with_bar.identified_b)
+    assert drag_for_load(with_bar, 0.0).identified_b[0] == pytest.approx(0.18 * 0.6 / 0.5)
+    assert drag_for_load(drag_for_load(with_bar, 0.3), 0.1).identified_b == pytest.approx(with_bar.identified_b)
+
+
+def test_the_adaptive_preset_starts_b_at_the_configured_bar_the_paper_at_the_identified_model() -> None:
+    from test_core_controller import PRESETS
+
+    payload = PayloadGeometry(bar_mass_kg=0.244)
+    share = 0.122
+    assert PRESETS["adaptive"].drag_for_load and not PRESETS["paper"].drag_for_load
+    assert not PRESETS["pid"].drag_for_load
+    ctrl = FormationController(PRESETS["adaptive"], (BEBOP, BEBOP), payload)
+    b0 = ctrl.initial_state().vehicles[0].compensator.theta[1]
+    assert b0 == pytest.approx(0.21 * 0.5 / (0.5 + share))
+    paper = FormationController(PRESETS["paper"], (BEBOP, BEBOP), payload)
+    assert paper.initial_state().vehicles[0].compensator.theta[1] == pytest.approx(0.21)

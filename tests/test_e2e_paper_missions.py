@@ -102,19 +102,19 @@ R = ReadmeFigures
 # test_readme_table_is_mirrored fails if they disagree.
 README_TABLE: dict[tuple[str, str], ReadmeFigures] = {
     ("task1", "paper"): R(0.214, 0.42, yaw_rms_deg=1.7),
-    ("task1", "adaptive"): R(0.011, 0.03, yaw_rms_deg=0.6),
+    ("task1", "adaptive"): R(0.009, 0.02, yaw_rms_deg=0.6),
     ("task1", "pid"): R(0.024, 0.07, yaw_rms_deg=0.3),
     ("task1-fast", "paper"): R(0.446, 0.84, yaw_rms_deg=16.9),
-    ("task1-fast", "adaptive"): R(0.020, 0.05, yaw_rms_deg=0.6),
+    ("task1-fast", "adaptive"): R(0.019, 0.04, yaw_rms_deg=0.6),
     ("task1-fast", "pid"): R(0.220, 0.34, yaw_rms_deg=0.6),
     ("task2", "paper"): R(0.147, 0.31, yaw_rms_deg=0.6),
     ("task2", "adaptive"): R(0.019, 0.03, yaw_rms_deg=0.4),
     ("task2", "pid"): R(0.040, 0.09, yaw_rms_deg=0.3),
     ("task3", "paper"): R(0.389, 0.74, yaw_rms_deg=8.5),
-    ("task3", "adaptive"): R(0.011, 0.04, yaw_rms_deg=0.1),
+    ("task3", "adaptive"): R(0.010, 0.03, yaw_rms_deg=0.1),
     ("task3", "pid"): R(0.282, 0.34, yaw_rms_deg=0.7),
     ("task4", "paper"): R(0.198, 0.42, yaw_rms_deg=7.2, pitch_rms_deg=1.9),
-    ("task4", "adaptive"): R(0.010, 0.02, yaw_rms_deg=1.0, pitch_rms_deg=0.1),
+    ("task4", "adaptive"): R(0.008, 0.02, yaw_rms_deg=0.7, pitch_rms_deg=0.1),
     ("task4", "pid"): R(0.109, 0.14, yaw_rms_deg=6.8, pitch_rms_deg=1.2),
     ("task5", "paper"): R(0.092, 0.28, recovery_s=(1.8, 3.3)),
     ("task5", "adaptive"): R(0.008, 0.05, recovery_s=(0.8, 1.0)),
@@ -134,10 +134,10 @@ README_ROW_LABELS = {
 # (task, parameter) -> (initial, final) as printed. Update the two together.
 README_ADAPTATION: dict[tuple[str, str], tuple[float, float]] = {
     ("task1", "a1"): (0.39, 0.39),
-    ("task1", "b1"): (0.21, 0.19),
-    ("task1", "b2"): (0.20, 0.13),
-    ("task5", "b1"): (0.21, 0.16),
-    ("task2", "a2"): (0.32, 0.36),
+    ("task1", "b1"): (0.182, 0.165),
+    ("task1", "b2"): (0.173, 0.127),
+    ("task5", "b1"): (0.182, 0.146),
+    ("task2", "a2"): (0.32, 0.365),
 }
 
 FACTOR = 1.5

@@ -179,7 +179,7 @@ def test_a_flight_that_never_climbs_warns_for_z_and_keeps_its_model(
 
 def test_workflow_excitation_identify_check_sim(bebop: tuple[FlightSetup, Path], tmp_path: Path) -> None:
     """The new-airframe workflow end to end: the fragment loads and flies paper task 1."""
-    _, log = bebop
+    excitation, log = bebop
     frag = tmp_path / "model.yaml"
     js = tmp_path / "fit.json"
     result = runner.invoke(app, ["identify", str(log), "--out", str(frag), "--json", str(js)])
@@ -191,6 +191,9 @@ def test_workflow_excitation_identify_check_sim(bebop: tuple[FlightSetup, Path],
     for i in range(2):
         assert setup.vehicle_models[i].identified_a == pytest.approx(fit["vehicles"][i]["identified_a"], abs=1e-4)
         assert setup.vehicle_models[i].identified_b == pytest.approx(fit["vehicles"][i]["identified_b"], abs=1e-4)
+        # the fit carries the excitation flight's bar (half on each vehicle): recorded with it
+        assert setup.vehicle_models[i].identified_load_kg == pytest.approx(0.5 * excitation.geometry.bar_mass_kg)
+    assert f"load_kg: {0.5 * excitation.geometry.bar_mass_kg:g}" in frag.read_text()
     assert not [f for f in check_mission(mission, setup.limits) if f.severity == "error"]
     flown = run_simulation(setup)
     assert not flown.crashed, flown.metrics["crash_reason"]

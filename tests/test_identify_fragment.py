@@ -94,3 +94,19 @@ def test_a_bad_fragment_is_one_line_with_file_and_line(
 def test_a_missing_fragment_names_the_file(pair: PairConfig, tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"model\.yaml: file not found"):
         apply_identified_model(pair, tmp_path / "model.yaml")
+
+
+def test_the_load_it_was_identified_with_comes_along(pair: PairConfig, tmp_path: Path) -> None:
+    """``identified_with.load_kg`` becomes the vehicle's ``identified_load_kg``; without it, or
+    with b1, b2 kept from the config, the config's stays."""
+    text = GOOD.replace("max_climb_rate_m_s: 1.0}", "max_climb_rate_m_s: 1.0, load_kg: 0.0775}")
+    new = apply_identified_model(pair, _write(tmp_path, text))
+    assert new.vehicles[0].model.identified_load_kg == 0.0775
+    assert new.vehicles[1].model.identified_load_kg == 0.0  # no identified_with: flown alone
+    kept = text.replace("identified_b: [0.15, 0.16, 0.95]", "identified_b: [null, null, 0.95]")
+    loaded = replace(
+        pair, vehicles=tuple(replace(v, model=replace(v.model, identified_load_kg=0.2)) for v in pair.vehicles)
+    )
+    assert apply_identified_model(loaded, _write(tmp_path, kept)).vehicles[0].model.identified_load_kg == 0.2
+    with pytest.raises(InputError, match="load_kg"):
+        apply_identified_model(pair, _write(tmp_path, text.replace("load_kg: 0.0775", "load_kg: -1")))

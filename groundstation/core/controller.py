@@ -77,7 +77,7 @@ from groundstation.core.predictor import (
     predict_f,
     push_command,
 )
-from groundstation.core.scaling import model_floor, scaled_for_vehicle
+from groundstation.core.scaling import drag_for_load, model_floor, scaled_for_vehicle
 from groundstation.core.shaping import (
     cable_feedforward_f,
     cable_shares,
@@ -377,6 +377,9 @@ class FormationController:
         if not isinstance(payload, PayloadGeometry):
             raise TypeError("payload: must be PayloadGeometry")
         self.params = params
+        if params.drag_for_load:  # the model's b at the configured bar's load (half each)
+            share = 0.5 * float(payload.bar_mass_kg)
+            vehicles = (drag_for_load(vehicles[0], share), drag_for_load(vehicles[1], share))
         self.vehicles = (vehicles[0], vehicles[1])
         self.payload = payload
         self._k1 = np.array(params.kappa_1, dtype=float)

@@ -116,6 +116,10 @@ class VehicleModel:
         hover_thrust: initial hover-thrust estimate [0, 1] (thrust autopilots).
         min_thrust, max_thrust: normalized thrust command limits (thrust autopilots).
         identified_a, identified_b: nominal ``A``, ``B`` diagonals of eq. (15) (Section VI).
+        identified_load_kg: what the vehicle carried beyond its own mass when ``A``, ``B`` were
+            identified [kg] (its share of a bar hung from it: ``identify`` writes half the log's
+            bar mass); 0: identified flying alone, as the paper's model. ``b1``, ``b2`` are drag
+            over thrust, so they depend on it (``scaling.drag_for_load``).
         yaw_deg: commanded heading [deg, ENU] (the paper leaves yaw free).
         attitude_tau_s: first-order model of this vehicle's roll/pitch response [s] (about
             ``2 zeta / omega_n`` of its attitude loop), used by the delay compensation; None: the
@@ -135,6 +139,7 @@ class VehicleModel:
     max_thrust: float = number(0.95)
     identified_a: tuple[float, float, float] = numbers((0.39, 0.40, 0.25), length=3, gt=0.0)
     identified_b: tuple[float, float, float] = numbers((0.21, 0.20, 1.01), length=3, ge=0.0)
+    identified_load_kg: float = non_negative(0.0)
     yaw_deg: float = number(0.0)
     attitude_tau_s: float | None = non_negative(None, le=1.0)
     attitude_damping_ratio: float | None = non_negative(None, le=2.0)
@@ -423,6 +428,9 @@ class ControllerParams:
         disturbance_observer: the estimate of the unmodelled horizontal acceleration (off in
             the paper).
         line_yaw_low_band: the low-passed second feedback on alpha_F's error (off in the paper).
+        drag_for_load: start each vehicle's ``b1``, ``b2`` at the configured bar's load rather
+            than at the load they were identified with (``scaling.drag_for_load``; off in the
+            paper, whose model is the vehicle's own).
         origin_share: where on the line eq. (3) feeds back the position, as a share of
             ``rho_F`` from vehicle 1: 0 is ``x_F``, vehicle 1 (the paper), 0.5 the vehicles'
             midpoint (``kinematic.kinematic_reference``).
@@ -457,6 +465,7 @@ class ControllerParams:
     cable_feedforward: bool = flag(False)
     disturbance_observer: DisturbanceObserver = field(default_factory=DisturbanceObserver)
     line_yaw_low_band: LineYawLowBand = field(default_factory=LineYawLowBand)
+    drag_for_load: bool = flag(False)
     origin_share: float = non_negative(0.0, le=1.0)
     tilt_limit: TiltLimit = choice(TiltLimit, TiltLimit.COMBINED)
     reference_limits: ReferenceLimits | None = None

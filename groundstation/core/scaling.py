@@ -88,6 +88,26 @@ def nominal_theta(vehicle: VehicleModel, params: ControllerParams) -> tuple[floa
     return theta + ((0.0, 0.0, 0.0) if params.bias_terms else ())
 
 
+def drag_for_load(vehicle: VehicleModel, load_kg: float) -> VehicleModel:
+    """``vehicle`` with ``b1``, ``b2`` for carrying ``load_kg`` instead of ``identified_load_kg``.
+
+    A tilt ``u max_tilt`` of the thrust that carries the vehicle and its load ``m_l`` (the
+    autopilot's vertical loop holds both up) pushes ``(m + m_l) g tan(tilt)``; when the load moves
+    with the vehicle the cable passes on its share, so ``x_ddot + c / (m + m_l) x_dot = g tan(tilt)``:
+    ``a1 = 1 / (g tan max_tilt)`` does not depend on the load, ``b1 = c / ((m + m_l) g tan
+    max_tilt)`` does (the paper's ``b1`` is the vehicle's own, identified without the bar). Hence
+
+        b_xy(load) = b_xy(identified) (m + identified_load_kg) / (m + load_kg).
+
+    ``a`` and the vertical model stay (a climb-rate autopilot follows the load; the thrust
+    emulation's hover-thrust estimate absorbs it).
+    """
+    m = vehicle.mass_kg
+    f = (m + vehicle.identified_load_kg) / (m + load_kg)
+    b = vehicle.identified_b
+    return replace(vehicle, identified_b=(b[0] * f, b[1] * f, b[2]), identified_load_kg=load_kg)
+
+
 def scaled_for_vehicle(params: ControllerParams, vehicle: VehicleModel) -> ControllerParams:
     """``params`` converted to ``vehicle``'s limits (module docstring); no reference: unchanged.
 

@@ -5,7 +5,7 @@ A fragment (YAML) holds, per vehicle of the pair, in the order of the pair confi
     # identified by groundstation identify from logs/excitation-1 on 2025-01-01 ...
     vehicles:
       - model: {identified_a: [0.389, 0.392, 0.281], identified_b: [0.184, 0.176, 0.948]}
-        identified_with: {autopilot: climb_rate, max_tilt_deg: 15.0, max_climb_rate_m_s: 1.0}
+        identified_with: {autopilot: climb_rate, max_tilt_deg: 15.0, max_climb_rate_m_s: 1.0, load_kg: 0.0775}
       - model: {identified_a: [0.388, 0.394, null], identified_b: [0.188, 0.182, null]}
 
 * ``null``: the axis was not identified (not excited): the pair config's value stays.
@@ -13,7 +13,10 @@ A fragment (YAML) holds, per vehicle of the pair, in the order of the pair confi
   model is in normalized command units (``u = 1`` is the tilt limit, the climb-rate limit), so a
   pair config with other limits gets ``a``, ``b`` rescaled (``a_x`` by ``max_tilt_deg`` of the
   flight over the config's, ``a_z`` by the climb-rate limits); another autopilot kind is refused
-  (its ``u_z`` means something else).
+  (its ``u_z`` means something else). Its ``load_kg`` (optional, default 0) is what the vehicle
+  carried beyond its own mass, half the flight's bar: it becomes the vehicle's
+  ``identified_load_kg``, against which the controller converts ``b1``, ``b2`` to the load it
+  flies with (``scaling.drag_for_load``).
 
 :func:`apply_identified_model` puts a fragment into a :class:`~groundstation.config.PairConfig`.
 """
@@ -29,7 +32,7 @@ from yaml.nodes import Node
 from groundstation import schema
 from groundstation.config import PairConfig, VehicleConfig
 from groundstation.core.types import AutopilotKind
-from groundstation.core.validation import choice, positive, validate_fields
+from groundstation.core.validation import choice, non_negative, positive, validate_fields
 from groundstation.errors import InputError
 from groundstation.identify.identification import Identification
 
@@ -63,6 +66,7 @@ class IdentifiedWith:
     autopilot: AutopilotKind = choice(AutopilotKind)
     max_tilt_deg: float = positive(le=45.0)
     max_climb_rate_m_s: float = positive()
+    load_kg: float = non_negative(0.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -118,6 +122,7 @@ def apply_identified_model(pair: PairConfig, fragment: str | Path) -> PairConfig
     for i, (fv, vc) in enumerate(zip(frag.vehicles, pair.vehicles)):
         model = vc.model
         scale_xy = scale_z = 1.0
+        load_kg = 0.0  # a fragment that does not say: the vehicle flown alone
         if fv.identified_with is not None:
             w = fv.identified_with
             if w.autopilot is not model.autopilot:
@@ -130,11 +135,19 @@ def apply_identified_model(pair: PairConfig, fragment: str | Path) -> PairConfig
                 )
             scale_xy = w.max_tilt_deg / model.max_tilt_deg
             scale_z = w.max_climb_rate_m_s / model.max_climb_rate_m_s
+            load_kg = w.load_kg
         scales = (scale_xy, scale_xy, scale_z)
         a = tuple(old if v is None else v * s for v, old, s in zip(fv.model.identified_a, model.identified_a, scales))
         b = tuple(old if v is None else v * s for v, old, s in zip(fv.model.identified_b, model.identified_b, scales))
         try:
-            model = replace(model, identified_a=(a[0], a[1], a[2]), identified_b=(b[0], b[1], b[2]))
+            if fv.model.identified_b[0] is None and fv.model.identified_b[1] is None:
+                load_kg = model.identified_load_kg  # b1, b2 stay the config's, and so does their load
+            model = replace(
+                model,
+                identified_a=(a[0], a[1], a[2]),
+                identified_b=(b[0], b[1], b[2]),
+                identified_load_kg=load_kg,
+            )
         except ValueError as exc:
             raise InputError(
                 f"vehicles[{i}].model: {exc}", source, schema.locate(root, "vehicles", i, "model")
@@ -182,6 +195,6 @@ def fragment_text(ident: Identification, *, date: str) -> str:
         if info is not None:
             lines.append(
                 f"    identified_with: {{autopilot: {info.autopilot.value}, max_tilt_deg: {info.max_tilt_deg:g}, "
-                f"max_climb_rate_m_s: {info.max_climb_rate_m_s:g}}}"
+                f"max_climb_rate_m_s: {info.max_climb_rate_m_s:g}, load_kg: {info.load_kg:g}}}"
             )
     return "\n".join(lines) + "\n"

@@ -56,6 +56,7 @@ class VehicleInfo:
         autopilot: its command style.
         max_tilt_deg, max_climb_rate_m_s: the limits that normalize ``u``.
         identified_a, identified_b: the model the flight started from.
+        load_kg: what the vehicle carried beyond its own mass: half the config's bar [kg].
         scales: how much the pair may move (the config's limits): what "excited" is measured against.
     """
 
@@ -65,6 +66,7 @@ class VehicleInfo:
     max_climb_rate_m_s: float
     identified_a: tuple[float, float, float]
     identified_b: tuple[float, float, float]
+    load_kg: float
     scales: MotionScales
 
 
@@ -144,6 +146,7 @@ def _config(data: FlightLogData) -> tuple[tuple[VehicleInfo, VehicleInfo] | None
             v.model.max_climb_rate_m_s,
             v.model.identified_a,
             v.model.identified_b,
+            0.5 * pair.payload.bar_mass_kg,
             MotionScales(pair.limits.max_acc_m_s2, pair.limits.max_speed_m_s, v.model.max_climb_rate_m_s),
         )
         for v in pair.vehicles

@@ -442,7 +442,7 @@ def check_mission(mission: Mission, limits: MissionLimits, *, real_flight: bool 
             "yaw_rate",
             t_yr,
             f"bar yaw rate {yr:.1f} deg/s: above {lim.yaw_rate_warning_deg_s:g} deg/s the bar's yaw lags the turn "
-            f"by degrees and its centre strays (simulated spin in place: 2 deg RMS at 60 deg/s, 5 at 90)",
+            f"by degrees (simulated spin in place: 1 deg RMS at 60 deg/s, 3.4 at 90, 10 at the peak)",
         )
     pitch, t_p = st.max_abs_pitch_deg
     if pitch >= lim.max_pitch_deg:

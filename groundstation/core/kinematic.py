@@ -130,13 +130,14 @@ def kinematic_reference(
     q_tilde = [q_des[i] - qm[i] for i in range(6)]
     for i in ANGLE_INDICES:
         q_tilde[i] = angle_diff(q_des[i], qm[i])
+    plan_rates = q_des_dot  # the plan's, before a second feedback's rate is added
     if alpha_rate_extra != 0.0:
         q_des_dot = q_des_dot[0:3] + [q_des_dot[3] + alpha_rate_extra] + q_des_dot[4:6]
     s = origin_share
     fed_back, fed_back_dot, fed_back_des_dot, fed_back_des_ddot = q_tilde, q_dot, q_des_dot, q_des_ddot
     if s != 0.0:
-        plan = _point_on_line(q_des, floats(reference.q_des_dot), q_des_ddot, s)
-        pd = [s * r * c for c in _direction(a, b)]
+        plan = _point_on_line(q_des, plan_rates, q_des_ddot, s)
+        pd = [s * r * row[2] for row in jc_inv]  # s (x_2 - x_1): J_c^-1's third column is u
         fed_back = [q_des[k] + plan[0][k] - qm[k] - pd[k] for k in range(3)]
         fed_back_dot = [xd[k] + s * (xd[k + 3] - xd[k]) for k in range(3)]
         fed_back_des_dot = [q_des_dot[k] + plan[1][k] for k in range(3)]
@@ -171,12 +172,6 @@ def kinematic_reference(
     )
 
 
-def _direction(a: float, b: float) -> list[float]:
-    """``u(alpha, beta)`` as plain floats (formation.bar_direction)."""
-    cb = math.cos(b)
-    return [math.cos(a) * cb, math.sin(a) * cb, math.sin(b)]
-
-
 def _point_on_line(
     q: list[float], q_dot: list[float], q_ddot: list[float], share: float
 ) -> tuple[list[float], list[float], list[float]]:
@@ -184,7 +179,7 @@ def _point_on_line(
     a, b, r = q[3], q[4], q[5]
     j_inv = inverse_jacobian_c_f(a, b, r)
     j_inv_dot = inverse_jacobian_c_dot_f(a, b, r, q_dot[3], q_dot[4], q_dot[5])
-    offset = [share * r * c for c in _direction(a, b)]
+    offset = [share * r * row[2] for row in j_inv]  # J_c^-1's third column is u(alpha, beta)
     rate = [share * c for c in matvec3(j_inv, q_dot[3:6])]
     m1 = matvec3(j_inv, q_ddot[3:6])
     m2 = matvec3(j_inv_dot, q_dot[3:6])
